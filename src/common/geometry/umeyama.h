@@ -1,0 +1,18 @@
+// Least-squares alignment of corresponding point sets (Umeyama 1991).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/core/status.h"
+#include "common/geometry/sim3.h"
+
+namespace dslam::common {
+
+// Returns dst_from_src minimising sum |dst_i - T * src_i|^2. With estimate_scale = false the
+// scale is 1 (SE(3) alignment). Needs at least 3 non-collinear pairs.
+Result<Sim3d> AlignUmeyama(const std::vector<Eigen::Vector3d>& src,
+                           const std::vector<Eigen::Vector3d>& dst, bool estimate_scale);
+
+}  // namespace dslam::common

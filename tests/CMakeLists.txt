@@ -1,0 +1,6 @@
+add_subdirectory(unit)
+add_subdirectory(integration)
+add_subdirectory(e2e)
+if(DSLAM_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,90 @@
+#include <gtest/gtest.h>
+
+#include "common/eval/trajectory_eval.h"
+
+namespace dslam::common {
+namespace {
+
+Trajectory Line(int n, double step) {
+  Trajectory t;
+  for (int i = 0; i < n; ++i)
+    t.push_back({i * 0.1, Rigid3d(Eigen::Quaterniond::Identity(),
+                                  Eigen::Vector3d(i * step, 0.1 * (i % 3), 0.05 * i * i))});
+  return t;
+}
+
+TEST(Associate, MatchesNearestWithinTolerance) {
+  Trajectory gt = Line(10, 1.0), est = Line(10, 1.0);
+  for (auto& p : est) p.timestamp_s += 0.004;
+  est.push_back({5.0, Rigid3d()});  // no ground truth near t = 5
+  const auto pairs = Associate(gt, est, 0.01);
+  ASSERT_EQ(pairs.size(), 10u);
+  EXPECT_TRUE(pairs[3].gt.translation.isApprox(gt[3].world_from_cam.translation));
+}
+
+TEST(Ate, HandComputedOffsetWithoutAlignment) {
+  // Every estimate is 0.3 m off along x and 0.4 along y: each error is 0.5 m.
+  Trajectory gt = Line(6, 1.0), est = gt;
+  for (auto& p : est) p.world_from_cam.translation += Eigen::Vector3d(0.3, 0.4, 0.0);
+  auto ate = ComputeAte(Associate(gt, est, 0.01), Alignment::kNone);
+  ASSERT_TRUE(ate.ok());
+  EXPECT_NEAR(ate->stats.rmse, 0.5, 1e-12);
+  EXPECT_NEAR(ate->stats.std, 0.0, 1e-9);
+  // SE(3) alignment removes a constant offset.
+  auto aligned = ComputeAte(Associate(gt, est, 0.01), Alignment::kSe3);
+  ASSERT_TRUE(aligned.ok());
+  EXPECT_LT(aligned->stats.rmse, 1e-9);
+}
+
+TEST(Ate, Sim3AlignmentRemovesScaleRotationAndTranslation) {
+  Trajectory gt = Line(20, 0.7), est;
+  const Sim3d est_from_gt(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+                          Eigen::Vector3d(4, -1, 2), 0.37);
+  for (const auto& p : gt) {
+    const Sim3d e = est_from_gt * Sim3d(p.world_from_cam);
+    est.push_back({p.timestamp_s, Rigid3d(e.rotation, e.translation)});
+  }
+  auto se3 = ComputeAte(Associate(gt, est, 0.01), Alignment::kSe3);
+  auto sim3 = ComputeAte(Associate(gt, est, 0.01), Alignment::kSim3);
+  ASSERT_TRUE(se3.ok() && sim3.ok());
+  EXPECT_GT(se3->stats.rmse, 0.1);
+  EXPECT_LT(sim3->stats.rmse, 1e-9);
+  EXPECT_NEAR(sim3->gt_from_est.scale, 1.0 / 0.37, 1e-9);
+}
+
+TEST(Ate, KnownErrorsGiveKnownStatistics) {
+  // Errors 1, 2, 3, 4 m along z: rmse sqrt(7.5), mean 2.5, median 2.5, min 1, max 4.
+  Trajectory gt = Line(4, 1.0), est = gt;
+  for (int i = 0; i < 4; ++i) est[i].world_from_cam.translation.z() += i + 1;
+  auto ate = ComputeAte(Associate(gt, est, 0.01), Alignment::kNone);
+  ASSERT_TRUE(ate.ok());
+  EXPECT_NEAR(ate->stats.rmse, std::sqrt(7.5), 1e-12);
+  EXPECT_NEAR(ate->stats.mean, 2.5, 1e-12);
+  EXPECT_NEAR(ate->stats.median, 2.5, 1e-12);
+  EXPECT_NEAR(ate->stats.std, std::sqrt(1.25), 1e-12);
+  EXPECT_DOUBLE_EQ(ate->stats.min, 1.0);
+  EXPECT_DOUBLE_EQ(ate->stats.max, 4.0);
+  EXPECT_EQ(ate->stats.matched, 4);
+}
+
+TEST(Rpe, ZeroForExactAndKnownForAStepError) {
+  Trajectory gt = Line(10, 1.0), est = gt;
+  auto exact = ComputeRpe(Associate(gt, est, 0.01), 1, Alignment::kNone);
+  ASSERT_TRUE(exact.ok());
+  EXPECT_LT(exact->translation.max, 1e-12);
+  // Pose 5 onwards shifted by 0.2 m in x: exactly one relative step has 0.2 m error.
+  for (size_t i = 5; i < est.size(); ++i) est[i].world_from_cam.translation.x() += 0.2;
+  auto step = ComputeRpe(Associate(gt, est, 0.01), 1, Alignment::kNone);
+  ASSERT_TRUE(step.ok());
+  EXPECT_NEAR(step->translation.max, 0.2, 1e-12);
+  EXPECT_NEAR(step->translation.median, 0.0, 1e-12);
+}
+
+TEST(Ate, ErrorsOnEmptyOrTooFew) {
+  EXPECT_FALSE(ComputeAte({}, Alignment::kNone).ok());
+  Trajectory gt = Line(2, 1.0);
+  EXPECT_FALSE(ComputeAte(Associate(gt, gt, 0.01), Alignment::kSim3).ok());
+}
+
+}  // namespace
+}  // namespace dslam::common

@@ -1,0 +1,1 @@
+dslam_test(geometry_test LABEL unit SOURCES geometry_test.cc DEPS dslam_geometry)
