@@ -1,0 +1,93 @@
+// The fusion graph (DESIGN.md): vertices are enodes (or sub-maps), the weight c_ij of an
+// edge is the number of features matched between keyframes of e_i and e_j, summed over
+// keyframe pairs. When the heaviest edge between two maps not yet joined passes the merge
+// threshold, a merge is decided: the relative Sim(3) between the two maps comes from all
+// inlier 3D point pairs collected on that edge, placed with the latest keyframe poses.
+// Never decides the same pair twice; nodes already joined (directly or through a chain)
+// are never merged again.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/core/status.h"
+#include "common/geometry/sim3.h"
+#include "common/map/keyframe_id.h"
+
+namespace dslam::mnode {
+
+// One verified overlap between a keyframe of node a and one of node b.
+struct KeyframeOverlap {
+  common::KeyframeId a;
+  common::KeyframeId b;
+  common::Sim3d a_from_b;  // RANSAC estimate between the two keyframes
+  int inliers = 0;
+  int matches = 0;  // matched features (the edge weight contribution)
+  std::vector<Eigen::Vector3d> points_in_a;  // inlier 3D points, keyframe a coordinates
+  std::vector<Eigen::Vector3d> points_in_b;  // the same points, keyframe b coordinates
+};
+
+struct MergeDecision {
+  uint32_t node_a = 0;
+  uint32_t node_b = 0;
+  int weight = 0;                      // c_ab when decided
+  common::Sim3d map_a_from_map_b;
+  std::vector<KeyframeOverlap> overlaps;  // the keyframe correspondences behind it
+  uint32_t receiver = 0;  // the heavier node, which receives the lighter node's map
+  int inlier_points = 0;
+};
+
+struct FusionGraphOptions {
+  int merge_threshold = 120;  // m: merge when c_ij > m
+  double refit_median_factor = 2.5;  // robust refit: keep points within this x median error
+  common::Status Check() const;
+};
+
+class FusionGraph {
+ public:
+  // Returns map_from_kf for a keyframe known to the mnode (latest pose graph), or nullopt.
+  using PoseLookup = std::function<std::optional<common::Sim3d>(common::KeyframeId)>;
+
+  explicit FusionGraph(FusionGraphOptions options = {});
+
+  void AddNode(uint32_t node);
+  // Number of keyframes a node has sent: the map's weight when choosing the receiver.
+  void SetNodeSize(uint32_t node, int keyframes);
+  // Adds an overlap between different nodes (a.node != b.node).
+  void AddOverlap(KeyframeOverlap overlap);
+
+  int Weight(uint32_t a, uint32_t b) const;
+  bool Joined(uint32_t a, uint32_t b) const;  // same merged group
+  std::vector<std::pair<uint32_t, uint32_t>> Edges() const;
+
+  // The next merge to order, heaviest eligible edge first; marks the pair merged.
+  // nullopt when no edge passes the threshold (or the Sim(3) cannot be computed yet).
+  std::optional<MergeDecision> NextMerge(const PoseLookup& poses);
+
+  // Marks a pair as already merged (e.g. state reloaded after a restart).
+  void MarkMerged(uint32_t a, uint32_t b);
+
+ private:
+  using Key = std::pair<uint32_t, uint32_t>;  // (min, max)
+  static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
+  uint32_t Root(uint32_t n) const;
+  std::optional<common::Sim3d> EstimateMapTransform(const std::vector<KeyframeOverlap>& overlaps,
+                                                    const PoseLookup& poses,
+                                                    int* inlier_points) const;
+
+  FusionGraphOptions options_;
+  std::map<Key, int> weight_;
+  std::map<Key, std::vector<KeyframeOverlap>> overlaps_;
+  std::map<uint32_t, int> node_size_;
+  mutable std::map<uint32_t, uint32_t> parent_;  // union-find over merged groups
+  std::set<Key> merged_;
+};
+
+}  // namespace dslam::mnode

@@ -1,0 +1,1 @@
+dslam_test(fusion_graph_test LABEL unit SOURCES fusion_graph_test.cc DEPS dslam_fusion_graph)

@@ -1,0 +1,148 @@
+#include <map>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "mnode/fusion_graph/fusion_graph.h"
+
+namespace dslam::mnode {
+namespace {
+
+using common::KeyframeId;
+using common::Sim3d;
+
+// A world with known keyframe poses per node; node n's map relates to the world by
+// world_from_map[n].
+struct World {
+  std::map<uint32_t, Sim3d> world_from_map;
+  std::map<uint64_t, Sim3d> map_from_kf;
+  std::mt19937 rng{42};
+
+  FusionGraph::PoseLookup Lookup() const {
+    return [this](KeyframeId id) -> std::optional<Sim3d> {
+      auto it = map_from_kf.find(id.Packed());
+      if (it == map_from_kf.end()) return std::nullopt;
+      return it->second;
+    };
+  }
+
+  // An overlap between keyframe a and b seeing `n` common world points, with `matches`.
+  KeyframeOverlap Overlap(KeyframeId a, KeyframeId b, int n, int matches, double noise = 0.0) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::normal_distribution<double> g(0.0, noise > 0 ? noise : 1.0);
+    KeyframeOverlap o;
+    o.a = a;
+    o.b = b;
+    o.matches = matches;
+    o.inliers = n;
+    const Sim3d world_from_a = world_from_map[a.node] * map_from_kf[a.Packed()];
+    const Sim3d world_from_b = world_from_map[b.node] * map_from_kf[b.Packed()];
+    o.a_from_b = world_from_a.Inverse() * world_from_b;
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3d x(u(rng), u(rng), 2.0 + u(rng));
+      if (noise > 0) x += Eigen::Vector3d(g(rng), g(rng), g(rng));
+      o.points_in_a.push_back(world_from_a.Inverse() * x);
+      o.points_in_b.push_back(world_from_b.Inverse() * x);
+    }
+    return o;
+  }
+
+  void AddKeyframe(KeyframeId id) {
+    std::normal_distribution<double> g(0.0, 0.3);
+    common::Vector7d v;
+    for (int i = 0; i < 7; ++i) v(i) = g(rng);
+    map_from_kf[id.Packed()] = Sim3d::Exp(v);
+  }
+};
+
+World MakeWorld(int nodes) {
+  World w;
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int n = 1; n <= nodes; ++n) {
+    common::Vector7d v;
+    for (int i = 0; i < 7; ++i) v(i) = g(w.rng);
+    w.world_from_map[n] = Sim3d::Exp(v);
+    for (uint32_t k = 0; k < 5; ++k) w.AddKeyframe({static_cast<uint32_t>(n), k});
+  }
+  return w;
+}
+
+TEST(FusionGraph, MergesOnlyAboveThresholdAndRecoversTheMapTransform) {
+  World w = MakeWorld(2);
+  FusionGraph g({120});
+  g.AddOverlap(w.Overlap({1, 0}, {2, 3}, 30, 60));
+  g.AddOverlap(w.Overlap({1, 1}, {2, 4}, 30, 60));
+  EXPECT_EQ(g.Weight(1, 2), 120);
+  EXPECT_FALSE(g.NextMerge(w.Lookup()).has_value());  // needs c > m
+  g.AddOverlap(w.Overlap({2, 2}, {1, 2}, 20, 15));
+  auto d = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->node_a, 1u);
+  EXPECT_EQ(d->node_b, 2u);
+  EXPECT_EQ(d->weight, 135);
+  EXPECT_EQ(d->overlaps.size(), 3u);
+  const Sim3d truth = w.world_from_map[1].Inverse() * w.world_from_map[2];
+  EXPECT_TRUE(d->map_a_from_map_b.ToMatrix().isApprox(truth.ToMatrix(), 1e-6));
+  // Never twice.
+  g.AddOverlap(w.Overlap({1, 3}, {2, 0}, 30, 500));
+  EXPECT_FALSE(g.NextMerge(w.Lookup()).has_value());
+}
+
+TEST(FusionGraph, HeaviestEdgeFirstAndChainsAreNotRemerged) {
+  World w = MakeWorld(3);
+  FusionGraph g({100});
+  g.AddOverlap(w.Overlap({1, 0}, {2, 0}, 10, 150));  // 1-2: 150
+  g.AddOverlap(w.Overlap({2, 1}, {3, 1}, 10, 300));  // 2-3: 300
+  g.AddOverlap(w.Overlap({1, 2}, {3, 2}, 10, 200));  // 1-3: 200
+  auto first = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->node_a, 2u);
+  EXPECT_EQ(first->node_b, 3u);
+  auto second = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(second.has_value());
+  EXPECT_EQ(second->node_a, 1u);
+  EXPECT_EQ(second->node_b, 3u);
+  // 1-2 are now joined through 3: no third merge.
+  EXPECT_TRUE(g.Joined(1, 2));
+  EXPECT_FALSE(g.NextMerge(w.Lookup()).has_value());
+}
+
+TEST(FusionGraph, LighterMapGoesToTheHeavierNode) {
+  World w = MakeWorld(2);
+  FusionGraph g({10});
+  g.SetNodeSize(1, 40);
+  g.SetNodeSize(2, 90);
+  g.AddOverlap(w.Overlap({1, 0}, {2, 0}, 10, 50));
+  auto d = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->receiver, 2u);
+}
+
+TEST(FusionGraph, RobustToAnOverlapWithAWrongPose) {
+  World w = MakeWorld(2);
+  FusionGraph g({10});
+  for (uint32_t k = 0; k < 4; ++k) g.AddOverlap(w.Overlap({1, k}, {2, k}, 25, 30, 0.002));
+  // One overlap whose keyframe pose in the pose graph is badly off.
+  auto bad = w.Overlap({1, 4}, {2, 4}, 25, 30);
+  w.map_from_kf[KeyframeId{1, 4}.Packed()] =
+      w.map_from_kf[KeyframeId{1, 4}.Packed()] * Sim3d(Eigen::Quaterniond::Identity(),
+                                                        Eigen::Vector3d(0.8, 0, 0), 1.0);
+  g.AddOverlap(bad);
+  auto d = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(d.has_value());
+  const Sim3d truth = w.world_from_map[1].Inverse() * w.world_from_map[2];
+  const Sim3d err = truth.Inverse() * d->map_a_from_map_b;
+  EXPECT_LT(common::RotationAngle(err.rotation) * 180 / M_PI, 0.5);
+  EXPECT_LT(std::abs(std::log(err.scale)), 0.01);
+  EXPECT_LT(d->inlier_points, 125);  // the bad overlap's points were left out
+}
+
+TEST(FusionGraph, SameNodeOverlapsAreNotEdges) {
+  World w = MakeWorld(1);
+  FusionGraph g({0});
+  g.AddOverlap(w.Overlap({1, 0}, {1, 1}, 10, 50));
+  EXPECT_TRUE(g.Edges().empty());
+}
+
+}  // namespace
+}  // namespace dslam::mnode
