@@ -88,3 +88,44 @@ TEST(Ate, ErrorsOnEmptyOrTooFew) {
 
 }  // namespace
 }  // namespace dslam::common
+
+#include "common/eval/merge_eval.h"
+
+namespace dslam::common {
+namespace {
+
+TEST(MergeEval, PerfectMergeScoresZeroAndAKnownErrorIsMeasured) {
+  // Two nodes whose maps relate to the world by known similarities.
+  const Sim3d world_from_i(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),
+                           Eigen::Vector3d(1, 2, 3), 2.0);
+  const Sim3d world_from_j(Eigen::Quaterniond(Eigen::AngleAxisd(-0.8, Eigen::Vector3d::UnitX())),
+                           Eigen::Vector3d(-1, 0, 4), 0.5);
+  Trajectory gt_i = Line(10, 0.3), gt_j = Line(10, -0.2), est_i, est_j;
+  for (const auto& p : gt_i) {
+    const Sim3d e = world_from_i.Inverse() * Sim3d(p.world_from_cam);
+    est_i.push_back({p.timestamp_s, Rigid3d(e.rotation, e.translation)});
+  }
+  for (const auto& p : gt_j) {
+    const Sim3d e = world_from_j.Inverse() * Sim3d(p.world_from_cam);
+    est_j.push_back({p.timestamp_s, Rigid3d(e.rotation, e.translation)});
+  }
+  const Sim3d truth = world_from_j.Inverse() * world_from_i;  // map_j_from_map_i
+  const Eigen::Vector3d c(0.5, 0.5, 1.0);
+  auto perfect = ScoreMerge(gt_i, est_i, gt_j, est_j, truth, c);
+  ASSERT_TRUE(perfect.ok()) << perfect.message();
+  EXPECT_LT(perfect->rotation_deg, 1e-6);
+  EXPECT_LT(perfect->translation_m, 1e-9);
+  EXPECT_LT(perfect->scale, 1e-9);
+
+  // A merge off by 2 degrees about the world's z axis through the origin.
+  const Sim3d world_err(Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * M_PI / 180, Eigen::Vector3d::UnitZ())),
+                        Eigen::Vector3d::Zero(), 1.0);
+  const Sim3d off = world_from_j.Inverse() * world_err * world_from_i;
+  auto bad = ScoreMerge(gt_i, est_i, gt_j, est_j, off, c);
+  ASSERT_TRUE(bad.ok());
+  EXPECT_NEAR(bad->rotation_deg, 2.0, 1e-6);
+  EXPECT_NEAR(bad->translation_m, (world_err * c - c).norm(), 1e-9);
+}
+
+}  // namespace
+}  // namespace dslam::common
