@@ -1,0 +1,29 @@
+// Placing a virtual object on the surface under a pixel: the keyframe's semi-dense points
+// are projected into the current view, those near the pixel give the surface point
+// (median depth) and its normal (plane fit), and the object is anchored to the keyframe.
+#pragma once
+
+#include <optional>
+
+#include "common/core/status.h"
+#include "common/map/map_types.h"
+
+namespace dslam::enode {
+
+struct PlacementOptions {
+  double radius_px = 12.0;       // neighbourhood of the click
+  int min_points = 6;            // fewer semi-dense points there: no surface
+  double size_rel_depth = 0.15;  // default cube edge, relative to the surface depth
+};
+
+// `cam_from_map` is the current view; the keyframe provides depth and the anchor. The
+// returned object has anchor = keyframe.id and anchor_from_object set; id/owner are the
+// caller's.
+common::Result<common::VirtualObject> PlaceOnSurface(const common::Keyframe& keyframe,
+                                                     const common::Sim3d& cam_from_map,
+                                                     const common::PinholeCamera& camera,
+                                                     const Eigen::Vector2d& pixel,
+                                                     const PlacementOptions& options,
+                                                     std::optional<double> size_rel = {});
+
+}  // namespace dslam::enode

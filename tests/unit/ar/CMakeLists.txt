@@ -1,0 +1,1 @@
+dslam_test(ar_test LABEL unit SOURCES ar_test.cc DEPS dslam_ar)
