@@ -1,0 +1,108 @@
+// Camera paths: smooth CNC-like speeds, sideways motion from the first second, plausible
+// heights, the rolled sequences, and a scene that always fills the image.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "render/paths.h"
+#include "render/rasteriser.h"
+#include "render/scene.h"
+
+namespace dslam::tools {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+TEST(RenderPathsTest, SpeedsAreCncLike) {
+  for (const SequenceSpec& s : Sequences()) {
+    double max_speed = 0.0, length = 0.0;
+    constexpr double kDt = 0.01;
+    Eigen::Vector3d previous = WorldFromCam(s, 0.0).translation;
+    for (double t = kDt; t <= kFullDurationS; t += kDt) {
+      const Eigen::Vector3d p = WorldFromCam(s, t).translation;
+      max_speed = std::max(max_speed, (p - previous).norm() / kDt);
+      length += (p - previous).norm();
+      previous = p;
+    }
+    EXPECT_LT(max_speed, 0.10) << s.name;
+    EXPECT_GT(length / kFullDurationS, 0.02) << s.name;
+  }
+}
+
+TEST(RenderPathsTest, FirstSecondMovesSideways) {
+  const common::PinholeCamera camera = DefaultCamera();
+  for (const SequenceSpec& s : Sequences()) {
+    const common::Rigid3d first = WorldFromCam(s, 0.0);
+    const Eigen::Vector3d moved = first.Inverse() * WorldFromCam(s, 1.0).translation;
+    EXPECT_GT(std::hypot(moved.x(), moved.y()), 0.03) << s.name;
+    EXPECT_LT(std::abs(moved.z()), 0.5 * std::hypot(moved.x(), moved.y())) << s.name;
+    // A few pixels per frame at 30 fps for a point 0.55 m away.
+    const double px_per_frame = camera.fx * std::hypot(moved.x(), moved.y()) / 0.55 / 30.0;
+    EXPECT_GT(px_per_frame, 1.0) << s.name;
+    EXPECT_LT(px_per_frame, 6.0) << s.name;
+  }
+}
+
+TEST(RenderPathsTest, CameraLooksDownFromTableHeight) {
+  for (const SequenceSpec& s : Sequences()) {
+    for (double t = 0; t <= kFullDurationS; t += 5.0) {
+      const common::Rigid3d pose = WorldFromCam(s, t);
+      EXPECT_GT(pose.translation.z(), 0.45) << s.name;
+      EXPECT_LT(pose.translation.z(), 0.8) << s.name;
+      const Eigen::Vector3d forward = pose.rotation * Eigen::Vector3d::UnitZ();
+      EXPECT_LT(forward.z(), -0.9) << s.name;  // within ~25 degrees of straight down
+    }
+  }
+}
+
+TEST(RenderPathsTest, RolledSequencesTurnAboutTheOpticalAxis) {
+  const struct {
+    const char* rolled;
+    const char* upright;
+    double roll_deg;
+  } cases[] = {{"S01-A-P20", "S01-A-0", 20.0}, {"S01-B-N20", "S01-B-0", -20.0}};
+  for (const auto& c : cases) {
+    for (double t : {0.0, 17.0}) {
+      const common::Rigid3d upright_from_rolled =
+          WorldFromCam(FindSequence(c.upright).value(), t).Inverse() *
+          WorldFromCam(FindSequence(c.rolled).value(), t);
+      EXPECT_LT(upright_from_rolled.translation.norm(), 1e-12);
+      const Eigen::AngleAxisd aa(upright_from_rolled.rotation);
+      EXPECT_NEAR(aa.angle() * 180.0 / kPi, std::abs(c.roll_deg), 1e-9);
+      EXPECT_NEAR(std::abs(aa.axis().z()), 1.0, 1e-9);
+      // Clockwise as seen by the viewer (image y down): the rolled x axis turns towards +y.
+      const Eigen::Vector3d x_axis = upright_from_rolled.rotation * Eigen::Vector3d::UnitX();
+      EXPECT_GT(x_axis.y() * c.roll_deg, 0.0) << c.rolled;
+    }
+  }
+}
+
+TEST(RenderPathsTest, PathsStartAtDifferentPoints) {
+  const auto& all = Sequences();
+  for (size_t i = 0; i < all.size(); ++i) {
+    for (size_t j = i + 1; j < all.size(); ++j) {
+      if (all[i].path == all[j].path) continue;
+      EXPECT_GT((WorldFromCam(all[i], 0).translation - WorldFromCam(all[j], 0).translation).norm(),
+                0.3);
+    }
+  }
+}
+
+TEST(RenderPathsTest, SceneAlwaysFillsTheImage) {
+  const Scene scene = BuildScene(SceneOptions()).value();
+  const common::PinholeCamera camera = DefaultCamera(160, 120);
+  Rasteriser rasteriser(&scene, camera);
+  for (const SequenceSpec& s : Sequences()) {
+    for (double t = 0; t <= kFullDurationS; t += 10.0) {
+      const RenderedFrame frame = rasteriser.Render(WorldFromCam(s, t));
+      double min_depth, max_depth;
+      cv::minMaxLoc(frame.depth_m, &min_depth, &max_depth);
+      EXPECT_EQ(cv::countNonZero(frame.depth_m), camera.width * camera.height) << s.name << t;
+      EXPECT_GT(min_depth, 0.25) << s.name << " t=" << t;
+      EXPECT_LT(max_depth, 3.0) << s.name << " t=" << t;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace dslam::tools

@@ -1,0 +1,49 @@
+// Camera paths of the synthetic DIST-Mono-like dataset. A CNC-like carriage moves the
+// camera on a plane inclined 15 degrees above the table (about 0.5-0.65 m high), the
+// optical axis perpendicular to that plane, along smooth Lissajous sweeps (a few cm/s,
+// up to about 7 cm/s). Paths A, B, C cover different parts of the table with roughly 10%
+// overlap and start at different points; the rolled sequences turn the camera about its
+// optical axis. All sequences share the scene's world frame (see scene.h).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/camera/pinhole_camera.h"
+#include "common/core/status.h"
+#include "common/geometry/rigid3.h"
+
+namespace dslam::tools {
+
+constexpr double kFullDurationS = 240.0;
+constexpr double kFullFps = 60.0;
+constexpr double kPlaneInclinationDeg = 15.0;
+
+struct LissajousPath {
+  char name = 'A';
+  double centre_u_m = 0, centre_v_m = 0;  // in the inclined plane
+  double amplitude_u_m = 0.12, amplitude_v_m = 0.07;
+  double period_u_s = 12.0, period_v_s = 19.0;
+  double phase_u_rad = 0, phase_v_rad = 0;
+};
+
+struct SequenceSpec {
+  std::string name;  // e.g. "S01-A-P20"
+  char path = 'A';
+  // Rotation of the camera about its optical axis; positive = clockwise as seen by the
+  // viewer looking through the camera (the image content turns counter-clockwise).
+  double roll_deg = 0.0;
+};
+
+// S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0.
+const std::vector<SequenceSpec>& Sequences();
+common::Result<SequenceSpec> FindSequence(const std::string& name);
+const LissajousPath& PathFor(char name);
+
+// 640x480 -> fx = fy = 525, principal point at the image centre; other sizes scale fx.
+common::PinholeCamera DefaultCamera(int width = 640, int height = 480);
+
+// Camera-to-world pose (camera: x right, y down, z forward) at time t_s.
+common::Rigid3d WorldFromCam(const SequenceSpec& sequence, double t_s);
+
+}  // namespace dslam::tools
