@@ -136,7 +136,8 @@ common::Result<DatasetStats> WriteDataset(const DatasetOptions& options) {
       return common::Status::Error("cannot write " + options.out_dir + "/rgb/" + name);
     }
     char stamp[32];
-    std::snprintf(stamp, sizeof(stamp), "%.6f", t);
+    const double stamp_s = sequence.time_offset_s + t;
+    std::snprintf(stamp, sizeof(stamp), "%.6f", stamp_s);
     rgb_txt << stamp << " rgb/" << name << "\n";
     if (options.depth) {
       if (!cv::imwrite(options.out_dir + "/depth/" + name, DepthToPng(frame.depth_m), png_params)) {
@@ -144,7 +145,7 @@ common::Result<DatasetStats> WriteDataset(const DatasetOptions& options) {
       }
       depth_txt << stamp << " depth/" << name << "\n";
     }
-    trajectory.push_back({t, WorldFromCam(sequence, t)});
+    trajectory.push_back({stamp_s, WorldFromCam(sequence, t)});
     if (options.progress && (i % 10 == 9 || i + 1 == frames)) {
       std::fprintf(stderr, "\r%s: frame %d/%d (%.1f frames/s rendering)", sequence.name.c_str(),
                    i + 1, frames, (i + 1) / std::max(stats.render_seconds, 1e-9));

@@ -23,8 +23,9 @@ const std::vector<LissajousPath>& Paths() {
 
 const std::vector<SequenceSpec>& Sequences() {
   static const std::vector<SequenceSpec> sequences = {
-      {"S01-A-0", 'A', 0.0},   {"S01-A-P20", 'A', 20.0}, {"S01-B-0", 'B', 0.0},
-      {"S01-B-N20", 'B', -20.0}, {"S01-C-0", 'C', 0.0},
+      {"S01-A-0", 'A', 0.0, 1000.0},   {"S01-A-P20", 'A', 20.0, 2000.0},
+      {"S01-B-0", 'B', 0.0, 3000.0},   {"S01-B-N20", 'B', -20.0, 4000.0},
+      {"S01-C-0", 'C', 0.0, 5000.0},
   };
   return sequences;
 }

@@ -33,6 +33,9 @@ struct SequenceSpec {
   // Rotation of the camera about its optical axis; positive = clockwise as seen by the
   // viewer looking through the camera (the image content turns counter-clockwise).
   double roll_deg = 0.0;
+  // Clock of the recording: each sequence starts at its own offset, so trajectories of
+  // several sequences can be scored against one concatenated ground-truth file.
+  double time_offset_s = 0.0;
 };
 
 // S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0.

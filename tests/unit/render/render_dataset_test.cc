@@ -60,7 +60,7 @@ TEST(RenderDatasetTest, FilesReadBackThroughTheProjectReaders) {
   const SequenceSpec sequence = FindSequence(options.sequence).value();
   for (size_t i = 0; i < trajectory->size(); ++i) {
     const auto& pose = (*trajectory)[i];
-    EXPECT_NEAR(pose.timestamp_s, i / options.fps, 1e-6);
+    EXPECT_NEAR(pose.timestamp_s, sequence.time_offset_s + i / options.fps, 1e-6);
     const common::Rigid3d expected = WorldFromCam(sequence, i / options.fps);
     EXPECT_LT((pose.world_from_cam.translation - expected.translation).norm(), 1e-6);
     EXPECT_LT(pose.world_from_cam.rotation.angularDistance(expected.rotation), 1e-6);
