@@ -1,0 +1,147 @@
+#include "enode/merge/joined_map.h"
+
+#include <algorithm>
+
+namespace dslam::enode {
+
+using common::KeyframeId;
+using common::Sim3d;
+using common::Status;
+
+Status JoinedMap::AddLink(const common::MergeCommand& command) {
+  if (command.peer_node == own_node_) return Status::Error("merge command names this node as peer");
+  if (!command.own_map_from_peer_map.IsFinite()) return Status::Error("merge transform not finite");
+  Link& link = links_[command.peer_node];
+  link.command = command;
+  return Status::Ok();
+}
+
+std::vector<uint32_t> JoinedMap::Links() const {
+  std::vector<uint32_t> out;
+  for (const auto& [peer, link] : links_) out.push_back(peer);
+  return out;
+}
+
+Status JoinedMap::AddPeerMap(uint32_t peer, const common::MapTransfer& map) {
+  if (!links_.count(peer)) return Status::Error("map from node " + std::to_string(peer) + " without a merge");
+  for (const auto& kf : map.keyframes) {
+    if (kf.id.node == own_node_) continue;  // our own keyframes relayed back
+    DSLAM_RETURN_IF_ERROR(AddPeerKeyframe(peer, std::make_shared<common::Keyframe>(kf)));
+  }
+  DSLAM_RETURN_IF_ERROR(UpdatePeerPoseGraph(peer, map.pose_graph));
+  for (const auto& o : map.objects) DSLAM_RETURN_IF_ERROR(UpsertObject(o));
+  return Status::Ok();
+}
+
+Status JoinedMap::AddPeerKeyframe(uint32_t peer, common::KeyframePtr kf) {
+  auto it = links_.find(peer);
+  if (it == links_.end()) return Status::Error("keyframe from node " + std::to_string(peer) + " without a merge");
+  if (!kf || kf->id.node == own_node_) return Status::Ok();
+  if (!kf->map_from_kf.IsFinite()) return Status::Error("peer keyframe pose not finite");
+  it->second.keyframes[kf->id] = kf;
+  it->second.peer_poses[kf->id] = kf->map_from_kf;
+  return Status::Ok();
+}
+
+Status JoinedMap::UpdatePeerPoseGraph(uint32_t peer, const common::PoseGraph& graph) {
+  auto it = links_.find(peer);
+  if (it == links_.end()) return Status::Error("pose graph from node " + std::to_string(peer) + " without a merge");
+  Link& link = it->second;
+  for (const auto& v : graph.vertices) {
+    if (v.id.node == own_node_) continue;
+    if (!v.map_from_kf.IsFinite()) return Status::Error("peer pose graph has a non-finite pose");
+    link.peer_poses[v.id] = v.map_from_kf;
+  }
+  link.edges.clear();
+  for (const auto& e : graph.edges)
+    if (e.from.node != own_node_ && e.to.node != own_node_) link.edges.push_back(e);
+  return Status::Ok();
+}
+
+Status JoinedMap::UpsertObject(const common::VirtualObject& object) {
+  if (!object.anchor_from_object.IsFinite() || !(object.size > 0))
+    return Status::Error("virtual object with a bad pose or size");
+  objects_[object.id] = object;
+  return Status::Ok();
+}
+
+Sim3d JoinedMap::PoseInOwnFrame(const Link& link, KeyframeId id) const {
+  auto opt = optimised_.find(id);
+  if (opt != optimised_.end()) return opt->second;
+  const Sim3d peer_pose = link.peer_poses.at(id);
+  // Newer than the last joint optimisation: place it relative to the closest optimised
+  // keyframe of the same node (local consistency), else through the merge transform.
+  const KeyframeId* best = nullptr;
+  for (const auto& [other, pose] : optimised_) {
+    if (other.node != id.node || !link.peer_poses.count(other)) continue;
+    if (!best || std::abs(static_cast<int64_t>(other.local) - id.local) <
+                     std::abs(static_cast<int64_t>(best->local) - id.local))
+      best = &other;
+  }
+  if (best)
+    return optimised_.at(*best) * link.peer_poses.at(*best).Inverse() * peer_pose;
+  return link.command.own_map_from_peer_map * peer_pose;
+}
+
+common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {
+  common::PoseGraph g = own;
+  std::map<KeyframeId, bool> present;
+  for (const auto& v : own.vertices) present[v.id] = true;
+  for (const auto& [peer, link] : links_) {
+    for (const auto& [id, pose] : link.peer_poses) {
+      if (present.count(id)) continue;
+      g.vertices.push_back({id, PoseInOwnFrame(link, id)});
+      present[id] = true;
+    }
+    for (const auto& e : link.edges) g.edges.push_back(e);
+    for (const auto& c : link.command.correspondences) {
+      common::PoseGraphEdge e;
+      e.from = c.own;
+      e.to = c.peer;
+      e.from_from_to = c.own_from_peer;
+      // Feature-based constraints: confident, more so with more inliers.
+      const double w = std::clamp(static_cast<double>(c.inliers), 10.0, 200.0);
+      e.information = common::Matrix7d::Identity() * w;
+      g.edges.push_back(e);
+    }
+  }
+  return g;
+}
+
+void JoinedMap::ApplyOptimised(const std::vector<common::PoseGraphVertex>& vertices) {
+  for (const auto& v : vertices)
+    if (v.id.node != own_node_) optimised_[v.id] = v.map_from_kf;
+}
+
+std::vector<JoinedKeyframePose> JoinedMap::PeerKeyframePoses() const {
+  std::vector<JoinedKeyframePose> out;
+  for (const auto& [peer, link] : links_)
+    for (const auto& [id, pose] : link.peer_poses) {
+      auto kf = link.keyframes.find(id);
+      const double t = kf == link.keyframes.end() ? 0.0 : kf->second->timestamp_s;
+      out.push_back({id, t, PoseInOwnFrame(link, id)});
+    }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+  return out;
+}
+
+std::optional<Sim3d> JoinedMap::PeerKeyframePose(KeyframeId id) const {
+  for (const auto& [peer, link] : links_)
+    if (link.peer_poses.count(id)) return PoseInOwnFrame(link, id);
+  return std::nullopt;
+}
+
+std::vector<common::KeyframePtr> JoinedMap::PeerKeyframes() const {
+  std::vector<common::KeyframePtr> out;
+  for (const auto& [peer, link] : links_)
+    for (const auto& [id, kf] : link.keyframes) out.push_back(kf);
+  return out;
+}
+
+size_t JoinedMap::NumPeerKeyframes() const {
+  size_t n = 0;
+  for (const auto& [peer, link] : links_) n += link.peer_poses.size();
+  return n;
+}
+
+}  // namespace dslam::enode

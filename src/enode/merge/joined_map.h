@@ -1,0 +1,66 @@
+// The node's view of the maps it has merged with (DESIGN.md, map merge). Each direct peer
+// link carries keyframes and pose graphs in that peer's map frame (a peer forwards what it
+// has merged itself, so chains A-B-C let A see C), the relative Sim(3) between the maps from
+// the merge command, and the keyframe correspondences. JoinGraph() builds one pose graph in
+// the node's own frame: own edges, the peers' edges, and one edge per correspondence;
+// ApplyOptimised() takes the optimised poses back. Pure data; the optimisation thread owns it.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <vector>
+
+#include "common/core/status.h"
+#include "common/map/map_types.h"
+
+namespace dslam::enode {
+
+struct JoinedKeyframePose {
+  common::KeyframeId id;
+  double timestamp_s = 0;
+  common::Sim3d map_from_kf;  // in the node's own map frame
+};
+
+class JoinedMap {
+ public:
+  explicit JoinedMap(uint32_t own_node) : own_node_(own_node) {}
+
+  // A merge: the peer's map frame relates to ours by own_map_from_peer_map.
+  common::Status AddLink(const common::MergeCommand& command);
+  bool HasLink(uint32_t peer) const { return links_.count(peer) > 0; }
+  std::vector<uint32_t> Links() const;
+
+  // Data received from a linked peer (in that peer's frame). Unknown peers are refused.
+  common::Status AddPeerMap(uint32_t peer, const common::MapTransfer& map);
+  common::Status AddPeerKeyframe(uint32_t peer, common::KeyframePtr keyframe);
+  common::Status UpdatePeerPoseGraph(uint32_t peer, const common::PoseGraph& graph);
+  common::Status UpsertObject(const common::VirtualObject& object);
+
+  // One graph in our frame. `own` is our latest pose graph.
+  common::PoseGraph JoinGraph(const common::PoseGraph& own) const;
+  // Stores optimised poses of peer keyframes (own vertices are the caller's business).
+  void ApplyOptimised(const std::vector<common::PoseGraphVertex>& vertices);
+
+  // Peer keyframes with their poses in our frame.
+  std::vector<JoinedKeyframePose> PeerKeyframePoses() const;
+  std::optional<common::Sim3d> PeerKeyframePose(common::KeyframeId id) const;
+  std::vector<common::KeyframePtr> PeerKeyframes() const;
+  const std::map<uint64_t, common::VirtualObject>& objects() const { return objects_; }
+  size_t NumPeerKeyframes() const;
+
+ private:
+  struct Link {
+    common::MergeCommand command;
+    std::map<common::KeyframeId, common::KeyframePtr> keyframes;
+    std::map<common::KeyframeId, common::Sim3d> peer_poses;  // latest, in the peer frame
+    std::vector<common::PoseGraphEdge> edges;                // the peer's own edges
+  };
+  common::Sim3d PoseInOwnFrame(const Link& link, common::KeyframeId id) const;
+
+  uint32_t own_node_;
+  std::map<uint32_t, Link> links_;
+  std::map<common::KeyframeId, common::Sim3d> optimised_;  // peer kfs, our frame
+  std::map<uint64_t, common::VirtualObject> objects_;
+};
+
+}  // namespace dslam::enode

@@ -1,0 +1,67 @@
+// Turns detected overlaps into commands (DESIGN.md, "command issuing"): a loop closure
+// within one node is sent to that node once per keyframe pair; overlaps between nodes feed
+// the fusion graph, and when it decides a merge both nodes get a merge command (relative
+// Sim(3), the keyframe correspondences behind it, the peer's address; the lighter map is
+// sent to the heavier node). Every decision is written to the event log.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "common/map/map_types.h"
+#include "mnode/commands/event_log.h"
+#include "mnode/fusion_graph/fusion_graph.h"
+#include "mnode/overlap_detection/overlap_detector.h"
+
+namespace dslam::mnode {
+
+struct OutgoingCommand {
+  uint32_t to_node = 0;
+  std::variant<common::LoopClosureCommand, common::MergeCommand> command;
+};
+
+class CommandPlanner {
+ public:
+  CommandPlanner(FusionGraphOptions options, EventLog* log);
+
+  // Address where a node accepts peer-to-peer map-merge connections (from its hello).
+  void SetNodeAddress(uint32_t node, const std::string& address);
+  void SetNodeSize(uint32_t node, int keyframes);
+  // Recorded time of a keyframe, written into merge events (for scoring merges).
+  void SetTimestampLookup(std::function<std::optional<double>(common::KeyframeId)> lookup) {
+    timestamp_of_ = std::move(lookup);
+  }
+
+  std::vector<OutgoingCommand> OnOverlaps(const std::vector<DetectedOverlap>& overlaps,
+                                          const FusionGraph::PoseLookup& poses);
+
+  // Restores decisions made before a restart: these pairs are never ordered again.
+  void RestoreMerged(uint32_t a, uint32_t b) { graph_.MarkMerged(a, b); }
+  void RestoreLoop(common::KeyframeId a, common::KeyframeId b) { loops_.insert(LoopKey(a, b)); }
+
+  const FusionGraph& graph() const { return graph_; }
+  int merges_issued() const { return merges_issued_; }
+  int loops_issued() const { return loops_issued_; }
+
+ private:
+  static std::pair<uint64_t, uint64_t> LoopKey(common::KeyframeId a, common::KeyframeId b) {
+    return {std::min(a.Packed(), b.Packed()), std::max(a.Packed(), b.Packed())};
+  }
+  common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a) const;
+
+  FusionGraph graph_;
+  EventLog* log_;
+  std::function<std::optional<double>(common::KeyframeId)> timestamp_of_;
+  std::map<uint32_t, std::string> addresses_;
+  std::set<std::pair<uint64_t, uint64_t>> loops_;
+  int merges_issued_ = 0;
+  int loops_issued_ = 0;
+};
+
+}  // namespace dslam::mnode

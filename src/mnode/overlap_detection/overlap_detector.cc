@@ -1,0 +1,122 @@
+#include "mnode/overlap_detection/overlap_detector.h"
+
+#include <algorithm>
+
+#include "common/core/logging.h"
+
+namespace dslam::mnode {
+
+using common::KeyframeId;
+using common::KeyframePtr;
+using common::Status;
+
+Status OverlapDetectorOptions::Check() const {
+  if (threads < 0) return Status::Error("threads must be >= 0");
+  if (min_matches < 3 || min_inliers < 3) return Status::Error("need at least 3 matches/inliers");
+  if (candidates_per_database < 1) return Status::Error("candidates_per_database must be >= 1");
+  DSLAM_RETURN_IF_ERROR(match.Check());
+  return database.Check();
+}
+
+OverlapDetector::OverlapDetector(OverlapDetectorOptions options)
+    : options_(std::move(options)), pool_(options_.threads) {
+  CHECK(options_.Check().ok()) << options_.Check().message();
+}
+
+OverlapDetector::NodeDatabase& OverlapDetector::DatabaseFor(uint32_t node) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto& slot = databases_[node];
+  if (!slot) slot = std::make_unique<NodeDatabase>(options_.database);
+  return *slot;
+}
+
+Status OverlapDetector::Insert(const KeyframePtr& kf) {
+  NodeDatabase& db = DatabaseFor(kf->id.node);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (db.keyframes.count(kf->id)) return Status::Error("keyframe " + kf->id.ToString() + " already known");
+  db.keyframes[kf->id] = kf;
+  if (kf->descriptors.rows > 0 && kf->descriptor_type == options_.database.type)
+    return db.database.Add(*kf);
+  return Status::Ok();
+}
+
+std::vector<DetectedOverlap> OverlapDetector::MatchAgainst(const common::Keyframe& query,
+                                                           const NodeDatabase& db) const {
+  std::vector<DetectedOverlap> found;
+  auto candidates = db.database.QueryKeyframe(query, options_.min_matches + 1);
+  if (!candidates.ok()) return found;
+  std::vector<common::KeyframeMatches> list = std::move(*candidates);
+  // Same node: skip the query's own neighbourhood (consecutive keyframes always overlap).
+  list.erase(std::remove_if(list.begin(), list.end(),
+                            [&](const common::KeyframeMatches& m) {
+                              if (m.id.node != query.id.node) return false;
+                              const int64_t gap = static_cast<int64_t>(query.id.local) -
+                                                  static_cast<int64_t>(m.id.local);
+                              return std::abs(gap) < options_.loop_min_gap;
+                            }),
+             list.end());
+  std::sort(list.begin(), list.end(), [](const auto& a, const auto& b) {
+    return a.matches.size() != b.matches.size() ? a.matches.size() > b.matches.size() : a.id < b.id;
+  });
+  if (static_cast<int>(list.size()) > options_.candidates_per_database)
+    list.resize(options_.candidates_per_database);
+  for (const auto& candidate : list) {
+    if (static_cast<int>(candidate.matches.size()) <= options_.min_matches) continue;
+    auto it = db.keyframes.find(candidate.id);
+    if (it == db.keyframes.end()) continue;
+    // Query descriptors are the "a" side: b_from_a = match_from_query.
+    auto sim3 = common::EstimateKeyframeSim3(query, *it->second, options_.match, candidate.matches);
+    if (!sim3.ok() || static_cast<int>(sim3->inlier_pairs.size()) <= options_.min_inliers) continue;
+    DetectedOverlap o;
+    o.query = query.id;
+    o.match = candidate.id;
+    o.query_from_match = sim3->b_from_a.Inverse();
+    o.matches = static_cast<int>(candidate.matches.size());
+    o.inliers = static_cast<int>(sim3->inlier_pairs.size());
+    o.points_in_query = sim3->inlier_points_a;
+    o.points_in_match = sim3->inlier_points_b;
+    found.push_back(std::move(o));
+  }
+  return found;
+}
+
+common::Result<std::vector<DetectedOverlap>> OverlapDetector::Process(const KeyframePtr& kf) {
+  if (!kf) return Status::Error("null keyframe");
+  std::vector<const NodeDatabase*> dbs;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [node, db] : databases_) dbs.push_back(db.get());
+  }
+  std::vector<std::vector<DetectedOverlap>> per_db(dbs.size());
+  if (kf->descriptors.rows > 0 && kf->descriptor_type == options_.database.type)
+    pool_.ParallelFor(static_cast<int>(dbs.size()),
+                      [&](int i) { per_db[i] = MatchAgainst(*kf, *dbs[i]); });
+  std::vector<DetectedOverlap> all;
+  for (auto& v : per_db)
+    for (auto& o : v) all.push_back(std::move(o));
+  DSLAM_RETURN_IF_ERROR(Insert(kf));
+  return all;
+}
+
+KeyframePtr OverlapDetector::Find(KeyframeId id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto db = databases_.find(id.node);
+  if (db == databases_.end()) return nullptr;
+  auto it = db->second->keyframes.find(id);
+  return it == db->second->keyframes.end() ? nullptr : it->second;
+}
+
+size_t OverlapDetector::NumKeyframes(uint32_t node) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto db = databases_.find(node);
+  return db == databases_.end() ? 0 : db->second->keyframes.size();
+}
+
+std::vector<uint32_t> OverlapDetector::Nodes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<uint32_t> out;
+  for (const auto& [node, db] : databases_) out.push_back(node);
+  return out;
+}
+
+}  // namespace dslam::mnode

@@ -1,0 +1,75 @@
+// Map-overlap and loop-closure detection (DESIGN.md, mnode): one keyframe database per
+// enode; each incoming keyframe is matched against every database by M worker threads.
+// More than `min_matches` ratio-test matches with a database keyframe, confirmed by RANSAC
+// Sim(3) over the matched features' 3D points with more than `min_inliers` inliers, is an
+// overlap: a loop closure when both keyframes belong to one node, a fusion-graph edge when
+// they belong to two.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "common/concurrency/worker_pool.h"
+#include "common/core/status.h"
+#include "common/features/keyframe_database.h"
+#include "common/features/keyframe_match.h"
+#include "common/map/map_types.h"
+
+namespace dslam::mnode {
+
+struct OverlapDetectorOptions {
+  int threads = 1;         // M worker threads (0 = match on the caller's thread)
+  int min_matches = 10;    // "more than 10 good matches"
+  int min_inliers = 10;
+  int candidates_per_database = 3;  // best-matching keyframes verified by RANSAC per database
+  int loop_min_gap = 20;   // same node: keyframes closer than this in local id are neighbours
+  common::KeyframeMatchOptions match;
+  common::KeyframeDatabaseOptions database;
+  common::Status Check() const;
+};
+
+struct DetectedOverlap {
+  common::KeyframeId query;  // the incoming keyframe
+  common::KeyframeId match;  // the database keyframe
+  common::Sim3d query_from_match;
+  int matches = 0;
+  int inliers = 0;
+  std::vector<Eigen::Vector3d> points_in_query, points_in_match;  // inlier pairs
+  bool same_node() const { return query.node == match.node; }
+};
+
+class OverlapDetector {
+ public:
+  explicit OverlapDetector(OverlapDetectorOptions options);
+
+  // Matches `keyframe` against all databases, then adds it to its node's database.
+  // A keyframe without features is stored but finds nothing.
+  common::Result<std::vector<DetectedOverlap>> Process(const common::KeyframePtr& keyframe);
+
+  // Adds without matching (e.g. reloading persisted state).
+  common::Status Insert(const common::KeyframePtr& keyframe);
+
+  common::KeyframePtr Find(common::KeyframeId id) const;
+  size_t NumKeyframes(uint32_t node) const;
+  std::vector<uint32_t> Nodes() const;
+
+ private:
+  struct NodeDatabase {
+    common::KeyframeDatabase database;
+    std::map<common::KeyframeId, common::KeyframePtr> keyframes;
+    explicit NodeDatabase(const common::KeyframeDatabaseOptions& o) : database(o) {}
+  };
+  std::vector<DetectedOverlap> MatchAgainst(const common::Keyframe& query,
+                                            const NodeDatabase& db) const;
+  NodeDatabase& DatabaseFor(uint32_t node);
+
+  OverlapDetectorOptions options_;
+  common::WorkerPool pool_;
+  // Written only by Process/Insert (one caller thread); workers read during a batch.
+  std::map<uint32_t, std::unique_ptr<NodeDatabase>> databases_;
+  mutable std::mutex mutex_;  // guards databases_ structure for Find/NumKeyframes readers
+};
+
+}  // namespace dslam::mnode

@@ -1,0 +1,3 @@
+find_package(benchmark REQUIRED)
+dslam_executable(dslam_features_bench SOURCES feature_matching_bench.cc
+  DEPS dslam_features benchmark::benchmark)

@@ -1,0 +1,2 @@
+dslam_test(overlap_detector_test LABEL integration SOURCES overlap_detector_test.cc
+  DEPS dslam_overlap_detection dslam_render dslam_features)

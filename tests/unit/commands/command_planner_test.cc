@@ -1,0 +1,86 @@
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "mnode/commands/command_planner.h"
+
+namespace dslam::mnode {
+namespace {
+
+using common::KeyframeId;
+using common::Sim3d;
+
+DetectedOverlap Overlap(KeyframeId q, KeyframeId m, int matches) {
+  DetectedOverlap o;
+  o.query = q;
+  o.match = m;
+  o.matches = matches;
+  o.inliers = matches / 2;
+  o.query_from_match = Sim3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0), 1.0);
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Vector3d p(0.1 * i, 0.05 * (i % 3), 1.0 + 0.1 * (i % 4));
+    o.points_in_match.push_back(p);
+    o.points_in_query.push_back(o.query_from_match * p);
+  }
+  return o;
+}
+
+std::optional<Sim3d> Identity(KeyframeId) { return Sim3d(); }
+
+int CountLines(const std::string& path, const std::string& word) {
+  std::ifstream in(path);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
+  return n;
+}
+
+TEST(CommandPlanner, LoopClosureSentOncePerPair) {
+  CommandPlanner planner({120}, nullptr);
+  auto first = planner.OnOverlaps({Overlap({1, 40}, {1, 2}, 30)}, Identity);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].to_node, 1u);
+  const auto& lc = std::get<common::LoopClosureCommand>(first[0].command);
+  EXPECT_EQ(lc.a, (KeyframeId{1, 40}));
+  EXPECT_EQ(lc.b, (KeyframeId{1, 2}));
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({1, 2}, {1, 40}, 30)}, Identity).empty());
+  EXPECT_EQ(planner.loops_issued(), 1);
+}
+
+TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
+  const std::string path = (std::filesystem::temp_directory_path() / "dslam_planner_events.jsonl").string();
+  std::filesystem::remove(path);
+  EventLog log;
+  ASSERT_TRUE(log.Open(path).ok());
+  CommandPlanner planner({50}, &log);
+  planner.SetNodeAddress(1, "10.0.0.1:7001");
+  planner.SetNodeAddress(2, "10.0.0.2:7002");
+  planner.SetNodeSize(1, 30);
+  planner.SetNodeSize(2, 10);
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 5}, {1, 3}, 40)}, Identity).empty());
+  auto cmds = planner.OnOverlaps({Overlap({2, 6}, {1, 4}, 40)}, Identity);
+  ASSERT_EQ(cmds.size(), 2u);
+  const auto& to1 = std::get<common::MergeCommand>(cmds[0].command);
+  const auto& to2 = std::get<common::MergeCommand>(cmds[1].command);
+  EXPECT_EQ(cmds[0].to_node, 1u);
+  EXPECT_EQ(to1.peer_node, 2u);
+  EXPECT_EQ(to1.peer_address, "10.0.0.2:7002");
+  EXPECT_EQ(to2.peer_address, "10.0.0.1:7001");
+  EXPECT_FALSE(to1.send_map);  // node 1 is heavier: it receives
+  EXPECT_TRUE(to2.send_map);
+  EXPECT_TRUE((to1.own_map_from_peer_map * to2.own_map_from_peer_map)
+                  .ToMatrix()
+                  .isApprox(Eigen::Matrix4d::Identity(), 1e-9));
+  ASSERT_EQ(to1.correspondences.size(), 2u);
+  EXPECT_EQ(to1.correspondences[0].own.node, 1u);
+  EXPECT_EQ(to2.correspondences[0].own.node, 2u);
+  // The same pair is never ordered again.
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 7}, {1, 5}, 400)}, Identity).empty());
+  EXPECT_EQ(planner.merges_issued(), 1);
+  EXPECT_EQ(CountLines(path, "merge"), 1);
+  EXPECT_EQ(CountLines(path, "\"overlap\""), 3);
+}
+
+}  // namespace
+}  // namespace dslam::mnode

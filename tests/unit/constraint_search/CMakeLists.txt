@@ -1,0 +1,3 @@
+dslam_test(dslam_constraint_search_test LABEL unit
+  SOURCES constraint_search_test.cc
+  DEPS dslam_constraint_search dslam_features dslam_test_textured_scene)

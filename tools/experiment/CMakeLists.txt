@@ -1,0 +1,3 @@
+dslam_library(dslam_experiment SOURCES process.cc collab_run.cc DEPS dslam_eval dslam_io dslam_core)
+target_include_directories(dslam_experiment PUBLIC ${PROJECT_SOURCE_DIR}/tools)
+dslam_executable(dslam-experiment SOURCES main.cc DEPS dslam_experiment)

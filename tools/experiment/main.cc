@@ -1,0 +1,245 @@
+// dslam-experiment: the seed's experiments on the rendered dataset.
+//   dslam-experiment merge [--trials 100] [--pair S01-A-P20,S01-B-0] [--out DIR]
+//       Experiment I: merge success rate and the merged relative transform's error.
+//   dslam-experiment ate [--runs 5] [--pairs A,B;C,D] [--out DIR]
+//       Experiment II: each node's merged keyframe trajectory against ground truth.
+// Each trial renders its own scene (--seed base + trial), so trials differ by scene.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "common/core/flags.h"
+#include "common/core/logging.h"
+#include "common/eval/merge_eval.h"
+#include "common/eval/trajectory_eval.h"
+#include "common/eval/trajectory_plot.h"
+#include "experiment/collab_run.h"
+
+namespace fs = std::filesystem;
+
+namespace dslam::tools {
+namespace {
+
+struct Options {
+  std::string out = "out/experiment";
+  std::string bin;
+  std::string pair = "S01-A-P20,S01-B-0";
+  std::string pairs = "S01-A-0,S01-B-0;S01-A-P20,S01-B-0;S01-A-0,S01-B-N20;S01-B-0,S01-C-0";
+  int trials = 100;
+  int runs = 5;
+  int seed = 1;
+  double seconds = 10.0;
+  double ok_translation_m = 0.05;
+  double ok_rotation_deg = 5.0;
+};
+
+std::pair<std::string, std::string> SplitPair(const std::string& s) {
+  const auto comma = s.find(',');
+  return {s.substr(0, comma), comma == std::string::npos ? "" : s.substr(comma + 1)};
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double PathLength(const common::Trajectory& t) {
+  double len = 0;
+  for (size_t i = 1; i < t.size(); ++i)
+    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
+  return len;
+}
+
+// Ground-truth positions nearest to the given times.
+std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times) {
+  std::vector<Eigen::Vector3d> out;
+  for (double t : times) {
+    const common::StampedPose* best = nullptr;
+    for (const auto& p : gt)
+      if (!best || std::abs(p.timestamp_s - t) < std::abs(best->timestamp_s - t)) best = &p;
+    if (best && std::abs(best->timestamp_s - t) < 0.05) out.push_back(best->world_from_cam.translation);
+  }
+  return out;
+}
+
+CollabRunOptions RunOptions(const Options& o, const std::string& a, const std::string& b, int seed,
+                            const std::string& dir) {
+  CollabRunOptions r;
+  r.bin_dir = o.bin;
+  r.data_dir = o.out + "/data";
+  r.out_dir = dir;
+  r.sequence_a = a;
+  r.sequence_b = b;
+  r.seed = seed;
+  r.seconds = o.seconds;
+  return r;
+}
+
+int RunMergeExperiment(const Options& o) {
+  const auto [seq_a, seq_b] = SplitPair(o.pair);
+  std::vector<double> trans, rot, scale;
+  int merged = 0, ok = 0;
+  std::ofstream csv(o.out + "/merge_trials.csv");
+  csv << "trial,seed,merged,translation_m,rotation_deg,scale_error\n";
+  for (int trial = 0; trial < o.trials; ++trial) {
+    const int seed = o.seed + trial;
+    const std::string dir = o.out + "/merge/trial" + std::to_string(trial);
+    auto run = RunCollaborative(RunOptions(o, seq_a, seq_b, seed, dir));
+    if (!run.ok()) {
+      std::cerr << "trial " << trial << ": " << run.message() << "\n";
+      return 1;
+    }
+    bool scored = false;
+    if (run->merge) {
+      ++merged;
+      auto gt_a = common::ReadTumTrajectory(run->gt_a);
+      auto gt_b = common::ReadTumTrajectory(run->gt_b);
+      auto est_a = common::ReadTumTrajectory(run->out_a + "/own_keyframes.tum");
+      auto est_b = common::ReadTumTrajectory(run->out_b + "/own_keyframes.tum");
+      if (gt_a.ok() && gt_b.ok() && est_a.ok() && est_b.ok()) {
+        auto c = PositionsAt(*gt_a, run->merge->timestamps_a);
+        const auto cb = PositionsAt(*gt_b, run->merge->timestamps_b);
+        c.insert(c.end(), cb.begin(), cb.end());
+        Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+        for (const auto& p : c) centroid += p;
+        if (!c.empty()) centroid /= static_cast<double>(c.size());
+        // i = node b, j = node a: the merge estimates map_a_from_map_b.
+        auto err = common::ScoreMerge(*gt_b, *est_b, *gt_a, *est_a, run->merge->map_a_from_map_b, centroid);
+        if (err.ok()) {
+          scored = true;
+          trans.push_back(err->translation_m);
+          rot.push_back(err->rotation_deg);
+          scale.push_back(err->scale);
+          ok += err->translation_m <= o.ok_translation_m && err->rotation_deg <= o.ok_rotation_deg;
+          csv << trial << "," << seed << ",1," << err->translation_m << "," << err->rotation_deg << ","
+              << err->scale << "\n";
+        }
+      }
+    }
+    if (!scored) csv << trial << "," << seed << "," << (run->merge ? 1 : 0) << ",,,\n";
+    std::fprintf(stderr, "trial %d/%d: %s%s\n", trial + 1, o.trials, run->merge ? "merged" : "no merge",
+                 scored ? (", error " + std::to_string(trans.back() * 100) + " cm, " +
+                           std::to_string(rot.back()) + " deg").c_str()
+                        : "");
+  }
+  auto mean_std = [](const std::vector<double>& v) {
+    double m = 0, s = 0;
+    for (double x : v) m += x;
+    if (!v.empty()) m /= static_cast<double>(v.size());
+    for (double x : v) s += (x - m) * (x - m);
+    if (v.size() > 1) s = std::sqrt(s / static_cast<double>(v.size() - 1));
+    return std::pair<double, double>(m, s);
+  };
+  const auto [tm, ts] = mean_std(trans);
+  const auto [rm, rs] = mean_std(rot);
+  std::ostringstream report;
+  report << "# Experiment I: merge of " << seq_a << " and " << seq_b << "\n\n"
+         << "| trials | merges | correct merges (<= " << o.ok_translation_m * 100 << " cm, <= "
+         << o.ok_rotation_deg << " deg) | translation error (cm) | rotation error (deg) |\n"
+         << "|---|---|---|---|---|\n"
+         << "| " << o.trials << " | " << merged << " | " << ok << " | " << tm * 100 << " +- " << ts * 100
+         << " | " << rm << " +- " << rs << " |\n\n"
+         << "Per trial: merge_trials.csv. Seed's figures: 96/100, 2.7 cm, 5.3 deg.\n";
+  std::ofstream(o.out + "/experiment1.md") << report.str();
+  std::cout << report.str();
+  return 0;
+}
+
+int RunAteExperiment(const Options& o) {
+  std::ostringstream table;
+  table << "# Experiment II: merged keyframe trajectories against ground truth\n\n"
+        << "Median of " << o.runs << " runs (scene seeds " << o.seed << ".." << o.seed + o.runs - 1
+        << "), Sim(3)-aligned ATE RMSE of each node's merged keyframes.tum.\n\n"
+        << "| pair | node 1 ATE (m) | node 1 % | node 2 ATE (m) | node 2 % | merges |\n|---|---|---|---|---|---|\n";
+  std::stringstream pairs(o.pairs);
+  std::string pair;
+  while (std::getline(pairs, pair, ';')) {
+    const auto [a, b] = SplitPair(pair);
+    std::vector<double> ate[2], pct[2];
+    int merges = 0;
+    for (int run = 0; run < o.runs; ++run) {
+      const std::string dir = o.out + "/ate/" + a + "_" + b + "/run" + std::to_string(run);
+      auto r = RunCollaborative(RunOptions(o, a, b, o.seed + run, dir));
+      if (!r.ok()) {
+        std::cerr << r.message() << "\n";
+        return 1;
+      }
+      merges += r->merge.has_value();
+      auto gt_a = common::ReadTumTrajectory(r->gt_a);
+      auto gt_b = common::ReadTumTrajectory(r->gt_b);
+      if (!gt_a.ok() || !gt_b.ok()) return 1;
+      common::Trajectory combined = *gt_a;
+      combined.insert(combined.end(), gt_b->begin(), gt_b->end());
+      const double length = PathLength(*gt_a) + PathLength(*gt_b);
+      int k = 0;
+      for (const std::string& out : {r->out_a, r->out_b}) {
+        auto est = common::ReadTumTrajectory(out + "/keyframes.tum");
+        if (est.ok()) {
+          auto res = common::ComputeAte(common::Associate(combined, *est, 0.01), common::Alignment::kSim3);
+          if (res.ok()) {
+            ate[k].push_back(res->stats.rmse);
+            pct[k].push_back(100 * res->stats.rmse / length);
+            (void)common::PlotTrajectories(res->pairs, a + " + " + b + " node " + std::to_string(k + 1),
+                                           out + "/merged_trajectory.png");
+          }
+        }
+        ++k;
+      }
+      std::fprintf(stderr, "%s + %s run %d/%d done\n", a.c_str(), b.c_str(), run + 1, o.runs);
+    }
+    table << "| " << a << " + " << b << " | " << Median(ate[0]) << " | " << Median(pct[0]) << " | "
+          << Median(ate[1]) << " | " << Median(pct[1]) << " | " << merges << "/" << o.runs << " |\n";
+  }
+  table << "\nPlots: ate/PAIR/runN/enodeK/merged_trajectory.png.\n";
+  std::ofstream(o.out + "/experiment2.md") << table.str();
+  std::cout << table.str();
+  return 0;
+}
+
+}  // namespace
+}  // namespace dslam::tools
+
+int main(int argc, char** argv) {
+  using namespace dslam;
+  common::InitLogging(argv[0]);
+  const std::string command = argc > 1 ? argv[1] : "";
+  if (command != "merge" && command != "ate") {
+    std::cout << "Usage: dslam-experiment merge|ate [flags] (--help for the flags)\n"
+                 "  merge  Experiment I: merge success and the merged transform's error\n"
+                 "  ate    Experiment II: merged keyframe trajectories against ground truth\n";
+    return command == "--help" || command == "-h" ? 0 : 1;
+  }
+  tools::Options o;
+  o.bin = fs::path(fs::read_symlink("/proc/self/exe")).parent_path().string();
+  common::FlagParser flags("dslam-experiment " + command, "Runs mnode + two enodes per trial and reports.");
+  flags.Add("out", &o.out, "output folder (report, per-trial outputs, rendered data cache)");
+  flags.Add("bin", &o.bin, "folder with enode, mnode and dslam-render");
+  flags.Add("seed", &o.seed, "scene seed of the first trial");
+  flags.Add("seconds", &o.seconds, "length of each rendered sequence");
+  if (command == "merge") {
+    flags.Add("trials", &o.trials, "number of trials");
+    flags.Add("pair", &o.pair, "two sequences, comma separated");
+    flags.Add("ok-translation", &o.ok_translation_m, "a correct merge is within this, metres");
+    flags.Add("ok-rotation", &o.ok_rotation_deg, "... and within this, degrees");
+  } else {
+    flags.Add("runs", &o.runs, "runs per pair (the median is reported)");
+    flags.Add("pairs", &o.pairs, "pairs 'A,B;C,D'");
+  }
+  const auto status = flags.Parse(argc, argv, 2);
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return 0;
+  }
+  if (!status.ok()) {
+    std::cerr << "dslam-experiment: " << status.message() << "\n";
+    return 1;
+  }
+  fs::create_directories(o.out);
+  return command == "merge" ? tools::RunMergeExperiment(o) : tools::RunAteExperiment(o);
+}
