@@ -1,14 +1,11 @@
-# The mnode daemon. Later modules (overlap_detection/, fusion_graph/, commands/) add their
-# own CMakeLists.txt and are picked up below; the app wires them through KeyframeSink and
-# CommandChannel.
-dslam_library(dslam_mnode
-  SOURCES app.cc app_event_log.cc input/input_module.cc input/keyframe_store.cc
-  DEPS dslam_core dslam_concurrency dslam_map dslam_wire dslam_net)
+# The mnode daemon: module libraries, then the app that wires them, then the executable.
+add_subdirectory(fusion_graph)
+add_subdirectory(overlap_detection)
+add_subdirectory(commands)
 
-foreach(module overlap_detection fusion_graph commands)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
-    add_subdirectory(${module})
-  endif()
-endforeach()
+dslam_library(dslam_mnode
+  SOURCES app.cc overlap_module.cc input/input_module.cc input/keyframe_store.cc
+  DEPS dslam_core dslam_concurrency dslam_map dslam_wire dslam_net dslam_commands
+       dslam_overlap_detection)
 
 dslam_executable(mnode SOURCES main.cc DEPS dslam_mnode)

@@ -1,0 +1,86 @@
+// Connecting side of a link: connects, sends Hello, waits for HelloAck, and reconnects with
+// exponential backoff whenever the link drops (stops retrying on a permanent refusal such as
+// a protocol version mismatch). Messages are queued in one SendQueue that survives
+// reconnects: Send() never blocks and works while disconnected (messages leave once the
+// link is up; a message that was being written when the link died is lost).
+// Callbacks run on io threads and must not block (push to a queue).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include "common/net/connection.h"
+#include "common/net/io_threads.h"
+
+namespace dslam::common {
+
+struct ClientOptions {
+  std::string host = "127.0.0.1";
+  uint16_t port = 0;
+  uint32_t node_id = 0;
+  NodeRole role = NodeRole::kEnode;
+  std::string listen_address;  // sent in Hello: where peers reach our merge listener
+  std::chrono::milliseconds initial_backoff{100};
+  std::chrono::milliseconds max_backoff{5000};
+  uint32_t protocol_version = kProtocolVersion;  // only tests change this
+  ConnectionOptions connection;
+};
+
+struct ClientCallbacks {
+  std::function<void(const HelloAck&)> on_connected;
+  std::function<void(Envelope)> on_message;  // data messages and Acks
+  std::function<void(const Status& reason)> on_disconnected;
+  std::function<void(const HelloRefuse&)> on_refused;
+};
+
+class Client {
+ public:
+  Client() = default;
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  Status Start(const ClientOptions& options, ClientCallbacks callbacks);
+  // Encodes on the calling thread and queues. Errors: encoding failed, queue full
+  // (LinkStats::bulk_dropped counts dropped bulk messages), stopped.
+  Status Send(const Message& message, Priority priority, uint64_t coalesce_key = 0);
+  bool connected() const;
+  // True after a permanent refusal: the client no longer reconnects.
+  bool failed() const;
+  const LinkStats& stats() const { return *stats_; }
+  // Closes the link and joins the io thread. Idempotent.
+  void Stop();
+
+ private:
+  void Connect();
+  void OnConnected(const boost::system::error_code& ec,
+                   std::shared_ptr<boost::asio::ip::tcp::socket> socket);
+  void OnEnvelope(const Connection::Ptr& connection, Envelope envelope);
+  void OnClosed(const Connection::Ptr& connection, const Status& reason);
+  void ScheduleReconnect(const std::string& why);
+
+  ClientOptions options_;
+  ClientCallbacks callbacks_;
+  std::unique_ptr<IoThreads> io_;
+  std::unique_ptr<boost::asio::ip::tcp::resolver> resolver_;  // used on the client strand only
+  std::unique_ptr<boost::asio::steady_timer> retry_timer_;    // used on the client strand only
+  std::shared_ptr<boost::asio::ip::tcp::socket> connecting_;  // used on the client strand only
+  std::shared_ptr<SendQueue> queue_;
+  std::shared_ptr<LinkStats> stats_ = std::make_shared<LinkStats>();
+
+  mutable std::mutex mutex_;
+  Connection::Ptr connection_;                  // guarded by mutex_
+  bool connected_ = false;                      // guarded by mutex_
+  bool failed_ = false;                         // guarded by mutex_
+  bool stopping_ = false;                       // guarded by mutex_
+  std::chrono::milliseconds backoff_{0};        // guarded by mutex_
+};
+
+}  // namespace dslam::common

@@ -1,0 +1,70 @@
+// The enode's link to the mnode: a small, non-blocking API over Client.
+//
+//   MnodeLink link;
+//   MnodeLink::Handlers handlers;
+//   handlers.on_loop_closure = [&](LoopClosureCommand c) { input_queue.Push(...); };
+//   handlers.on_merge = [&](MergeCommand c) { input_queue.Push(...); };
+//   Status s = link.Start("127.0.0.1", 5555, /*node_id=*/1, "10.0.0.5:6001", handlers);
+//   link.SendKeyframe(kf);     // from the mapping thread; returns at once
+//   link.SendPoseGraph(graph); // from the optimisation thread; newest graph replaces queued
+//   link.Stop();               // joins the io thread
+//
+// Threads: Send* may be called from any thread; they encode the message (PNG, depth
+// quantisation: a few ms for 640x480) on the calling thread and queue it. When the bulk
+// queue is full (mnode slow or down) the keyframe is dropped, with a WARNING log line, and
+// Send* returns false. Commands from the mnode are never dropped: every command received is
+// passed to its handler, on the link's io thread, in arrival order; handlers must not block
+// (push to a queue). The link reconnects with exponential backoff when the mnode restarts;
+// keyframes queued meanwhile are sent after reconnecting.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "common/net/client.h"
+
+namespace dslam::common {
+
+struct MnodeLinkOptions {
+  size_t max_queued_keyframes = 64;
+  ConnectionOptions connection;
+  std::chrono::milliseconds initial_backoff{100};
+  std::chrono::milliseconds max_backoff{5000};
+};
+
+class MnodeLink {
+ public:
+  struct Handlers {
+    std::function<void(LoopClosureCommand)> on_loop_closure;
+    std::function<void(MergeCommand)> on_merge;
+    std::function<void(bool connected)> on_link_state;  // optional
+  };
+
+  MnodeLink() = default;
+  ~MnodeLink() { Stop(); }
+  MnodeLink(const MnodeLink&) = delete;
+  MnodeLink& operator=(const MnodeLink&) = delete;
+
+  // Returns at once; connecting happens in the background. `listen_address` is where this
+  // enode accepts peer-to-peer merge connections (sent to the mnode in Hello).
+  Status Start(const std::string& host, uint16_t port, uint32_t node_id,
+               const std::string& listen_address, Handlers handlers,
+               const MnodeLinkOptions& options = {});
+  // False when the keyframe was not queued (queue full, not started, not encodable).
+  bool SendKeyframe(const Keyframe& keyframe);
+  bool SendPoseGraph(const PoseGraph& pose_graph);
+  bool SendVirtualObject(const VirtualObject& object);
+  bool connected() const { return client_.connected(); }
+  const LinkStats& stats() const { return client_.stats(); }
+  void Stop() { client_.Stop(); }
+
+ private:
+  bool Queue(const Message& message, Priority priority, uint64_t coalesce_key,
+             const std::string& what);
+
+  Client client_;
+  Handlers handlers_;
+};
+
+}  // namespace dslam::common

@@ -1,0 +1,217 @@
+#include "common/net/server.h"
+
+#include <algorithm>
+
+#include <boost/asio/post.hpp>
+#include <boost/asio/strand.hpp>
+
+#include "common/core/logging.h"
+
+namespace dslam::common {
+namespace {
+constexpr const char* kModule = "net-server";
+namespace asio = boost::asio;
+}  // namespace
+
+Server::~Server() { Stop(); }
+
+Status Server::Start(const ServerOptions& options, ServerCallbacks callbacks) {
+  CHECK(!io_) << "Server::Start called twice";
+  options_ = options;
+  callbacks_ = std::move(callbacks);
+  boost::system::error_code ec;
+  const auto address = asio::ip::make_address(options.host, ec);
+  if (ec) return Status::Error("bad listen address '" + options.host + "': " + ec.message());
+  io_ = std::make_unique<IoThreads>(options.io_threads);
+  acceptor_ = std::make_unique<asio::ip::tcp::acceptor>(asio::make_strand(io_->context()));
+  accept_retry_ = std::make_unique<asio::steady_timer>(acceptor_->get_executor());
+  const asio::ip::tcp::endpoint endpoint(address, options.port);
+  acceptor_->open(endpoint.protocol(), ec);
+  if (!ec) acceptor_->set_option(asio::ip::tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor_->bind(endpoint, ec);
+  if (!ec) acceptor_->listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    acceptor_.reset();
+    accept_retry_.reset();
+    io_->Stop();
+    return Status::Error("cannot listen on " + options.host + ":" +
+                         std::to_string(options.port) + ": " + ec.message());
+  }
+  port_ = acceptor_->local_endpoint().port();
+  DSLAM_LOG(INFO, kModule) << "listening on " << options.host << ":" << port_;
+  asio::post(acceptor_->get_executor(), [this] { DoAccept(); });
+  return Status::Ok();
+}
+
+void Server::DoAccept() {
+  acceptor_->async_accept(asio::make_strand(io_->context()),
+                          [this](const boost::system::error_code& ec, asio::ip::tcp::socket s) {
+                            OnAccepted(ec, std::move(s));
+                          });
+}
+
+void Server::OnAccepted(const boost::system::error_code& ec, asio::ip::tcp::socket socket) {
+  if (ec == asio::error::operation_aborted || !acceptor_->is_open()) return;
+  if (ec) {  // e.g. out of file descriptors: retry shortly instead of spinning
+    DSLAM_LOG(WARNING, kModule) << "accept failed: " << ec.message();
+    accept_retry_->expires_after(std::chrono::milliseconds(100));
+    accept_retry_->async_wait([this](const boost::system::error_code& e) {
+      if (!e) DoAccept();
+    });
+    return;
+  }
+  auto connection = std::make_shared<Connection>(std::move(socket), options_.connection,
+                                                 options_.node_id,
+                                                 std::make_shared<SendQueue>(options_.connection.queue),
+                                                 nullptr);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return;
+    pending_.insert(connection);
+  }
+  DSLAM_VLOG(1, kModule) << "accepted " << connection->remote();
+  connection->Start([this](const Connection::Ptr& c, Envelope e) { OnEnvelope(c, std::move(e)); },
+                    [this](const Connection::Ptr& c, const Status& s) { OnClosed(c, s); });
+  DoAccept();
+}
+
+void Server::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
+  std::optional<PeerInfo> info;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = peers_.find(connection->peer_node());
+    if (it != peers_.end() && it->second.connection == connection) info = it->second.info;
+  }
+  const bool handshake = std::holds_alternative<Hello>(envelope.payload) ||
+                         std::holds_alternative<HelloAck>(envelope.payload) ||
+                         std::holds_alternative<HelloRefuse>(envelope.payload);
+  if (!info) {  // not handshaken yet: only a Hello is acceptable
+    if (auto* hello = std::get_if<Hello>(&envelope.payload)) {
+      OnHello(connection, *hello);
+    } else {
+      connection->Close(Status::Error(std::string("expected hello, got ") +
+                                      MessageName(envelope.payload)));
+    }
+    return;
+  }
+  if (handshake) {
+    connection->Close(Status::Error("handshake message after the handshake"));
+    return;
+  }
+  if (callbacks_.on_message) callbacks_.on_message(*info, std::move(envelope));
+}
+
+void Server::OnHello(const Connection::Ptr& connection, const Hello& hello) {
+  auto refuse = [&](RefuseReason reason, const std::string& detail) {
+    DSLAM_LOG(WARNING, kModule) << "refusing " << connection->remote() << " (node "
+                                << hello.node_id << "): " << RefuseReasonName(reason) << ": "
+                                << detail;
+    connection->SendDirect(HelloRefuse{reason, detail, kProtocolVersion});
+    connection->CloseAfterFlush(Status::Error(std::string("refused: ") + RefuseReasonName(reason)));
+  };
+  if (hello.protocol_version != kProtocolVersion) {
+    return refuse(RefuseReason::kProtocolVersion,
+                  "peer speaks version " + std::to_string(hello.protocol_version) +
+                      ", this node " + std::to_string(kProtocolVersion));
+  }
+  if (!IsValidNodeId(hello.node_id) || hello.node_id == options_.node_id) {
+    return refuse(RefuseReason::kInvalidNodeId, "node id " + std::to_string(hello.node_id));
+  }
+  const auto& roles = options_.accepted_roles;
+  if (!roles.empty() && std::find(roles.begin(), roles.end(), hello.role) == roles.end())
+    return refuse(RefuseReason::kRole, std::string("role ") + NodeRoleName(hello.role));
+  PeerInfo info{hello.node_id, hello.role, hello.listen_address, connection->remote()};
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return refuse(RefuseReason::kShuttingDown, "server stopping");
+    if (peers_.count(hello.node_id))
+      return refuse(RefuseReason::kDuplicateNodeId,
+                    "node " + std::to_string(hello.node_id) + " is already connected");
+    pending_.erase(connection);
+    peers_[hello.node_id] = Peer{connection, info};
+  }
+  DSLAM_LOG(INFO, kModule) << "handshake with node " << hello.node_id << " ("
+                           << NodeRoleName(hello.role) << ", " << info.remote << ", listens on '"
+                           << hello.listen_address << "')";
+  connection->SendDirect(HelloAck{options_.node_id, options_.role, kProtocolVersion,
+                                  static_cast<uint32_t>(
+                                      options_.connection.heartbeat_interval.count())});
+  connection->EnableQueue(hello.node_id);
+  if (callbacks_.on_connected) callbacks_.on_connected(info);
+}
+
+void Server::OnClosed(const Connection::Ptr& connection, const Status& reason) {
+  std::optional<PeerInfo> info;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_.erase(connection);
+    auto it = peers_.find(connection->peer_node());
+    if (it != peers_.end() && it->second.connection == connection) {
+      info = it->second.info;
+      peers_.erase(it);
+    }
+  }
+  connection->queue()->Close();
+  if (info && callbacks_.on_disconnected) callbacks_.on_disconnected(*info, reason);
+}
+
+Status Server::Send(uint32_t node, const Message& message, Priority priority,
+                    uint64_t coalesce_key) {
+  Connection::Ptr connection;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = peers_.find(node);
+    if (it == peers_.end())
+      return Status::Error("node " + std::to_string(node) + " is not connected");
+    connection = it->second.connection;
+  }
+  const uint64_t sequence = connection->queue()->NextSequence();
+  auto bytes = Encode(Envelope{kProtocolVersion, sequence, options_.node_id, message},
+                      options_.connection.codec);
+  if (!bytes.ok()) return bytes.status();
+  const auto result = connection->queue()->Push(
+      {std::move(bytes).value(), priority, sequence, MessageName(message), coalesce_key});
+  if (result == SendQueue::PushResult::kFull || result == SendQueue::PushResult::kClosed) {
+    return Status::Error(std::string("not sent to node ") + std::to_string(node) + ": " +
+                         MessageName(message) + " " + PushResultName(result));
+  }
+  connection->Notify();
+  return Status::Ok();
+}
+
+std::vector<PeerInfo> Server::Peers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<PeerInfo> out;
+  for (const auto& [id, peer] : peers_) out.push_back(peer.info);
+  return out;
+}
+
+void Server::Stop() {
+  if (!io_) return;
+  std::vector<Connection::Ptr> all;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return;
+    stopping_ = true;
+    all.assign(pending_.begin(), pending_.end());
+    for (const auto& [id, peer] : peers_) all.push_back(peer.connection);
+  }
+  if (acceptor_) {
+    asio::post(acceptor_->get_executor(), [this] {
+      boost::system::error_code ignored;
+      acceptor_->close(ignored);
+      accept_retry_->cancel();
+    });
+  }
+  for (const auto& c : all) c->Close(Status::Error("server stopping"));
+  io_->Stop();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_.clear();
+    peers_.clear();
+  }
+  DSLAM_LOG(INFO, kModule) << "stopped (port " << port_ << ")";
+}
+
+}  // namespace dslam::common
+

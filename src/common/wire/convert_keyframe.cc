@@ -1,0 +1,160 @@
+// ToProto/FromProto of Keyframe: PNG image, compressed semi-dense depth, features.
+#include <cmath>
+#include <cstring>
+
+#include "common/wire/proto_convert.h"
+
+namespace dslam::common {
+namespace {
+
+// Bytes of one descriptor row on the wire, and the cv::Mat layout it maps to.
+struct DescriptorLayout {
+  int bytes = 0;
+  int cols = 0;
+  int cv_type = 0;
+};
+
+DescriptorLayout LayoutOf(DescriptorType type) {
+  switch (type) {
+    case DescriptorType::kSift: return {128 * 4, 128, CV_32FC1};
+    case DescriptorType::kOrb: return {32, 32, CV_8UC1};
+    default: return {0, 0, 0};
+  }
+}
+
+bool AllFinite(std::initializer_list<float> values) {
+  for (float v : values)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+}  // namespace
+
+Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyframe* out) {
+  out->set_id(in.id.Packed());
+  out->set_timestamp_s(in.timestamp_s);
+  ToProto(in.map_from_kf, out->mutable_map_from_kf());
+  ToProto(in.camera, out->mutable_camera());
+  auto png = EncodePng(in.image, options.png_compression);
+  if (!png.ok()) return png.status().WithContext("keyframe " + in.id.ToString());
+  out->set_image_png(std::move(png).value());
+
+  if (!in.inv_depth.empty()) {
+    if (in.inv_depth.size() != in.image.size())
+      return Status::Error("keyframe " + in.id.ToString() + ": depth size differs from image");
+    auto depth = CompressDepth(in.inv_depth, in.variance, options);
+    if (!depth.ok()) return depth.status().WithContext("keyframe " + in.id.ToString());
+    proto::SemiDenseDepth* d = out->mutable_depth();
+    d->set_encoding(proto::SemiDenseDepth::ENCODING_LOG_DELTA_ZLIB);
+    d->set_valid_count(depth->valid_count);
+    d->set_mask(std::move(depth->mask));
+    d->set_inv_depth_min(depth->inv_depth_min);
+    d->set_inv_depth_max(depth->inv_depth_max);
+    d->set_inv_depth_bits(depth->inv_depth_bits);
+    d->set_inv_depth(std::move(depth->inv_depth));
+    d->set_variance_min(depth->variance_min);
+    d->set_variance_max(depth->variance_max);
+    d->set_variance_bits(depth->variance_bits);
+    d->set_variance(std::move(depth->variance));
+  }
+
+  const DescriptorLayout layout = LayoutOf(in.descriptor_type);
+  out->set_descriptor_type(static_cast<proto::DescriptorType>(in.descriptor_type));
+  if (layout.bytes > 0 &&
+      (in.descriptors.rows != static_cast<int>(in.features.size()) ||
+       in.descriptors.cols != layout.cols || in.descriptors.type() != layout.cv_type)) {
+    return Status::Error("keyframe " + in.id.ToString() +
+                         ": descriptors do not match features/descriptor type");
+  }
+  out->mutable_features()->Reserve(static_cast<int>(in.features.size()));
+  for (size_t i = 0; i < in.features.size(); ++i) {
+    const Feature& f = in.features[i];
+    proto::KeyframeFeature* p = out->add_features();
+    p->set_px_x(f.px.x());
+    p->set_px_y(f.px.y());
+    p->set_point_x(f.point_in_kf.x());
+    p->set_point_y(f.point_in_kf.y());
+    p->set_point_z(f.point_in_kf.z());
+    p->set_size(f.size);
+    p->set_angle(f.angle);
+    p->set_response(f.response);
+    p->set_octave(f.octave);
+    if (layout.bytes > 0)
+      p->set_descriptor_bytes(in.descriptors.ptr<char>(static_cast<int>(i)), layout.bytes);
+  }
+  return Status::Ok();
+}
+
+Status FromProto(const proto::Keyframe& in, Keyframe* out) {
+  Keyframe kf;
+  DSLAM_RETURN_IF_ERROR(KeyframeIdFromProto(in.id(), &kf.id));
+  const std::string where = "keyframe " + kf.id.ToString();
+  if (!std::isfinite(in.timestamp_s())) return Status::Error(where + ": timestamp not finite");
+  kf.timestamp_s = in.timestamp_s();
+  DSLAM_RETURN_IF_ERROR(FromProto(in.map_from_kf(), &kf.map_from_kf).WithContext(where));
+  DSLAM_RETURN_IF_ERROR(FromProto(in.camera(), &kf.camera).WithContext(where));
+  auto image = DecodePng(in.image_png());
+  if (!image.ok()) return image.status().WithContext(where);
+  kf.image = std::move(image).value();
+  if (kf.image.cols != kf.camera.width || kf.image.rows != kf.camera.height)
+    return Status::Error(where + ": image size differs from the camera size");
+
+  if (in.has_depth()) {
+    const proto::SemiDenseDepth& d = in.depth();
+    if (d.encoding() != proto::SemiDenseDepth::ENCODING_LOG_DELTA_ZLIB)
+      return Status::Error(where + ": unknown depth encoding " + std::to_string(d.encoding()));
+    CompressedDepth c;
+    c.valid_count = d.valid_count();
+    c.mask = d.mask();
+    c.inv_depth_min = d.inv_depth_min();
+    c.inv_depth_max = d.inv_depth_max();
+    c.inv_depth_bits = d.inv_depth_bits();
+    c.inv_depth = d.inv_depth();
+    c.variance_min = d.variance_min();
+    c.variance_max = d.variance_max();
+    c.variance_bits = d.variance_bits();
+    c.variance = d.variance();
+    DSLAM_RETURN_IF_ERROR(DecompressDepth(c, kf.image.cols, kf.image.rows, &kf.inv_depth,
+                                          &kf.variance)
+                              .WithContext(where));
+  }
+
+  if (!proto::DescriptorType_IsValid(in.descriptor_type()))
+    return Status::Error(where + ": unknown descriptor type");
+  kf.descriptor_type = static_cast<DescriptorType>(in.descriptor_type());
+  const DescriptorLayout layout = LayoutOf(kf.descriptor_type);
+  const size_t n = static_cast<size_t>(in.features_size());
+  if (n > kMaxFeaturesPerKeyframe) return Status::Error(where + ": too many features");
+  kf.features.resize(n);
+  if (layout.bytes > 0) kf.descriptors.create(static_cast<int>(n), layout.cols, layout.cv_type);
+  for (size_t i = 0; i < n; ++i) {
+    const proto::KeyframeFeature& p = in.features(static_cast<int>(i));
+    if (!AllFinite({p.px_x(), p.px_y(), p.point_x(), p.point_y(), p.point_z(), p.size(),
+                    p.angle(), p.response()})) {
+      return Status::Error(where + ": feature " + std::to_string(i) + " has a non-finite value");
+    }
+    if (p.descriptor_bytes().size() != static_cast<size_t>(layout.bytes)) {
+      return Status::Error(where + ": feature " + std::to_string(i) + " descriptor has " +
+                           std::to_string(p.descriptor_bytes().size()) + " bytes, expected " +
+                           std::to_string(layout.bytes));
+    }
+    Feature& f = kf.features[i];
+    f.px = {p.px_x(), p.px_y()};
+    f.point_in_kf = {p.point_x(), p.point_y(), p.point_z()};
+    f.size = p.size();
+    f.angle = p.angle();
+    f.response = p.response();
+    f.octave = p.octave();
+    if (layout.bytes > 0) {
+      std::memcpy(kf.descriptors.ptr<char>(static_cast<int>(i)), p.descriptor_bytes().data(),
+                  layout.bytes);
+      if (layout.cv_type == CV_32FC1 &&
+          !cv::checkRange(kf.descriptors.row(static_cast<int>(i)), true))
+        return Status::Error(where + ": feature " + std::to_string(i) + " descriptor not finite");
+    }
+  }
+  *out = std::move(kf);
+  return Status::Ok();
+}
+
+}  // namespace dslam::common

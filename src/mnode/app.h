@@ -1,0 +1,65 @@
+// The mnode daemon: accepts enodes, receives their keyframes and pose graphs (input module),
+// records life-cycle events in DIR/events.jsonl, and sends commands (CommandChannel).
+// Wiring of the modules happens here and only here.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/core/status.h"
+#include "common/net/server.h"
+#include "mnode/command_channel.h"
+#include "mnode/commands/event_log.h"
+#include "mnode/input/input_module.h"
+#include "mnode/input/keyframe_store.h"
+#include "mnode/overlap_module.h"
+
+namespace dslam::mnode {
+
+struct AppOptions {
+  std::string listen = "0.0.0.0:5555";
+  int threads = 2;            // overlap-detection workers (M), used by later modules
+  int io_threads = 2;
+  int merge_threshold = 120;  // fusion-graph edge weight that triggers a merge
+  std::string out_dir = "mnode_out";
+  int node_id = 1000;
+  common::ConnectionOptions connection;
+
+  common::Status Check() const;
+};
+
+class App : public CommandChannel {
+ public:
+  explicit App(AppOptions options) : options_(std::move(options)) {}
+  ~App() override { Stop(); }
+
+  // Sinks get every keyframe/pose graph; add before Start. Not owned.
+  void AddSink(KeyframeSink* sink) { sinks_.push_back(sink); }
+  common::Status Start();
+  // Blocks SIGINT/SIGTERM, starts, waits for one of them, stops. Call from main().
+  common::Status Run();
+  void Stop();
+
+  uint16_t port() const { return server_.port(); }
+  const KeyframeStore& store() const { return store_; }
+  const std::string& events_path() const { return events_path_; }
+  // Matching timings and decisions so far (nullptr before Start).
+  const OverlapModule* overlap() const { return overlap_.get(); }
+
+  common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) override;
+  common::Status SendMerge(uint32_t node, const common::MergeCommand& c) override;
+
+ private:
+  const AppOptions options_;
+  std::vector<KeyframeSink*> sinks_;
+  EventLog events_;
+  std::string events_path_;
+  KeyframeStore store_;
+  std::unique_ptr<OverlapModule> overlap_;
+  std::unique_ptr<InputModule> input_;
+  common::Server server_;
+  bool started_ = false;
+};
+
+}  // namespace dslam::mnode

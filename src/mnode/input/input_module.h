@@ -1,0 +1,53 @@
+// The mnode's input stream: messages from the network (io threads) go through one bounded
+// queue to this module's thread, which stores keyframes and pose graphs per node, logs
+// them, and hands them to the KeyframeSinks. Submit() never blocks an io thread: when the
+// queue is full the keyframe is dropped with a WARNING line.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "common/concurrency/bounded_queue.h"
+#include "common/wire/messages.h"
+#include "mnode/input/keyframe_sink.h"
+#include "mnode/input/keyframe_store.h"
+
+namespace dslam::mnode {
+
+class InputModule {
+ public:
+  // `store` and the sinks must outlive the module.
+  InputModule(KeyframeStore* store, std::vector<KeyframeSink*> sinks, size_t queue_capacity = 256);
+  ~InputModule();
+
+  void Start();
+  // From io threads. Returns false when the message was dropped (queue full or closed).
+  bool Submit(uint32_t node, common::Message message);
+  void NodeConnected(uint32_t node);
+  void NodeDisconnected(uint32_t node);
+  // Closes the queue, processes what is left and joins the thread.
+  void Stop();
+
+  uint64_t dropped() const { return dropped_.load(); }
+
+ private:
+  struct Item {
+    enum class Kind { kKeyframe, kPoseGraph, kConnected, kDisconnected } kind;
+    uint32_t node = 0;
+    common::KeyframePtr keyframe;
+    std::shared_ptr<const common::PoseGraph> pose_graph;
+  };
+  void Run();
+  void Handle(const Item& item);
+  bool Push(Item item, const char* what);
+
+  KeyframeStore* const store_;
+  const std::vector<KeyframeSink*> sinks_;
+  common::BoundedQueue<Item> queue_;
+  std::thread thread_;
+  std::atomic<uint64_t> dropped_{0};
+};
+
+}  // namespace dslam::mnode

@@ -1,0 +1,43 @@
+// mnode: the monitoring node of dslam (docs/protocol.md, DESIGN.md).
+#include <iostream>
+
+#include "common/core/flags.h"
+#include "common/core/logging.h"
+#include "mnode/app.h"
+
+int main(int argc, char** argv) {
+  using dslam::common::FlagParser;
+  dslam::mnode::AppOptions options;
+  FlagParser flags("mnode",
+                   "Monitoring node: accepts enodes, receives their keyframes and pose graphs,\n"
+                   "detects map overlaps and orders merges. Stops cleanly on SIGINT/SIGTERM.");
+  flags.Add("listen", &options.listen, "HOST:PORT to accept enodes on (port 0: any free port)");
+  flags.Add("threads", &options.threads, "overlap-detection worker threads (M)");
+  flags.Add("merge-threshold", &options.merge_threshold,
+            "fusion-graph edge weight (matched features) that triggers a merge");
+  flags.Add("out", &options.out_dir, "output directory (events.jsonl, ...)");
+  flags.Add("node-id", &options.node_id, "this node's id (1..65535)");
+  flags.Add("io-threads", &options.io_threads, "network threads");
+  const dslam::common::Status parsed = flags.Parse(argc, argv);
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return 0;
+  }
+  if (!parsed.ok()) {
+    std::cerr << "mnode: " << parsed.message() << "\n\n" << flags.Help();
+    return 2;
+  }
+  if (const auto check = options.Check(); !check.ok()) {
+    std::cerr << "mnode: " << check.message() << "\n";
+    return 2;
+  }
+  dslam::common::InitLogging(argv[0]);
+  dslam::common::SetLogNodeId(options.node_id);
+  dslam::mnode::App app(options);
+  const dslam::common::Status status = app.Run();
+  if (!status.ok()) {
+    DSLAM_LOG(ERROR, "app") << status.message();
+    return 1;
+  }
+  return 0;
+}

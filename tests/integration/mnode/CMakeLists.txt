@@ -1,0 +1,5 @@
+dslam_test(mnode_app_test LABEL integration SOURCES mnode_app_test.cc
+  DEPS dslam_mnode dslam_net_testing dslam_wire_testing TIMEOUT 120)
+dslam_test(mnode_process_test LABEL integration SOURCES mnode_process_test.cc
+  DEPS dslam_net_testing TIMEOUT 120)
+add_dependencies(mnode_process_test mnode)

@@ -1,0 +1,117 @@
+// Decode rejects malformed input with a clear message, never crashing.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "common/wire/codec.h"
+#include "common/wire/proto_convert.h"
+#include "test_messages.h"
+
+namespace dslam::common {
+namespace {
+
+std::string Serialize(const proto::Envelope& e) {
+  std::string s;
+  e.SerializeToString(&s);
+  return s;
+}
+
+proto::Envelope EnvelopeOf(const Message& m) {
+  auto bytes = Encode(Envelope{kProtocolVersion, 1, 2, m});
+  EXPECT_TRUE(bytes.ok());
+  proto::Envelope e;
+  EXPECT_TRUE(e.ParseFromString(*bytes));
+  return e;
+}
+
+void ExpectError(const proto::Envelope& e, const std::string& substring) {
+  auto decoded = Decode(Serialize(e));
+  ASSERT_FALSE(decoded.ok()) << "expected an error containing '" << substring << "'";
+  EXPECT_NE(decoded.message().find(substring), std::string::npos) << decoded.message();
+}
+
+TEST(WireValidation, GarbageAndTruncation) {
+  EXPECT_FALSE(Decode("").ok());  // no version, no payload
+  auto bytes = Encode(Envelope{kProtocolVersion, 1, 2, testing::MakeTestPoseGraph(2, 5)});
+  ASSERT_TRUE(bytes.ok());
+  for (size_t cut : {size_t{1}, bytes->size() / 2, bytes->size() - 1})
+    EXPECT_FALSE(Decode(std::string_view(*bytes).substr(0, cut)).ok()) << cut;
+  std::mt19937 rng(3);
+  int decoded_ok = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::string junk(1 + rng() % 200, '\0');
+    for (char& c : junk) c = static_cast<char>(rng());
+    decoded_ok += Decode(junk).ok();
+  }
+  EXPECT_LT(decoded_ok, 20);  // random bytes almost never form a valid envelope
+}
+
+TEST(WireValidation, NonFiniteAndBadQuaternion) {
+  proto::Envelope e = EnvelopeOf(testing::MakeTestPoseGraph(2, 3));
+  e.mutable_pose_graph()->mutable_vertices(1)->mutable_map_from_kf()->set_tx(NAN);
+  ExpectError(e, "non-finite");
+  e = EnvelopeOf(testing::MakeTestPoseGraph(2, 3));
+  e.mutable_pose_graph()->mutable_vertices(1)->mutable_map_from_kf()->set_qw(3.0);
+  ExpectError(e, "unit norm");
+  e = EnvelopeOf(testing::MakeTestPoseGraph(2, 3));
+  e.mutable_pose_graph()->mutable_edges(0)->mutable_from_from_to()->set_scale(-1.0);
+  ExpectError(e, "scale");
+  e = EnvelopeOf(testing::MakeTestPoseGraph(2, 3));
+  e.mutable_pose_graph()->mutable_edges(0)->set_information_upper(3, INFINITY);
+  ExpectError(e, "information");
+  e.mutable_pose_graph()->mutable_edges(0)->mutable_information_upper()->RemoveLast();
+  ExpectError(e, "28 values");
+}
+
+TEST(WireValidation, NodeIds) {
+  proto::Envelope e = EnvelopeOf(testing::MakeTestLoopClosure(2));
+  e.mutable_loop_closure()->set_a(KeyframeId{0, 5}.Packed());
+  ExpectError(e, "invalid node id 0");
+  e = EnvelopeOf(testing::MakeTestMerge(2));
+  e.mutable_merge()->set_peer_node(kMaxNodeId + 1);
+  ExpectError(e, "invalid node id");
+  e = EnvelopeOf(testing::MakeTestMerge(2));
+  e.mutable_merge()->set_peer_address("nocolon");
+  ExpectError(e, "host:port");
+  e = EnvelopeOf(testing::MakeTestObject(2));
+  e.mutable_virtual_object()->set_id(5);  // owner not in the high bits
+  ExpectError(e, "owner");
+}
+
+TEST(WireValidation, KeyframeSizesAndDescriptors) {
+  const Keyframe kf = testing::MakeTestKeyframe(2, 1, 64, 48, 10);
+  proto::Envelope e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_camera()->set_width(5000);
+  ExpectError(e, "outside 1..4096");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_camera()->set_width(65);
+  ExpectError(e, "image size differs");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_features(3)->mutable_descriptor_bytes()->pop_back();
+  ExpectError(e, "descriptor has 31 bytes, expected 32");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_features(2)->set_point_z(NAN);
+  ExpectError(e, "non-finite");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_depth()->set_valid_count(
+      e.keyframe().depth().valid_count() + 1);
+  ExpectError(e, "keyframe 2:1");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->set_image_png("garbage");
+  ExpectError(e, "not a PNG");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_camera()->set_fx(-1);
+  ExpectError(e, "focal");
+}
+
+TEST(WireValidation, EncodeRejectsUnrepresentableKeyframes) {
+  Keyframe kf = testing::MakeTestKeyframe(2, 1, 64, 48, 10);
+  kf.descriptors = kf.descriptors.rowRange(0, 5).clone();  // fewer rows than features
+  EXPECT_FALSE(Encode(Envelope{kProtocolVersion, 1, 2, kf}).ok());
+  kf = testing::MakeTestKeyframe(2, 1, 64, 48, 10);
+  kf.image = cv::Mat(48, 64, CV_8UC3);
+  EXPECT_FALSE(Encode(Envelope{kProtocolVersion, 1, 2, kf}).ok());
+}
+
+}  // namespace
+}  // namespace dslam::common
