@@ -1,0 +1,174 @@
+#include "enode/collab/collab_link.h"
+
+#include <algorithm>
+
+#include "common/core/logging.h"
+#include "common/net/endpoint.h"
+#include "common/wire/codec.h"
+
+namespace dslam::enode {
+namespace {
+constexpr const char* kModule = "collab";
+
+size_t EncodedSize(uint32_t node, const common::Message& message) {
+  common::Envelope e;
+  e.sender = node;
+  e.payload = message;
+  auto bytes = common::Encode(e);
+  return bytes.ok() ? bytes->size() : 0;
+}
+}  // namespace
+
+common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
+  options_ = options;
+  sink_ = std::move(sink);
+  common::ServerOptions server;
+  server.host = options.listen_host;
+  server.port = static_cast<uint16_t>(options.listen_port);
+  server.node_id = options.node_id;
+  server.role = common::NodeRole::kEnode;
+  server.accepted_roles = {common::NodeRole::kEnode};
+  common::ServerCallbacks callbacks;
+  callbacks.on_connected = [this](const common::PeerInfo& peer) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      incoming_peers_.push_back(peer.node_id);
+    }
+    DSLAM_LOG(INFO, kModule) << "peer " << peer.node_id << " connected from " << peer.remote;
+    sink_(PeerConnected{peer.node_id});
+  };
+  callbacks.on_message = [this](const common::PeerInfo& peer, common::Envelope e) {
+    sink_(PeerMessage{peer.node_id, std::move(e.payload)});
+  };
+  callbacks.on_disconnected = [this](const common::PeerInfo& peer, const common::Status& why) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    incoming_peers_.erase(std::remove(incoming_peers_.begin(), incoming_peers_.end(), peer.node_id),
+                          incoming_peers_.end());
+    DSLAM_LOG(INFO, kModule) << "peer " << peer.node_id << " left: " << why.message()
+                             << " (its map stays merged)";
+  };
+  DSLAM_RETURN_IF_ERROR(peer_server_.Start(server, std::move(callbacks)));
+  listen_address_ = options.listen_host + ":" + std::to_string(peer_server_.port());
+  started_ = true;
+
+  if (!options.mnode.empty()) {
+    auto endpoint = common::ParseHostPort(options.mnode);
+    if (!endpoint.ok()) return endpoint.status().WithContext("--mnode");
+    mnode_ = std::make_unique<common::MnodeLink>();
+    common::MnodeLink::Handlers handlers;
+    handlers.on_loop_closure = [this](common::LoopClosureCommand c) { sink_(c); };
+    handlers.on_merge = [this](common::MergeCommand c) { sink_(c); };
+    handlers.on_link_state = [](bool up) {
+      DSLAM_LOG(INFO, kModule) << (up ? "connected to the mnode" : "mnode link down (reconnecting)");
+    };
+    DSLAM_RETURN_IF_ERROR(mnode_->Start(endpoint->host, endpoint->port, options.node_id,
+                                        listen_address_, handlers));
+  }
+  DSLAM_LOG(INFO, kModule) << "merge listener on " << listen_address_
+                           << (mnode_ ? ", mnode " + options.mnode : ", standalone");
+  return common::Status::Ok();
+}
+
+void CollabLink::Stop() {
+  if (!started_) return;
+  started_ = false;
+  if (mnode_) mnode_->Stop();
+  std::map<uint32_t, std::unique_ptr<common::Client>> clients;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    clients.swap(peer_clients_);
+  }
+  for (auto& [peer, client] : clients) client->Stop();
+  peer_server_.Stop();
+}
+
+common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address) {
+  auto endpoint = common::ParseHostPort(address);
+  if (!endpoint.ok()) return endpoint.status().WithContext("peer address");
+  auto client = std::make_unique<common::Client>();
+  common::ClientOptions o;
+  o.host = endpoint->host;
+  o.port = endpoint->port;
+  o.node_id = options_.node_id;
+  o.role = common::NodeRole::kEnode;
+  o.listen_address = listen_address_;
+  common::ClientCallbacks callbacks;
+  callbacks.on_connected = [this, peer](const common::HelloAck&) {
+    DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;
+    sink_(PeerConnected{peer});
+  };
+  callbacks.on_message = [this, peer](common::Envelope e) {
+    sink_(PeerMessage{peer, std::move(e.payload)});
+  };
+  DSLAM_RETURN_IF_ERROR(client->Start(o, std::move(callbacks)));
+  std::lock_guard<std::mutex> lock(mutex_);
+  peer_clients_[peer] = std::move(client);
+  return common::Status::Ok();
+}
+
+bool CollabLink::HasPeer(uint32_t peer) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return peer_clients_.count(peer) ||
+         std::find(incoming_peers_.begin(), incoming_peers_.end(), peer) != incoming_peers_.end();
+}
+
+common::Status CollabLink::SendToPeer(uint32_t peer, const common::Message& message,
+                                      common::Priority priority) {
+  common::Client* client = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = peer_clients_.find(peer);
+    if (it != peer_clients_.end()) client = it->second.get();
+    stats_.bytes_to_peers += EncodedSize(options_.node_id, message);
+  }
+  if (client) return client->Send(message, priority);
+  return peer_server_.Send(peer, message, priority);
+}
+
+void CollabLink::SendToPeers(const common::Message& message, common::Priority priority) {
+  std::vector<uint32_t> peers;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [peer, client] : peer_clients_) peers.push_back(peer);
+    for (uint32_t p : incoming_peers_)
+      if (!peer_clients_.count(p)) peers.push_back(p);
+  }
+  for (uint32_t p : peers) {
+    const common::Status s = SendToPeer(p, message, priority);
+    if (!s.ok()) DSLAM_LOG(WARNING, kModule) << "to peer " << p << ": " << s.message();
+  }
+}
+
+void CollabLink::SendKeyframe(const common::Keyframe& keyframe) {
+  if (mnode_) {
+    const size_t bytes = EncodedSize(options_.node_id, keyframe);
+    const bool queued = mnode_->SendKeyframe(keyframe);
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_.keyframe_bytes.push_back(static_cast<double>(bytes));
+    stats_.bytes_to_mnode += bytes;
+    if (!queued) ++stats_.keyframes_dropped;
+  }
+  SendToPeers(keyframe, common::Priority::kBulk);
+}
+
+void CollabLink::SendPoseGraph(const common::PoseGraph& graph) {
+  if (mnode_) {
+    const size_t bytes = EncodedSize(options_.node_id, graph);
+    mnode_->SendPoseGraph(graph);
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_.bytes_to_mnode += bytes;
+  }
+  SendToPeers(graph, common::Priority::kBulk);
+}
+
+void CollabLink::SendObject(const common::VirtualObject& object) {
+  if (mnode_) mnode_->SendVirtualObject(object);
+  SendToPeers(object, common::Priority::kControl);
+}
+
+CollabStats CollabLink::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+}  // namespace dslam::enode

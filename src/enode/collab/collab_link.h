@@ -1,0 +1,86 @@
+// The enode's network side (DESIGN.md): the link to the mnode (keyframes and pose graphs
+// out, commands in) and the peer-to-peer map-merge links (a listener every peer can reach,
+// plus outgoing connections to peers named by merge commands). Everything received becomes
+// a CollabEvent handed to the sink (the optimisation thread's queue); handlers never block.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "common/net/client.h"
+#include "common/net/mnode_link.h"
+#include "common/net/server.h"
+
+namespace dslam::enode {
+
+struct PeerConnected {
+  uint32_t node = 0;
+};
+struct PeerMessage {
+  uint32_t node = 0;
+  common::Message message;  // MapTransfer, Keyframe, PoseGraph or VirtualObject
+};
+using CollabEvent =
+    std::variant<common::LoopClosureCommand, common::MergeCommand, PeerConnected, PeerMessage>;
+
+struct CollabLinkOptions {
+  uint32_t node_id = 0;
+  std::string mnode;                  // host:port; empty = standalone (no mnode link)
+  std::string listen_host = "127.0.0.1";  // where peers reach our merge listener
+  int listen_port = 0;                // 0 = ephemeral
+};
+
+struct CollabStats {
+  std::vector<double> keyframe_bytes;  // encoded size of each keyframe sent to the mnode
+  uint64_t bytes_to_mnode = 0;
+  uint64_t bytes_to_peers = 0;
+  uint64_t keyframes_dropped = 0;
+};
+
+class CollabLink {
+ public:
+  using Sink = std::function<void(CollabEvent)>;
+
+  CollabLink() = default;
+  ~CollabLink() { Stop(); }
+  CollabLink(const CollabLink&) = delete;
+  CollabLink& operator=(const CollabLink&) = delete;
+
+  common::Status Start(const CollabLinkOptions& options, Sink sink);
+  void Stop();
+
+  // Connects to a peer's merge listener (the side that sends its map connects).
+  common::Status ConnectPeer(uint32_t peer, const std::string& address);
+  bool HasPeer(uint32_t peer) const;
+
+  // To the mnode and every connected peer.
+  void SendKeyframe(const common::Keyframe& keyframe);
+  void SendPoseGraph(const common::PoseGraph& graph);
+  void SendObject(const common::VirtualObject& object);
+  // To one peer.
+  common::Status SendToPeer(uint32_t peer, const common::Message& message, common::Priority priority);
+
+  std::string listen_address() const { return listen_address_; }
+  bool has_mnode() const { return mnode_ != nullptr; }
+  CollabStats stats() const;
+
+ private:
+  void SendToPeers(const common::Message& message, common::Priority priority);
+
+  CollabLinkOptions options_;
+  Sink sink_;
+  std::unique_ptr<common::MnodeLink> mnode_;
+  common::Server peer_server_;
+  std::string listen_address_;
+  mutable std::mutex mutex_;
+  std::map<uint32_t, std::unique_ptr<common::Client>> peer_clients_;  // guarded by mutex_
+  std::vector<uint32_t> incoming_peers_;                              // guarded by mutex_
+  CollabStats stats_;                                                 // guarded by mutex_
+  bool started_ = false;
+};
+
+}  // namespace dslam::enode

@@ -1,0 +1,133 @@
+#include "enode/collab/collab_state.h"
+
+#include <algorithm>
+
+#include "common/core/logging.h"
+
+namespace dslam::enode {
+namespace {
+constexpr const char* kModule = "merge";
+
+bool HasEdge(const common::PoseGraph& g, common::KeyframeId a, common::KeyframeId b) {
+  for (const auto& e : g.edges)
+    if ((e.from == a && e.to == b) || (e.from == b && e.to == a)) return true;
+  return false;
+}
+}  // namespace
+
+void CollabState::OnOwnKeyframe(const common::Keyframe& keyframe) {
+  if (link_) link_->SendKeyframe(keyframe);
+}
+
+void CollabState::OnOwnObject(const common::VirtualObject& object) {
+  (void)joined_.UpsertObject(object);
+  if (link_) link_->SendObject(object);
+}
+
+void CollabState::OnOptimised(const common::PoseGraph& own_graph) {
+  if (link_) link_->SendPoseGraph(own_graph);
+}
+
+common::Keyframe CollabState::InOwnFrame(const common::Keyframe& kf) const {
+  common::Keyframe out = kf;
+  if (auto pose = joined_.PeerKeyframePose(kf.id)) out.map_from_kf = *pose;
+  return out;
+}
+
+void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
+  if (!link_ || map_sent_[peer]) return;
+  common::MapTransfer map = snapshot();
+  // What we merged from others travels too, in our frame.
+  for (const auto& kf : joined_.PeerKeyframes())
+    if (kf->id.node != peer) map.keyframes.push_back(InOwnFrame(*kf));
+  for (const auto& [id, object] : joined_.objects()) map.objects.push_back(object);
+  const common::Status s = link_->SendToPeer(peer, map, common::Priority::kBulk);
+  if (!s.ok()) {
+    DSLAM_LOG(WARNING, kModule) << "map to peer " << peer << " not sent: " << s.message();
+    return;
+  }
+  map_sent_[peer] = true;
+  DSLAM_LOG(INFO, kModule) << "sent our map (" << map.keyframes.size() << " keyframes, "
+                           << map.objects.size() << " objects) to peer " << peer;
+}
+
+CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGraph* own_graph,
+                                       const MapSnapshot& snapshot) {
+  CollabEventResult r;
+  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
+    if (lc->a.node != node_ || lc->b.node != node_) {
+      DSLAM_LOG(WARNING, kModule) << "loop closure for other nodes' keyframes ignored";
+      return r;
+    }
+    if (HasEdge(*own_graph, lc->a, lc->b)) {
+      DSLAM_LOG(INFO, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
+                               << " already in the pose graph: ignored";
+      return r;
+    }
+    common::PoseGraphEdge e;
+    e.from = lc->a;
+    e.to = lc->b;
+    e.from_from_to = lc->a_from_b;
+    e.information = common::Matrix7d::Identity() * std::clamp(static_cast<double>(lc->inliers), 10.0, 200.0);
+    own_graph->edges.push_back(e);
+    ++loops_applied_;
+    DSLAM_LOG(INFO, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
+                             << " (" << lc->inliers << " inliers) inserted";
+    r.reoptimise = true;
+    return r;
+  }
+  if (const auto* merge = std::get_if<common::MergeCommand>(&event)) {
+    if (joined_.HasLink(merge->peer_node)) {
+      DSLAM_LOG(INFO, kModule) << "second merge command for peer " << merge->peer_node << ": ignored";
+      return r;
+    }
+    const common::Status s = joined_.AddLink(*merge);
+    if (!s.ok()) {
+      DSLAM_LOG(WARNING, kModule) << "merge command refused: " << s.message();
+      return r;
+    }
+    merged_order_.push_back(merge->peer_node);
+    DSLAM_LOG(INFO, kModule) << "merge with node " << merge->peer_node << " at " << merge->peer_address
+                             << " (" << merge->correspondences.size() << " keyframe pairs)";
+    if (link_ && merge->send_map) {
+      const common::Status c = link_->ConnectPeer(merge->peer_node, merge->peer_address);
+      if (!c.ok()) DSLAM_LOG(WARNING, kModule) << "cannot reach peer: " << c.message();
+    } else if (link_ && link_->HasPeer(merge->peer_node)) {
+      SendMap(merge->peer_node, snapshot);  // the peer connected before our command came
+    }
+    r.reoptimise = true;
+    return r;
+  }
+  if (const auto* connected = std::get_if<PeerConnected>(&event)) {
+    if (joined_.HasLink(connected->node)) SendMap(connected->node, snapshot);
+    return r;
+  }
+  const auto& pm = std::get<PeerMessage>(event);
+  if (!joined_.HasLink(pm.node)) {
+    DSLAM_LOG(WARNING, kModule) << common::MessageName(pm.message) << " from node " << pm.node
+                                << " before its merge command: ignored";
+    return r;
+  }
+  common::Status s;
+  if (const auto* map = std::get_if<common::MapTransfer>(&pm.message)) {
+    s = joined_.AddPeerMap(pm.node, *map);
+    DSLAM_LOG(INFO, kModule) << "map of node " << pm.node << " received: " << map->keyframes.size()
+                             << " keyframes, " << map->objects.size() << " objects";
+    r.reoptimise = true;
+  } else if (const auto* kf = std::get_if<common::Keyframe>(&pm.message)) {
+    s = joined_.AddPeerKeyframe(pm.node, std::make_shared<common::Keyframe>(*kf));
+    if (s.ok() && link_)  // forward to our other peers, in our frame
+      for (uint32_t other : joined_.Links())
+        if (other != pm.node && other != kf->id.node && link_->HasPeer(other))
+          (void)link_->SendToPeer(other, InOwnFrame(*kf), common::Priority::kBulk);
+  } else if (const auto* graph = std::get_if<common::PoseGraph>(&pm.message)) {
+    s = joined_.UpdatePeerPoseGraph(pm.node, *graph);
+    r.reoptimise = true;
+  } else if (const auto* object = std::get_if<common::VirtualObject>(&pm.message)) {
+    s = joined_.UpsertObject(*object);
+  }
+  if (!s.ok()) DSLAM_LOG(WARNING, kModule) << "from node " << pm.node << ": " << s.message();
+  return r;
+}
+
+}  // namespace dslam::enode

@@ -1,0 +1,56 @@
+// What the optimisation thread does with collaboration (DESIGN.md, map merge): streams its
+// keyframes and pose graphs out, applies loop-closure commands (unless the edge exists),
+// and on a merge command joins the peer's map: connects (the side that sends its map),
+// exchanges maps, then keeps the peer's keyframes, pose graphs and virtual objects current
+// and forwards them to its other peers (chains: A-B, B-C lets A see C).
+#pragma once
+
+#include <functional>
+#include <map>
+#include <vector>
+
+#include "common/map/map_types.h"
+#include "enode/collab/collab_link.h"
+#include "enode/merge/joined_map.h"
+
+namespace dslam::enode {
+
+struct CollabEventResult {
+  bool reoptimise = false;  // the graph changed (loop edge, merge, peer map)
+};
+
+class CollabState {
+ public:
+  // `link` may be null (standalone). Not owned.
+  CollabState(uint32_t node, CollabLink* link) : node_(node), link_(link), joined_(node) {}
+
+  // Our map as it is now: keyframes with their current poses, and objects.
+  using MapSnapshot = std::function<common::MapTransfer()>;
+
+  void OnOwnKeyframe(const common::Keyframe& keyframe);
+  void OnOwnObject(const common::VirtualObject& object);
+  void OnOptimised(const common::PoseGraph& own_graph);
+  // Applies one event to `own_graph` (loop edges) and the joined map.
+  CollabEventResult OnEvent(const CollabEvent& event, common::PoseGraph* own_graph,
+                            const MapSnapshot& snapshot);
+
+  const JoinedMap& joined() const { return joined_; }
+  JoinedMap& joined() { return joined_; }
+  int loop_closures_applied() const { return loops_applied_; }
+  int merges() const { return static_cast<int>(joined_.Links().size()); }
+  // Frame-counter of merge moments, for the AR output: peer objects appear after this.
+  const std::vector<uint32_t>& merged_peers() const { return merged_order_; }
+
+ private:
+  void SendMap(uint32_t peer, const MapSnapshot& snapshot);
+  common::Keyframe InOwnFrame(const common::Keyframe& kf) const;
+
+  uint32_t node_;
+  CollabLink* link_;
+  JoinedMap joined_;
+  std::map<uint32_t, bool> map_sent_;
+  std::vector<uint32_t> merged_order_;
+  int loops_applied_ = 0;
+};
+
+}  // namespace dslam::enode
