@@ -9,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include "common/eval/merge_eval.h"
+#include "common/eval/trajectory_eval.h"
 #include "experiment/process.h"
 
 namespace fs = std::filesystem;
@@ -60,6 +62,7 @@ common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& path
   while (std::getline(in, line)) {
     if (line.find("\"event\": \"merge\"") == std::string::npos) continue;
     MergeEvent e;
+    e.t_s = Number(line, "t").value_or(0);
     e.node_a = static_cast<uint32_t>(Number(line, "node_a").value_or(0));
     e.node_b = static_cast<uint32_t>(Number(line, "node_b").value_or(0));
     const auto at = line.find("\"map_a_from_map_b\"");
@@ -104,6 +107,8 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
                                      "--mnode", address, "--dataset", data, "--format", "tum",
                                      "--calib", data + "/camera.yaml", "--out", out};
     argv.insert(argv.end(), o.enode_extra_args.begin(), o.enode_extra_args.end());
+    if (static_cast<size_t>(node - 1) < o.per_node_args.size())
+      argv.insert(argv.end(), o.per_node_args[node - 1].begin(), o.per_node_args[node - 1].end());
     auto pid = Spawn(argv, o.out_dir + "/enode" + std::to_string(node) + ".log");
     if (!pid.ok()) {
       Terminate(*mnode);
@@ -120,6 +125,75 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   auto merge = ReadMergeEvent(o.out_dir + "/mnode/events.jsonl");
   if (merge.ok()) r.merge = *merge;
   return r;
+}
+
+}  // namespace dslam::tools
+
+namespace dslam::tools {
+namespace {
+
+std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times) {
+  std::vector<Eigen::Vector3d> out;
+  for (double t : times) {
+    const common::StampedPose* best = nullptr;
+    for (const auto& p : gt)
+      if (!best || std::abs(p.timestamp_s - t) < std::abs(best->timestamp_s - t)) best = &p;
+    if (best && std::abs(best->timestamp_s - t) < 0.05) out.push_back(best->world_from_cam.translation);
+  }
+  return out;
+}
+
+double PathLength(const common::Trajectory& t) {
+  double len = 0;
+  for (size_t i = 1; i < t.size(); ++i)
+    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
+  return len;
+}
+
+double AteOf(const common::Trajectory& gt, const std::string& est_path, double max_dt) {
+  auto est = common::ReadTumTrajectory(est_path);
+  if (!est.ok()) return -1;
+  auto ate = common::ComputeAte(common::Associate(gt, *est, max_dt), common::Alignment::kSim3);
+  return ate.ok() ? ate->stats.rmse : -1;
+}
+
+}  // namespace
+
+common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt) {
+  auto gt_a = common::ReadTumTrajectory(run.gt_a);
+  if (!gt_a.ok()) return gt_a.status();
+  auto gt_b = common::ReadTumTrajectory(run.gt_b);
+  if (!gt_b.ok()) return gt_b.status();
+  RunScore score;
+  common::Trajectory combined = *gt_a;
+  combined.insert(combined.end(), gt_b->begin(), gt_b->end());
+  score.combined_length_m = PathLength(*gt_a) + PathLength(*gt_b);
+  score.own_ate_a = AteOf(*gt_a, run.out_a + "/own_keyframes.tum", max_dt);
+  score.own_ate_b = AteOf(*gt_b, run.out_b + "/own_keyframes.tum", max_dt);
+  score.merged_ate_a = AteOf(combined, run.out_a + "/keyframes.tum", max_dt);
+  score.merged_ate_b = AteOf(combined, run.out_b + "/keyframes.tum", max_dt);
+  if (!run.merge) return score;
+  score.merged = true;
+  score.merge_time_s = run.merge->t_s;
+  auto est_a = common::ReadTumTrajectory(run.out_a + "/own_keyframes.tum");
+  if (!est_a.ok()) return est_a.status();
+  auto est_b = common::ReadTumTrajectory(run.out_b + "/own_keyframes.tum");
+  if (!est_b.ok()) return est_b.status();
+  auto c = PositionsAt(*gt_a, run.merge->timestamps_a);
+  const auto cb = PositionsAt(*gt_b, run.merge->timestamps_b);
+  c.insert(c.end(), cb.begin(), cb.end());
+  if (c.empty())
+    for (const auto& p : combined) c.push_back(p.world_from_cam.translation);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : c) centroid += p;
+  centroid /= static_cast<double>(c.size());
+  // i = node b, j = node a: the merge estimates map_a_from_map_b.
+  auto err = common::ScoreMerge(*gt_b, *est_b, *gt_a, *est_a, run.merge->map_a_from_map_b, centroid, max_dt);
+  if (!err.ok()) return err.status();
+  score.translation_m = err->translation_m;
+  score.rotation_deg = err->rotation_deg;
+  score.scale_error = err->scale;
+  return score;
 }
 
 }  // namespace dslam::tools

@@ -21,10 +21,12 @@ struct CollabRunOptions {
   std::string sequence_b = "S01-B-0";
   int seed = 1;                 // scene seed for dslam-render
   double seconds = 10.0;
-  std::vector<std::string> enode_extra_args;
+  std::vector<std::string> enode_extra_args;  // for both enodes
+  std::vector<std::vector<std::string>> per_node_args;  // [0] for enode 1, [1] for enode 2
 };
 
 struct MergeEvent {
+  double t_s = 0;  // since the mnode started
   uint32_t node_a = 0, node_b = 0;
   common::Sim3d map_a_from_map_b;
   std::vector<double> timestamps_a, timestamps_b;  // keyframes behind the merge
@@ -38,6 +40,18 @@ struct CollabRunResult {
 };
 
 common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& options);
+
+// A run scored against ground truth (DESIGN.md, "How to score a merge"); the centroid is
+// that of the keyframes behind the merge (all ground truth when the event lists none).
+struct RunScore {
+  bool merged = false;
+  double merge_time_s = 0;  // since the mnode started
+  double translation_m = 0, rotation_deg = 0, scale_error = 0;
+  double own_ate_a = -1, own_ate_b = -1;        // each node's own keyframes, Sim(3)-aligned
+  double merged_ate_a = -1, merged_ate_b = -1;  // keyframes.tum (own + peer) vs both GTs
+  double combined_length_m = 0;
+};
+common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt_s = 0.01);
 
 // Reads the first merge event of an events.jsonl file.
 common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& events_path);

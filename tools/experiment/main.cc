@@ -36,6 +36,7 @@ struct Options {
   double seconds = 10.0;
   double ok_translation_m = 0.05;
   double ok_rotation_deg = 5.0;
+  std::string ar_script_dir;
 };
 
 std::pair<std::string, std::string> SplitPair(const std::string& s) {
@@ -47,25 +48,6 @@ double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
-double PathLength(const common::Trajectory& t) {
-  double len = 0;
-  for (size_t i = 1; i < t.size(); ++i)
-    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
-  return len;
-}
-
-// Ground-truth positions nearest to the given times.
-std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times) {
-  std::vector<Eigen::Vector3d> out;
-  for (double t : times) {
-    const common::StampedPose* best = nullptr;
-    for (const auto& p : gt)
-      if (!best || std::abs(p.timestamp_s - t) < std::abs(best->timestamp_s - t)) best = &p;
-    if (best && std::abs(best->timestamp_s - t) < 0.05) out.push_back(best->world_from_cam.translation);
-  }
-  return out;
 }
 
 CollabRunOptions RunOptions(const Options& o, const std::string& a, const std::string& b, int seed,
@@ -96,31 +78,17 @@ int RunMergeExperiment(const Options& o) {
       return 1;
     }
     bool scored = false;
-    if (run->merge) {
-      ++merged;
-      auto gt_a = common::ReadTumTrajectory(run->gt_a);
-      auto gt_b = common::ReadTumTrajectory(run->gt_b);
-      auto est_a = common::ReadTumTrajectory(run->out_a + "/own_keyframes.tum");
-      auto est_b = common::ReadTumTrajectory(run->out_b + "/own_keyframes.tum");
-      if (gt_a.ok() && gt_b.ok() && est_a.ok() && est_b.ok()) {
-        auto c = PositionsAt(*gt_a, run->merge->timestamps_a);
-        const auto cb = PositionsAt(*gt_b, run->merge->timestamps_b);
-        c.insert(c.end(), cb.begin(), cb.end());
-        Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-        for (const auto& p : c) centroid += p;
-        if (!c.empty()) centroid /= static_cast<double>(c.size());
-        // i = node b, j = node a: the merge estimates map_a_from_map_b.
-        auto err = common::ScoreMerge(*gt_b, *est_b, *gt_a, *est_a, run->merge->map_a_from_map_b, centroid);
-        if (err.ok()) {
-          scored = true;
-          trans.push_back(err->translation_m);
-          rot.push_back(err->rotation_deg);
-          scale.push_back(err->scale);
-          ok += err->translation_m <= o.ok_translation_m && err->rotation_deg <= o.ok_rotation_deg;
-          csv << trial << "," << seed << ",1," << err->translation_m << "," << err->rotation_deg << ","
-              << err->scale << "\n";
-        }
-      }
+    auto score = ScoreRun(*run);
+    if (!score.ok()) std::cerr << "trial " << trial << ": " << score.message() << "\n";
+    if (run->merge) ++merged;
+    if (score.ok() && score->merged) {
+      scored = true;
+      trans.push_back(score->translation_m);
+      rot.push_back(score->rotation_deg);
+      scale.push_back(score->scale_error);
+      ok += score->translation_m <= o.ok_translation_m && score->rotation_deg <= o.ok_rotation_deg;
+      csv << trial << "," << seed << ",1," << score->translation_m << "," << score->rotation_deg << ","
+          << score->scale_error << "\n";
     }
     if (!scored) csv << trial << "," << seed << "," << (run->merge ? 1 : 0) << ",,,\n";
     std::fprintf(stderr, "trial %d/%d: %s%s\n", trial + 1, o.trials, run->merge ? "merged" : "no merge",
@@ -151,6 +119,49 @@ int RunMergeExperiment(const Options& o) {
   return 0;
 }
 
+// The main job: one collaborative run, explained as it goes.
+int RunDemo(const Options& o) {
+  const auto [a, b] = SplitPair(o.pair);
+  CollabRunOptions r = RunOptions(o, a, b, o.seed, o.out);
+  r.enode_extra_args = {"--ar"};
+  if (!o.ar_script_dir.empty())
+    r.per_node_args = {{"--ar-script", o.ar_script_dir + "/node1.ar"},
+                       {"--ar-script", o.ar_script_dir + "/node2.ar"}};
+  std::cout << "rendering " << a << " and " << b << " (" << o.seconds << " s each), then mnode + 2 enodes on 127.0.0.1 ..." << std::endl;
+  auto run = RunCollaborative(r);
+  if (!run.ok()) {
+    std::cerr << "dslam-experiment: " << run.message() << "\n";
+    return 1;
+  }
+  std::cout << "exit codes: mnode " << run->exit_mnode << ", enode 1 " << run->exit_a << ", enode 2 " << run->exit_b << "\n";
+  auto score = ScoreRun(*run);
+  if (!score.ok()) {
+    std::cerr << "dslam-experiment: " << score.message() << "\n";
+    return 1;
+  }
+  if (score->merged) {
+    std::printf("merge: nodes %u and %u merged %.2f s after the mnode started\n", run->merge->node_a,
+                run->merge->node_b, score->merge_time_s);
+    std::printf("merged maps' relative transform error: %.2f cm, %.3f deg, scale %.4f\n",
+                100 * score->translation_m, score->rotation_deg, score->scale_error);
+  } else {
+    std::printf("no merge happened (see %s/mnode/events.jsonl)\n", o.out.c_str());
+  }
+  std::printf("enode 1 (%s): own keyframes ATE %.4f m, merged keyframes ATE %.4f m\n", a.c_str(),
+              score->own_ate_a, score->merged_ate_a);
+  std::printf("enode 2 (%s): own keyframes ATE %.4f m, merged keyframes ATE %.4f m\n", b.c_str(),
+              score->own_ate_b, score->merged_ate_b);
+  for (const std::string& out : {run->out_a, run->out_b}) {
+    auto gt = common::ReadTumTrajectory(out == run->out_a ? run->gt_a : run->gt_b);
+    auto est = common::ReadTumTrajectory(out + "/frames.tum");
+    if (!gt.ok() || !est.ok()) continue;
+    auto ate = common::ComputeAte(common::Associate(*gt, *est, 0.01), common::Alignment::kSim3);
+    if (ate.ok()) (void)common::PlotTrajectories(ate->pairs, "frames ATE " + std::to_string(ate->stats.rmse) + " m", out + "/trajectory.png");
+  }
+  std::printf("outputs: %s (AR frames in enode1/ar and enode2/ar, plots enode*/trajectory.png)\n", o.out.c_str());
+  return run->exit_a == 0 && run->exit_b == 0 && score->merged ? 0 : 1;
+}
+
 int RunAteExperiment(const Options& o) {
   std::ostringstream table;
   table << "# Experiment II: merged keyframe trajectories against ground truth\n\n"
@@ -171,32 +182,23 @@ int RunAteExperiment(const Options& o) {
         return 1;
       }
       merges += r->merge.has_value();
-      auto gt_a = common::ReadTumTrajectory(r->gt_a);
-      auto gt_b = common::ReadTumTrajectory(r->gt_b);
-      if (!gt_a.ok() || !gt_b.ok()) return 1;
-      common::Trajectory combined = *gt_a;
-      combined.insert(combined.end(), gt_b->begin(), gt_b->end());
-      const double length = PathLength(*gt_a) + PathLength(*gt_b);
-      int k = 0;
-      for (const std::string& out : {r->out_a, r->out_b}) {
-        auto est = common::ReadTumTrajectory(out + "/keyframes.tum");
-        if (est.ok()) {
-          auto res = common::ComputeAte(common::Associate(combined, *est, 0.01), common::Alignment::kSim3);
-          if (res.ok()) {
-            ate[k].push_back(res->stats.rmse);
-            pct[k].push_back(100 * res->stats.rmse / length);
-            (void)common::PlotTrajectories(res->pairs, a + " + " + b + " node " + std::to_string(k + 1),
-                                           out + "/merged_trajectory.png");
-          }
-        }
-        ++k;
+      auto score = ScoreRun(*r);
+      if (!score.ok()) {
+        std::cerr << score.message() << "\n";
+        return 1;
+      }
+      for (int k = 0; k < 2; ++k) {
+        const double rmse = k == 0 ? score->merged_ate_a : score->merged_ate_b;
+        if (rmse < 0) continue;
+        ate[k].push_back(rmse);
+        pct[k].push_back(100 * rmse / score->combined_length_m);
       }
       std::fprintf(stderr, "%s + %s run %d/%d done\n", a.c_str(), b.c_str(), run + 1, o.runs);
     }
     table << "| " << a << " + " << b << " | " << Median(ate[0]) << " | " << Median(pct[0]) << " | "
           << Median(ate[1]) << " | " << Median(pct[1]) << " | " << merges << "/" << o.runs << " |\n";
   }
-  table << "\nPlots: ate/PAIR/runN/enodeK/merged_trajectory.png.\n";
+  table << "\nPercentages are of the combined ground-truth length of both sequences.\n";
   std::ofstream(o.out + "/experiment2.md") << table.str();
   std::cout << table.str();
   return 0;
@@ -209,8 +211,9 @@ int main(int argc, char** argv) {
   using namespace dslam;
   common::InitLogging(argv[0]);
   const std::string command = argc > 1 ? argv[1] : "";
-  if (command != "merge" && command != "ate") {
-    std::cout << "Usage: dslam-experiment merge|ate [flags] (--help for the flags)\n"
+  if (command != "merge" && command != "ate" && command != "demo") {
+    std::cout << "Usage: dslam-experiment demo|merge|ate [flags] (--help for the flags)\n"
+                 "  demo   one collaborative run (the main job), scored and explained\n"
                  "  merge  Experiment I: merge success and the merged transform's error\n"
                  "  ate    Experiment II: merged keyframe trajectories against ground truth\n";
     return command == "--help" || command == "-h" ? 0 : 1;
@@ -222,7 +225,11 @@ int main(int argc, char** argv) {
   flags.Add("bin", &o.bin, "folder with enode, mnode and dslam-render");
   flags.Add("seed", &o.seed, "scene seed of the first trial");
   flags.Add("seconds", &o.seconds, "length of each rendered sequence");
-  if (command == "merge") {
+  if (command == "demo") {
+    o.out = "out/main-job";
+    flags.Add("pair", &o.pair, "two sequences, comma separated");
+    flags.Add("ar-scripts", &o.ar_script_dir, "folder with node1.ar and node2.ar (AR objects to place)");
+  } else if (command == "merge") {
     flags.Add("trials", &o.trials, "number of trials");
     flags.Add("pair", &o.pair, "two sequences, comma separated");
     flags.Add("ok-translation", &o.ok_translation_m, "a correct merge is within this, metres");
@@ -241,5 +248,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   fs::create_directories(o.out);
+  if (command == "demo") return tools::RunDemo(o);
   return command == "merge" ? tools::RunMergeExperiment(o) : tools::RunAteExperiment(o);
 }

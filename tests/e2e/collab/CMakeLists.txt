@@ -1,0 +1,2 @@
+dslam_test(collab_e2e_test LABEL e2e SOURCES collab_e2e_test.cc DEPS dslam_experiment dslam_eval
+  TIMEOUT 900)

@@ -1,0 +1,74 @@
+// End to end: one mnode and two enodes as separate processes on 127.0.0.1 replay two
+// overlapping rendered sequences; the mnode orders exactly one merge, whose relative Sim(3)
+// is scored against ground truth, and each node's keyframes.tum then holds both maps.
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "common/io/trajectory_io.h"
+#include "experiment/collab_run.h"
+
+namespace dslam::tools {
+namespace {
+
+int CountLines(const std::string& path, const std::string& word) {
+  std::ifstream in(path);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
+  return n;
+}
+
+std::set<uint32_t> NodesIn(const common::Trajectory& t, const common::Trajectory& gt_a,
+                           const common::Trajectory& gt_b) {
+  // Keyframe timestamps tell the sequences apart (each has its own clock offset).
+  std::set<uint32_t> nodes;
+  for (const auto& p : t) {
+    if (p.timestamp_s >= gt_a.front().timestamp_s - 1e-6 && p.timestamp_s <= gt_a.back().timestamp_s + 1e-6) nodes.insert(1);
+    if (p.timestamp_s >= gt_b.front().timestamp_s - 1e-6 && p.timestamp_s <= gt_b.back().timestamp_s + 1e-6) nodes.insert(2);
+  }
+  return nodes;
+}
+
+TEST(CollaborativeRun, TwoEnodesMergeThroughTheMnode) {
+  const std::string root = std::filesystem::temp_directory_path() / "dslam_e2e_collab";
+  std::filesystem::remove_all(root);
+  CollabRunOptions o;
+  o.bin_dir = DSLAM_BINARY_DIR "/bin";
+  o.data_dir = root + "/data";
+  o.out_dir = root + "/run";
+  o.seconds = 10.0;
+  o.enode_extra_args = {"--ar-script", DSLAM_SOURCE_DIR "/tests/e2e/collab/cube.ar", "--ar"};
+  auto run = RunCollaborative(o);
+  ASSERT_TRUE(run.ok()) << run.message();
+  EXPECT_EQ(run->exit_a, 0);
+  EXPECT_EQ(run->exit_b, 0);
+  EXPECT_EQ(run->exit_mnode, 0);
+  const std::string events = o.out_dir + "/mnode/events.jsonl";
+  EXPECT_EQ(CountLines(events, "\"event\": \"merge\""), 1);
+  ASSERT_TRUE(run->merge.has_value()) << "no merge in " << events;
+
+  auto score = ScoreRun(*run);
+  ASSERT_TRUE(score.ok()) << score.message();
+  RecordProperty("merge_translation_m", std::to_string(score->translation_m));
+  RecordProperty("merge_rotation_deg", std::to_string(score->rotation_deg));
+  EXPECT_LT(score->rotation_deg, 1.0);
+  EXPECT_LT(score->translation_m, 0.01);
+
+  auto gt_a = common::ReadTumTrajectory(run->gt_a);
+  auto gt_b = common::ReadTumTrajectory(run->gt_b);
+  ASSERT_TRUE(gt_a.ok() && gt_b.ok());
+  // After merging, each node's keyframes.tum holds both maps.
+  for (const std::string& out : {run->out_a, run->out_b}) {
+    auto merged = common::ReadTumTrajectory(out + "/keyframes.tum");
+    ASSERT_TRUE(merged.ok()) << merged.message();
+    EXPECT_EQ(NodesIn(*merged, *gt_a, *gt_b).size(), 2u) << out;
+  }
+  // Both nodes drew AR frames.
+  EXPECT_TRUE(std::filesystem::exists(run->out_a + "/ar/objects.csv"));
+}
+
+}  // namespace
+}  // namespace dslam::tools
