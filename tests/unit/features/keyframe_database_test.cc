@@ -32,7 +32,11 @@ cv::Mat Perturb(const cv::Mat& d, float sigma, std::mt19937* rng) {
 
 TEST(KeyframeDatabase, FindsTheRightKeyframeAmongManyIncrementally) {
   std::mt19937 rng(11);
-  KeyframeDatabase db;
+  // Debian's FLANN shuffles its kd-trees with std::random_device, so approximate recall
+  // varies from run to run; 64 leaf checks keep it well above the bound below.
+  KeyframeDatabaseOptions options;
+  options.checks = 64;
+  KeyframeDatabase db(options);
   std::vector<cv::Mat> sets;
   for (uint32_t k = 0; k < 300; ++k) {
     sets.push_back(RandomSiftDescriptors(200, &rng));
@@ -57,7 +61,7 @@ TEST(KeyframeDatabase, FindsTheRightKeyframeAmongManyIncrementally) {
     EXPECT_EQ(r->front().id, (KeyframeId{2, target}));
     int correct = 0;
     for (const FeatureMatch& m : r->front().matches) correct += m.query == m.train;
-    EXPECT_GE(correct, 70);  // approximate search (checks = 16): ~75-80% recall
+    EXPECT_GE(correct, 70);  // approximate search (checks = 64)
     EXPECT_GE(correct, static_cast<int>(r->front().matches.size()) - 2);
   }
   // Unrelated descriptors: no keyframe reaches the threshold.
