@@ -47,6 +47,15 @@ function(dslam_test name)
     set(ARG_TIMEOUT 300)
   endif()
   gtest_discover_tests(${name}
-    PROPERTIES LABELS "${ARG_LABEL};${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-    DISCOVERY_TIMEOUT 60)
+    PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS)
+  # A list value cannot pass through gtest_discover_tests' PROPERTIES: all labels are set by
+  # a file that ctest includes after the discovered tests.
+  if(ARG_LABELS)
+    set(labels ${ARG_LABEL} ${ARG_LABELS})
+    set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${labels_file}
+      "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+  endif()
 endfunction()

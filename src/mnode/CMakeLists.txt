@@ -5,6 +5,7 @@ add_subdirectory(commands)
 
 dslam_library(dslam_mnode
   SOURCES app.cc overlap_module.cc input/input_module.cc input/keyframe_store.cc
+          state/state_store.cc
   DEPS dslam_core dslam_concurrency dslam_map dslam_wire dslam_net dslam_commands
        dslam_overlap_detection)
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 #include "common/net/endpoint.h"
 
 namespace dslam::mnode {
@@ -21,6 +22,7 @@ common::Status AppOptions::Check() const {
   if (!common::IsValidNodeId(static_cast<uint32_t>(node_id)) || node_id < 0)
     return common::Status::Error("--node-id must be 1.." + std::to_string(common::kMaxNodeId));
   if (out_dir.empty()) return common::Status::Error("--out must not be empty");
+  if (max_messages_per_s < 0) return common::Status::Error("--max-msg-rate must be >= 0");
   return common::Status::Ok();
 }
 
@@ -30,14 +32,40 @@ common::Status App::Start() {
   std::filesystem::create_directories(options_.out_dir, ec);
   events_path_ = options_.out_dir + "/events.jsonl";
   DSLAM_RETURN_IF_ERROR(events_.Open(events_path_));
+  common::ConnectionOptions connection = options_.connection;
+  if (options_.max_messages_per_s > 0) {
+    connection.max_messages_per_s = options_.max_messages_per_s;
+    connection.max_messages_burst = 2 * options_.max_messages_per_s;
+  }
+  if (!options_.key_file.empty()) {
+    auto key = common::LoadKeyFile(options_.key_file);
+    if (!key.ok()) return key.status().WithContext("--key-file");
+    connection.auth_key = std::move(key).value();
+  } else {
+    DSLAM_LOG(WARNING, kModule) << "no --key-file: enodes are not authenticated (trusted "
+                                   "networks only, docs/faults.md)";
+  }
   OverlapModuleOptions overlap;
   overlap.detector.threads = options_.threads;
   overlap.fusion.merge_threshold = options_.merge_threshold;
   overlap_ = std::make_unique<OverlapModule>(overlap, this, &events_);
+  std::vector<KeyframeSink*> sinks;
+  if (!options_.state_dir.empty()) {
+    state_ = std::make_unique<StateStore>();
+    DSLAM_RETURN_IF_ERROR(state_->Open(options_.state_dir));
+    DSLAM_RETURN_IF_ERROR(RestoreState(overlap_.get()));
+    sinks.push_back(state_.get());  // persisted before any other sink sees it (and the ack)
+  }
   overlap_->Start();
-  std::vector<KeyframeSink*> sinks = sinks_;
+  for (const auto& node : store_.Nodes())
+    if (auto graph = store_.PoseGraph(node)) overlap_->OnPoseGraph(graph);
+  sinks.insert(sinks.end(), sinks_.begin(), sinks_.end());
   sinks.push_back(overlap_.get());
   input_ = std::make_unique<InputModule>(&store_, sinks);
+  input_->SetAckSink([this](uint32_t node, uint64_t session, uint64_t sequence) {
+    const common::Status status = server_.SendAck(node, session, sequence);
+    if (!status.ok()) DSLAM_VLOG(1, kModule) << "no ack #" << sequence << ": " << status.message();
+  });
   input_->Start();
 
   const auto endpoint = common::ParseHostPort(options_.listen).value();
@@ -48,7 +76,8 @@ common::Status App::Start() {
   server.role = common::NodeRole::kMnode;
   server.accepted_roles = {common::NodeRole::kEnode};
   server.io_threads = options_.io_threads;
-  server.connection = options_.connection;
+  server.connection = connection;
+  server.acknowledges = true;  // the input module acks what it stored and persisted
   common::ServerCallbacks callbacks;
   callbacks.on_connected = [this](const common::PeerInfo& peer) {
     DSLAM_LOG(INFO, kModule) << "enode " << peer.node_id << " connected from " << peer.remote
@@ -58,15 +87,25 @@ common::Status App::Start() {
                                         .Add("remote", peer.remote)
                                         .Add("listen_address", peer.listen_address));
     overlap_->SetNodeAddress(peer.node_id, peer.listen_address);
+    {
+      std::lock_guard<std::mutex> lock(overload_mutex_);
+      overloaded_.erase(peer.node_id);
+    }
     input_->NodeConnected(peer.node_id);
   };
   callbacks.on_message = [this](const common::PeerInfo& peer, common::Envelope envelope) {
-    input_->Submit(peer.node_id, std::move(envelope.payload));
+    OnData(peer, std::move(envelope));
   };
   callbacks.on_disconnected = [this](const common::PeerInfo& peer, const common::Status& why) {
-    DSLAM_LOG(INFO, kModule) << "enode " << peer.node_id << " disconnected: " << why.message();
+    DSLAM_LOG(INFO, kModule) << "enode " << peer.node_id << " disconnected: " << why.message()
+                             << "; marked offline, its " << store_.KeyframeCount(peer.node_id)
+                             << " keyframes are kept";
     events_.Write("node_disconnected",
                   JsonObject().Add("node", peer.node_id).Add("reason", why.message()));
+    events_.Write("node_offline",
+                  JsonObject()
+                      .Add("node", peer.node_id)
+                      .Add("keyframes", static_cast<int64_t>(store_.KeyframeCount(peer.node_id))));
     input_->NodeDisconnected(peer.node_id);
   };
   const common::Status status = server_.Start(server, std::move(callbacks));
@@ -84,6 +123,51 @@ common::Status App::Start() {
                                      .Add("node", static_cast<uint32_t>(options_.node_id))
                                      .Add("listen", endpoint.host + ":" + std::to_string(server_.port())));
   return common::Status::Ok();
+}
+
+common::Status App::RestoreState(OverlapModule* overlap) {
+  auto loaded = state_->Load();
+  if (!loaded.ok()) return loaded.status().WithContext("--state-dir " + options_.state_dir);
+  for (const auto& kf : loaded->keyframes) store_.Add(kf);
+  for (const auto& graph : loaded->pose_graphs) store_.SetPoseGraph(graph->node, graph);
+  overlap->Restore(loaded->keyframes, loaded->merges, loaded->loops);
+  restored_keyframes_ = loaded->keyframes.size();
+  DSLAM_LOG(INFO, kModule) << "restored " << loaded->keyframes.size() << " keyframes, "
+                           << loaded->pose_graphs.size() << " pose graphs, "
+                           << loaded->merges.size() << " merges, " << loaded->loops.size()
+                           << " loop closures from " << options_.state_dir << " ("
+                           << loaded->skipped_files << " files skipped)";
+  events_.Write("state_restored",
+                JsonObject()
+                    .Add("keyframes", static_cast<int64_t>(loaded->keyframes.size()))
+                    .Add("pose_graphs", static_cast<int64_t>(loaded->pose_graphs.size()))
+                    .Add("merges", static_cast<int64_t>(loaded->merges.size()))
+                    .Add("loops", static_cast<int64_t>(loaded->loops.size())));
+  return common::Status::Ok();
+}
+
+// On an io thread. A keyframe or pose graph the input queue cannot take is not acknowledged;
+// acking a later one would skip it (acks are cumulative), so the link is closed instead and
+// the enode's outbox sends the backlog again after reconnecting. Never silent.
+void App::OnData(const common::PeerInfo& peer, common::Envelope envelope) {
+  const bool data = std::holds_alternative<common::Keyframe>(envelope.payload) ||
+                    std::holds_alternative<common::PoseGraph>(envelope.payload);
+  {
+    std::lock_guard<std::mutex> lock(overload_mutex_);
+    if (overloaded_.count(peer.node_id)) return;  // the rest of a link being closed
+  }
+  const char* name = common::MessageName(envelope.payload);
+  if (input_->Submit(peer.node_id, std::move(envelope.payload), envelope.sequence, peer.session) ||
+      !data)
+    return;
+  {
+    std::lock_guard<std::mutex> lock(overload_mutex_);
+    overloaded_.insert(peer.node_id);
+  }
+  DSLAM_LOG(WARNING, kModule) << "input queue full: " << name << " #" << envelope.sequence
+                              << " of node " << peer.node_id
+                              << " not taken; closing the link so that it resends";
+  server_.Disconnect(peer.node_id, "mnode overloaded (input queue full)");
 }
 
 common::Status App::Run() {
@@ -122,10 +206,18 @@ void App::Stop() {
 }
 
 common::Status App::SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) {
+  if (state_) {  // recorded before it is sent: a restart never issues it again
+    const common::Status recorded = state_->RecordLoop(c.a, c.b);
+    if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
+  }
   return server_.Send(node, c, common::Priority::kControl);
 }
 
 common::Status App::SendMerge(uint32_t node, const common::MergeCommand& c) {
+  if (state_) {
+    const common::Status recorded = state_->RecordMerge(node, c.peer_node);
+    if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
+  }
   return server_.Send(node, c, common::Priority::kControl);
 }
 

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,7 @@
 #include "mnode/input/input_module.h"
 #include "mnode/input/keyframe_store.h"
 #include "mnode/overlap_module.h"
+#include "mnode/state/state_store.h"
 
 namespace dslam::mnode {
 
@@ -24,6 +27,14 @@ struct AppOptions {
   int merge_threshold = 120;  // fusion-graph edge weight that triggers a merge
   std::string out_dir = "mnode_out";
   int node_id = 1000;
+  // "" = nothing persisted. Otherwise keyframes, pose graphs and decisions survive a restart
+  // (mnode/state/state_store.h).
+  std::string state_dir;
+  // "" = unauthenticated handshake (trusted networks only); else the shared key's file.
+  std::string key_file;
+  // Per-connection cap on received messages (token bucket, burst = 2 s); 0 = off. Overrides
+  // connection.max_messages_per_s when > 0.
+  double max_messages_per_s = 2000;
   common::ConnectionOptions connection;
 
   common::Status Check() const;
@@ -46,6 +57,8 @@ class App : public CommandChannel {
   const std::string& events_path() const { return events_path_; }
   // Matching timings and decisions so far (nullptr before Start).
   const OverlapModule* overlap() const { return overlap_.get(); }
+  // Keyframes reloaded from --state-dir by the last Start.
+  size_t restored_keyframes() const { return restored_keyframes_; }
 
   common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) override;
   common::Status SendMerge(uint32_t node, const common::MergeCommand& c) override;
@@ -58,6 +71,13 @@ class App : public CommandChannel {
   KeyframeStore store_;
   std::unique_ptr<OverlapModule> overlap_;
   std::unique_ptr<InputModule> input_;
+  common::Status RestoreState(OverlapModule* overlap);
+  void OnData(const common::PeerInfo& peer, common::Envelope envelope);
+
+  std::unique_ptr<StateStore> state_;  // with --state-dir
+  size_t restored_keyframes_ = 0;
+  std::mutex overload_mutex_;
+  std::set<uint32_t> overloaded_;  // guarded by overload_mutex_: links being closed
   common::Server server_;
   bool started_ = false;
 };

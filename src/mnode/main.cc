@@ -18,6 +18,13 @@ int main(int argc, char** argv) {
   flags.Add("out", &options.out_dir, "output directory (events.jsonl, ...)");
   flags.Add("node-id", &options.node_id, "this node's id (1..65535)");
   flags.Add("io-threads", &options.io_threads, "network threads");
+  flags.Add("state-dir", &options.state_dir,
+            "persist keyframes, pose graphs and decisions here and reload them on start");
+  flags.Add("key-file", &options.key_file,
+            "shared key file: enodes must prove it (HMAC-SHA256 challenge-response); without "
+            "it the handshake is unauthenticated (trusted networks only)");
+  flags.Add("max-msg-rate", &options.max_messages_per_s,
+            "messages per second one enode may send (token bucket); 0 = unlimited");
   const dslam::common::Status parsed = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();

@@ -26,6 +26,32 @@ OverlapModule::OverlapModule(OverlapModuleOptions options, CommandChannel* chann
 
 OverlapModule::~OverlapModule() { Stop(); }
 
+void OverlapModule::Restore(
+    const std::vector<common::KeyframePtr>& keyframes,
+    const std::vector<std::pair<uint32_t, uint32_t>>& merged,
+    const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops) {
+  CHECK(!thread_.joinable()) << "Restore before Start";
+  for (const auto& kf : keyframes) {
+    const common::Status status = detector_.Insert(kf);
+    if (!status.ok()) {
+      DSLAM_LOG(WARNING, kModule) << "restored keyframe " << kf->id.ToString()
+                                  << " not inserted: " << status.message();
+      continue;
+    }
+    poses_[kf->id] = kf->map_from_kf;
+    planner_.SetNodeSize(kf->id.node, ++keyframes_per_node_[kf->id.node]);
+  }
+  for (const auto& [a, b] : merged) planner_.RestoreMerged(a, b);
+  for (const auto& [a, b] : loops) planner_.RestoreLoop(a, b);
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  for (const auto& [a, b] : merged) merged_pairs_.insert({std::min(a, b), std::max(a, b)});
+}
+
+std::set<std::pair<uint32_t, uint32_t>> OverlapModule::merged_pairs() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return merged_pairs_;
+}
+
 void OverlapModule::Start() { thread_ = std::thread([this] { Run(); }); }
 
 void OverlapModule::Stop() {
@@ -96,8 +122,14 @@ void OverlapModule::Send(const std::vector<OutgoingCommand>& commands) {
     common::Status status;
     if (const auto* lc = std::get_if<common::LoopClosureCommand>(&c.command))
       status = channel_->SendLoopClosure(c.to_node, *lc);
-    else
-      status = channel_->SendMerge(c.to_node, std::get<common::MergeCommand>(c.command));
+    else {
+      const auto& merge = std::get<common::MergeCommand>(c.command);
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        merged_pairs_.insert({std::min(c.to_node, merge.peer_node), std::max(c.to_node, merge.peer_node)});
+      }
+      status = channel_->SendMerge(c.to_node, merge);
+    }
     if (!status.ok())
       DSLAM_LOG(WARNING, kModule) << "command to node " << c.to_node << " not delivered: " << status.message();
   }

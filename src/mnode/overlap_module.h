@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <map>
+#include <set>
 #include <string>
 #include <thread>
 #include <variant>
@@ -38,6 +39,12 @@ class OverlapModule : public KeyframeSink {
   OverlapModule(OverlapModuleOptions options, CommandChannel* channel, EventLog* log);
   ~OverlapModule() override;
 
+  // Before Start: state persisted before a restart (mnode/state/). Keyframes go into the
+  // databases without matching, poses are taken from them, and the decisions already made
+  // are never made again.
+  void Restore(const std::vector<common::KeyframePtr>& keyframes,
+               const std::vector<std::pair<uint32_t, uint32_t>>& merged,
+               const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops);
   void Start();
   void Stop();  // processes what is queued, then joins
 
@@ -48,6 +55,8 @@ class OverlapModule : public KeyframeSink {
   void SetNodeAddress(uint32_t node, const std::string& address);
 
   OverlapModuleStats stats() const;
+  // Node pairs merged so far (restored ones included), (min, max).
+  std::set<std::pair<uint32_t, uint32_t>> merged_pairs() const;
 
  private:
   struct Address {
@@ -73,6 +82,7 @@ class OverlapModule : public KeyframeSink {
   std::vector<double> match_ms_;
   mutable std::mutex stats_mutex_;
   OverlapModuleStats stats_;  // guarded by stats_mutex_
+  std::set<std::pair<uint32_t, uint32_t>> merged_pairs_;  // guarded by stats_mutex_
 };
 
 }  // namespace dslam::mnode

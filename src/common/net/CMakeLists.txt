@@ -1,5 +1,7 @@
-# Framing, connections, server/client and the enode's MnodeLink (Boost.Asio, header-only).
+# Framing, connections, server/client and the enode's MnodeLink (Boost.Asio, header-only),
+# shared-key handshake authentication (OpenSSL libcrypto: HMAC-SHA256, RAND_bytes).
+find_package(OpenSSL REQUIRED)
 dslam_library(dslam_net
-  SOURCES frame.cc send_queue.cc fragment_assembler.cc io_threads.cc endpoint.cc
-          connection.cc server.cc client.cc mnode_link.cc
-  DEPS dslam_core dslam_wire Boost::headers Threads::Threads)
+  SOURCES frame.cc send_queue.cc fragment_assembler.cc io_threads.cc endpoint.cc auth.cc
+          rate_limiter.cc outbox.cc connection.cc server.cc client.cc mnode_link.cc
+  DEPS dslam_core dslam_wire Boost::headers Threads::Threads OpenSSL::Crypto)

@@ -1,11 +1,14 @@
 #include "common/net/client.h"
 
+#include <algorithm>
+
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/strand.hpp>
 
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 
 namespace dslam::common {
 namespace {
@@ -22,7 +25,14 @@ Status Client::Start(const ClientOptions& options, ClientCallbacks callbacks) {
   options_ = options;
   callbacks_ = std::move(callbacks);
   backoff_ = options.initial_backoff;
-  queue_ = std::make_shared<SendQueue>(options.connection.queue);
+  SendQueueOptions queue = options.connection.queue;
+  if (options.reliable) {
+    // Every queued bulk message is also in the outbox: the outbox is the bound.
+    queue.max_bulk_messages = std::max(queue.max_bulk_messages, options.outbox.max_messages);
+    queue.max_bulk_bytes = std::max(queue.max_bulk_bytes, options.outbox.max_bytes);
+    outbox_ = std::make_unique<Outbox>(options.outbox);
+  }
+  queue_ = std::make_shared<SendQueue>(queue);
   io_ = std::make_unique<IoThreads>(1);
   auto strand = asio::make_strand(io_->context());
   resolver_ = std::make_unique<asio::ip::tcp::resolver>(strand);
@@ -74,6 +84,12 @@ void Client::OnConnected(const boost::system::error_code& ec,
   hello.protocol_version = options_.protocol_version;
   hello.listen_address = options_.listen_address;
   hello.software = "dslam";
+  if (!options_.connection.auth_key.empty()) {
+    hello.auth_nonce = RandomNonce();
+    std::lock_guard<std::mutex> lock(mutex_);
+    client_nonce_ = hello.auth_nonce;
+    server_nonce_.clear();
+  }
   connection->SendDirect(hello);
 }
 
@@ -83,16 +99,31 @@ void Client::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
     std::lock_guard<std::mutex> lock(mutex_);
     handshaken = connected_ && connection_ == connection;
   }
-  if (handshaken) {
-    if (std::holds_alternative<Hello>(envelope.payload) ||
-        std::holds_alternative<HelloAck>(envelope.payload) ||
-        std::holds_alternative<HelloRefuse>(envelope.payload)) {
-      connection->Close(Status::Error("handshake message after the handshake"));
-      return;
-    }
-    if (callbacks_.on_message) callbacks_.on_message(std::move(envelope));
+  if (!handshaken) return OnHandshakeMessage(connection, std::move(envelope));
+  if (IsControlProtocol(envelope.payload) && !std::holds_alternative<Ack>(envelope.payload)) {
+    connection->Close(Status::Error("handshake message after the handshake"));
     return;
   }
+  if (const auto* ack = std::get_if<Ack>(&envelope.payload); ack && outbox_) {
+    const size_t removed = outbox_->Ack(ack->sequence);
+    DSLAM_VLOG(2, kModule) << "ack #" << ack->sequence << ": " << removed << " delivered, "
+                           << outbox_->size() << " unacknowledged";
+  }
+  if (callbacks_.on_message) callbacks_.on_message(std::move(envelope));
+}
+
+// A configuration mismatch that retrying cannot fix: stop reconnecting.
+void Client::Fail(const Connection::Ptr& connection, const std::string& why) {
+  DSLAM_LOG(ERROR, kModule) << "node " << options_.node_id << ": " << why << "; not retrying";
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    failed_ = true;
+  }
+  connection->Close(Status::Error(why));
+}
+
+void Client::OnHandshakeMessage(const Connection::Ptr& connection, Envelope envelope) {
+  const std::string& key = options_.connection.auth_key;
   if (auto* refuse = std::get_if<HelloRefuse>(&envelope.payload)) {
     const bool permanent = IsPermanent(refuse->reason);
     DSLAM_LOG(ERROR, kModule) << "node " << options_.node_id << " refused by " << options_.host
@@ -107,6 +138,23 @@ void Client::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
     connection->Close(Status::Error(std::string("refused: ") + RefuseReasonName(refuse->reason)));
     return;
   }
+  if (auto* challenge = std::get_if<AuthChallenge>(&envelope.payload)) {
+    if (key.empty())
+      return Fail(connection, "the server requires a shared key (--key-file) and this node has none");
+    std::string client_nonce;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!server_nonce_.empty()) {
+        connection->Close(Status::Error("second auth_challenge"));
+        return;
+      }
+      server_nonce_ = challenge->nonce;
+      client_nonce = client_nonce_;
+    }
+    connection->SendDirect(AuthResponse{
+        ClientMac(key, options_.node_id, options_.role, client_nonce, challenge->nonce)});
+    return;
+  }
   auto* ack = std::get_if<HelloAck>(&envelope.payload);
   if (!ack) {
     connection->Close(Status::Error(std::string("expected hello_ack, got ") +
@@ -118,14 +166,43 @@ void Client::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
                                     std::to_string(ack->protocol_version)));
     return;
   }
+  if (!key.empty()) {
+    std::string client_nonce, server_nonce;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      client_nonce = client_nonce_;
+      server_nonce = server_nonce_;
+    }
+    if (server_nonce.empty())
+      return Fail(connection, "the server accepted without authenticating (it has no key)");
+    const std::string expected =
+        ServerProof(key, ack->node_id, options_.node_id, client_nonce, server_nonce);
+    if (!MacEqual(expected, ack->auth_proof))
+      return Fail(connection, "the server's proof of the shared key is wrong");
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (connection_ != connection || stopping_) return;
     connected_ = true;
     backoff_ = options_.initial_backoff;
+    peer_acks_ = ack->acknowledges;
   }
   DSLAM_LOG(INFO, kModule) << "connected to " << NodeRoleName(ack->role) << " node "
-                           << ack->node_id << " at " << connection->remote();
+                           << ack->node_id << " at " << connection->remote()
+                           << (key.empty() ? "" : " (authenticated)");
+  if (outbox_ && !ack->acknowledges) {
+    std::lock_guard<std::mutex> order(outbox_->order_mutex());
+    outbox_->Ack(UINT64_MAX);  // a peer without acks: the queue alone, as without an outbox
+  } else if (outbox_) {
+    // Nothing leaves before EnableQueue: re-queue the unacknowledged backlog, oldest first.
+    std::lock_guard<std::mutex> order(outbox_->order_mutex());
+    auto backlog = outbox_->Backlog();
+    if (!backlog.empty()) {
+      DSLAM_LOG(INFO, kModule) << "sending " << backlog.size() << " unacknowledged messages ("
+                               << outbox_->bytes() << " bytes) again";
+    }
+    queue_->ReplaceBulk(std::move(backlog));
+  }
   connection->EnableQueue(ack->node_id);
   if (callbacks_.on_connected) callbacks_.on_connected(*ack);
 }
@@ -167,8 +244,25 @@ Status Client::Send(const Message& message, Priority priority, uint64_t coalesce
   auto bytes = Encode(Envelope{kProtocolVersion, sequence, options_.node_id, message},
                       options_.connection.codec);
   if (!bytes.ok()) return bytes.status();
-  const auto result = queue_->Push(
-      {std::move(bytes).value(), priority, sequence, MessageName(message), coalesce_key});
+  OutgoingMessage outgoing{std::move(bytes).value(), priority, sequence, MessageName(message),
+                           coalesce_key};
+  std::unique_lock<std::mutex> order;
+  bool peer_acks;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    peer_acks = peer_acks_;
+  }
+  if (outbox_ && peer_acks && priority == Priority::kBulk) {
+    order = std::unique_lock<std::mutex>(outbox_->order_mutex());
+    if (!outbox_->Add(outgoing)) {
+      stats_->bulk_dropped++;
+      return Status::Error(std::string(MessageName(message)) + " not sent: outbox full (" +
+                           std::to_string(outbox_->size()) + " messages, " +
+                           std::to_string(outbox_->bytes()) + " bytes unacknowledged)");
+    }
+  }
+  const auto result = queue_->Push(std::move(outgoing));
+  if (order.owns_lock()) order.unlock();
   if (result == SendQueue::PushResult::kFull || result == SendQueue::PushResult::kClosed) {
     if (priority == Priority::kBulk) stats_->bulk_dropped++;
     return Status::Error(std::string(MessageName(message)) + " not sent: " +

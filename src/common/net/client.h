@@ -2,7 +2,12 @@
 // exponential backoff whenever the link drops (stops retrying on a permanent refusal such as
 // a protocol version mismatch). Messages are queued in one SendQueue that survives
 // reconnects: Send() never blocks and works while disconnected (messages leave once the
-// link is up; a message that was being written when the link died is lost).
+// link is up). Without `reliable`, a message that was being written when the link died is
+// lost; with it, bulk messages stay in a sequenced Outbox until the peer's cumulative Ack
+// covers them and the unacknowledged backlog is sent again after every reconnect (only with
+// a peer whose HelloAck says it acknowledges; with another peer, the outbox is not used).
+// With ConnectionOptions::auth_key the handshake answers the server's challenge and checks
+// the server's proof; a server that does not prove the key is left (no data is sent).
 // Callbacks run on io threads and must not block (push to a queue).
 #pragma once
 
@@ -18,6 +23,7 @@
 
 #include "common/net/connection.h"
 #include "common/net/io_threads.h"
+#include "common/net/outbox.h"
 
 namespace dslam::common {
 
@@ -30,6 +36,8 @@ struct ClientOptions {
   std::chrono::milliseconds initial_backoff{100};
   std::chrono::milliseconds max_backoff{5000};
   uint32_t protocol_version = kProtocolVersion;  // only tests change this
+  bool reliable = false;  // keep bulk messages until acknowledged, resend after reconnects
+  OutboxOptions outbox;
   ConnectionOptions connection;
 };
 
@@ -55,6 +63,9 @@ class Client {
   // True after a permanent refusal: the client no longer reconnects.
   bool failed() const;
   const LinkStats& stats() const { return *stats_; }
+  // Reliable clients: messages sent but not yet acknowledged, and their encoded bytes.
+  size_t unacked_messages() const { return outbox_ ? outbox_->size() : 0; }
+  size_t unacked_bytes() const { return outbox_ ? outbox_->bytes() : 0; }
   // Closes the link and joins the io thread. Idempotent.
   void Stop();
 
@@ -65,6 +76,8 @@ class Client {
   void OnEnvelope(const Connection::Ptr& connection, Envelope envelope);
   void OnClosed(const Connection::Ptr& connection, const Status& reason);
   void ScheduleReconnect(const std::string& why);
+  void OnHandshakeMessage(const Connection::Ptr& connection, Envelope envelope);
+  void Fail(const Connection::Ptr& connection, const std::string& why);
 
   ClientOptions options_;
   ClientCallbacks callbacks_;
@@ -73,6 +86,7 @@ class Client {
   std::unique_ptr<boost::asio::steady_timer> retry_timer_;    // used on the client strand only
   std::shared_ptr<boost::asio::ip::tcp::socket> connecting_;  // used on the client strand only
   std::shared_ptr<SendQueue> queue_;
+  std::unique_ptr<Outbox> outbox_;  // reliable clients only
   std::shared_ptr<LinkStats> stats_ = std::make_shared<LinkStats>();
 
   mutable std::mutex mutex_;
@@ -81,6 +95,8 @@ class Client {
   bool failed_ = false;                         // guarded by mutex_
   bool stopping_ = false;                       // guarded by mutex_
   std::chrono::milliseconds backoff_{0};        // guarded by mutex_
+  std::string client_nonce_, server_nonce_;     // guarded by mutex_: current handshake
+  bool peer_acks_ = true;  // guarded by mutex_: last HelloAck said the peer sends Acks
 };
 
 }  // namespace dslam::common

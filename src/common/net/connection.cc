@@ -38,7 +38,10 @@ Connection::Connection(boost::asio::ip::tcp::socket socket, ConnectionOptions op
       stats_(stats ? std::move(stats) : std::make_shared<LinkStats>()),
       remote_(RemoteOf(socket_)),
       decoder_(options.max_frame_bytes),
-      assembler_(options.max_message_bytes) {
+      assembler_(options.max_message_bytes),
+      rate_(options.max_messages_per_s,
+            options.max_messages_burst > 0 ? options.max_messages_burst
+                                           : options.max_messages_per_s) {
   boost::system::error_code ignored;
   socket_.set_option(boost::asio::ip::tcp::no_delay(true), ignored);
 }
@@ -64,6 +67,7 @@ void Connection::SendDirect(Message message) {
 
 void Connection::EnableQueue(uint32_t peer_node) {
   peer_node_.store(peer_node);
+  handshaken_.store(true);
   boost::asio::post(executor_, [self = shared_from_this()] {
     self->queue_enabled_ = true;
     self->DoWrite();
@@ -125,10 +129,27 @@ void Connection::OnRead(const boost::system::error_code& ec, size_t bytes) {
     DoClose(status.WithContext("bad frame"));
     return;
   }
+  if (!handshaken_.load() && decoder_.pending_frame_bytes() > options_.max_handshake_frame_bytes) {
+    DoClose(Status::Error("bad frame: " + std::to_string(decoder_.pending_frame_bytes()) +
+                          "-byte frame before the handshake (limit " +
+                          std::to_string(options_.max_handshake_frame_bytes) + ")"));
+    return;
+  }
   DoRead();
 }
 
 void Connection::HandleFrame(const std::string& payload) {
+  if (!rate_.Take(Clock::now())) {
+    DoClose(Status::Error("message rate limit exceeded (" +
+                          std::to_string(static_cast<int>(options_.max_messages_per_s)) +
+                          " messages/s)"));
+    return;
+  }
+  if (!handshaken_.load() && payload.size() > options_.max_handshake_frame_bytes) {
+    DoClose(Status::Error("bad frame: " + std::to_string(payload.size()) +
+                          "-byte frame before the handshake"));
+    return;
+  }
   auto envelope = Decode(payload);
   if (!envelope.ok()) {
     DoClose(envelope.status().WithContext("malformed message"));

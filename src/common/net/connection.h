@@ -21,6 +21,7 @@
 #include "common/core/status.h"
 #include "common/net/fragment_assembler.h"
 #include "common/net/frame.h"
+#include "common/net/rate_limiter.h"
 #include "common/net/send_queue.h"
 #include "common/wire/codec.h"
 
@@ -33,6 +34,16 @@ struct ConnectionOptions {
   std::chrono::milliseconds heartbeat_interval{1000};
   std::chrono::milliseconds timeout{5000};            // nothing received for so long: close
   std::chrono::milliseconds handshake_timeout{5000};  // hello / hello_ack must arrive by then
+  // Frames before the handshake completes (hello, auth) are small: a larger one closes the
+  // link before it is buffered, so an unauthenticated peer cannot make us hold 64 MiB.
+  size_t max_handshake_frame_bytes = size_t{64} << 10;
+  // Token bucket over received frames (heartbeats and fragments included); 0 = no limit.
+  // Excess closes the connection with a log line.
+  double max_messages_per_s = 0;
+  double max_messages_burst = 0;  // bucket size; <= 0: one second's worth
+  // Shared key (LoadKeyFile); empty: no authentication (trusted networks only). Both sides
+  // must agree: a keyed server refuses keyless clients, a keyed client leaves keyless servers.
+  std::string auth_key;
   CodecOptions codec;
   SendQueueOptions queue;
 };
@@ -95,12 +106,16 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const std::shared_ptr<LinkStats> stats_;
   const std::string remote_;
   std::atomic<uint32_t> peer_node_{0};
+  // Set by EnableQueue at once (the owner calls it from its handler, on the strand), so the
+  // handshake frame cap stops applying to the very next frame.
+  std::atomic<bool> handshaken_{false};
 
   // Strand state.
   EnvelopeHandler on_envelope_;
   CloseHandler on_close_;
   FrameDecoder decoder_;
   FragmentAssembler assembler_;
+  TokenBucket rate_;
   std::array<char, 64 * 1024> read_buffer_{};
   std::deque<std::string> direct_;      // encoded envelopes written first
   std::deque<std::string> bulk_parts_;  // encoded fragments of the bulk message in progress

@@ -33,6 +33,8 @@ class FrameDecoder {
   // mid-frame.
   bool mid_frame() const { return header_fill_ > 0 || in_payload_; }
   size_t max_frame_bytes() const { return max_frame_bytes_; }
+  // Declared size of the frame whose payload is being received (0 between frames).
+  size_t pending_frame_bytes() const { return in_payload_ ? payload_size_ : 0; }
 
  private:
   const size_t max_frame_bytes_;

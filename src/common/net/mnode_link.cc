@@ -1,6 +1,9 @@
 #include "common/net/mnode_link.h"
 
+#include <algorithm>
+
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 
 namespace dslam::common {
 namespace {
@@ -22,6 +25,14 @@ Status MnodeLink::Start(const std::string& host, uint16_t port, uint32_t node_id
   client.max_backoff = options.max_backoff;
   client.connection = options.connection;
   client.connection.queue.max_bulk_messages = options.max_queued_keyframes;
+  client.reliable = options.reliable;
+  client.outbox = options.outbox;
+  client.outbox.max_messages = std::min(options.outbox.max_messages, options.max_queued_keyframes);
+  if (!options.key_file.empty()) {
+    auto key = LoadKeyFile(options.key_file);
+    if (!key.ok()) return key.status();
+    client.connection.auth_key = std::move(key).value();
+  }
   ClientCallbacks callbacks;
   callbacks.on_message = [this](Envelope envelope) {
     if (auto* loop = std::get_if<LoopClosureCommand>(&envelope.payload)) {

@@ -14,8 +14,11 @@
 // queue is full (mnode slow or down) the keyframe is dropped, with a WARNING log line, and
 // Send* returns false. Commands from the mnode are never dropped: every command received is
 // passed to its handler, on the link's io thread, in arrival order; handlers must not block
-// (push to a queue). The link reconnects with exponential backoff when the mnode restarts;
-// keyframes queued meanwhile are sent after reconnecting.
+// (push to a queue). The link reconnects with exponential backoff when the mnode restarts.
+// Delivery is reliable (docs/protocol.md, "Delivery"): keyframes and pose graphs stay in a
+// sequenced outbox (bounded by messages and bytes) until the mnode acknowledges them, and
+// the unacknowledged backlog is sent again after every reconnect; the mnode drops
+// duplicates. With `key_file` the handshake is authenticated (docs/protocol.md).
 #pragma once
 
 #include <cstdint>
@@ -27,7 +30,11 @@
 namespace dslam::common {
 
 struct MnodeLinkOptions {
+  // Bound of queued (and, when reliable, of unacknowledged) keyframes and pose graphs.
   size_t max_queued_keyframes = 64;
+  bool reliable = true;              // sequenced outbox with acknowledgements
+  OutboxOptions outbox;              // bound of sent-but-unacknowledged messages
+  std::string key_file;              // shared key (LoadKeyFile); "" = connection.auth_key
   ConnectionOptions connection;
   std::chrono::milliseconds initial_backoff{100};
   std::chrono::milliseconds max_backoff{5000};
@@ -56,6 +63,10 @@ class MnodeLink {
   bool SendPoseGraph(const PoseGraph& pose_graph);
   bool SendVirtualObject(const VirtualObject& object);
   bool connected() const { return client_.connected(); }
+  // True after a permanent refusal (wrong key, bad node id): the link no longer reconnects.
+  bool failed() const { return client_.failed(); }
+  size_t unacked_messages() const { return client_.unacked_messages(); }
+  size_t unacked_bytes() const { return client_.unacked_bytes(); }
   const LinkStats& stats() const { return client_.stats(); }
   void Stop() { client_.Stop(); }
 

@@ -46,6 +46,17 @@ std::optional<OutgoingMessage> SendQueue::PopBulk() {
   return m;
 }
 
+void SendQueue::ReplaceBulk(std::vector<OutgoingMessage> messages) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (closed_) return;
+  bulk_.clear();
+  bulk_bytes_ = 0;
+  for (OutgoingMessage& m : messages) {
+    bulk_bytes_ += m.envelope.size();
+    bulk_.push_back(std::move(m));
+  }
+}
+
 void SendQueue::Close() {
   std::lock_guard<std::mutex> lock(mutex_);
   closed_ = true;

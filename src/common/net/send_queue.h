@@ -9,6 +9,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace dslam::common {
 
@@ -38,6 +39,9 @@ class SendQueue {
   PushResult Push(OutgoingMessage message);
   std::optional<OutgoingMessage> PopControl();
   std::optional<OutgoingMessage> PopBulk();
+  // Replaces the queued bulk messages with `messages` (a reliable link's unacknowledged
+  // backlog after a reconnect), ignoring the bulk bounds: the outbox bounds them.
+  void ReplaceBulk(std::vector<OutgoingMessage> messages);
   // Drops everything and refuses new messages.
   void Close();
 

@@ -6,6 +6,7 @@
 #include <boost/asio/strand.hpp>
 
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 
 namespace dslam::common {
 namespace {
@@ -84,13 +85,18 @@ void Server::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
   }
   const bool handshake = std::holds_alternative<Hello>(envelope.payload) ||
                          std::holds_alternative<HelloAck>(envelope.payload) ||
-                         std::holds_alternative<HelloRefuse>(envelope.payload);
-  if (!info) {  // not handshaken yet: only a Hello is acceptable
+                         std::holds_alternative<HelloRefuse>(envelope.payload) ||
+                         std::holds_alternative<AuthChallenge>(envelope.payload) ||
+                         std::holds_alternative<AuthResponse>(envelope.payload);
+  if (!info) {  // not accepted yet: only Hello, then (with a key) AuthResponse
     if (auto* hello = std::get_if<Hello>(&envelope.payload)) {
       OnHello(connection, *hello);
+    } else if (auto* response = std::get_if<AuthResponse>(&envelope.payload)) {
+      OnAuthResponse(connection, *response);
     } else {
       connection->Close(Status::Error(std::string("expected hello, got ") +
-                                      MessageName(envelope.payload)));
+                                      MessageName(envelope.payload) +
+                                      " before the handshake completed"));
     }
     return;
   }
@@ -101,41 +107,105 @@ void Server::OnEnvelope(const Connection::Ptr& connection, Envelope envelope) {
   if (callbacks_.on_message) callbacks_.on_message(*info, std::move(envelope));
 }
 
+void Server::Refuse(const Connection::Ptr& connection, uint32_t node, RefuseReason reason,
+                    const std::string& detail) {
+  DSLAM_LOG(WARNING, kModule) << "refusing " << connection->remote() << " (node " << node
+                              << "): " << RefuseReasonName(reason) << ": " << detail;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    challenged_.erase(connection);
+  }
+  connection->SendDirect(HelloRefuse{reason, detail, kProtocolVersion});
+  connection->CloseAfterFlush(Status::Error(std::string("refused: ") + RefuseReasonName(reason)));
+}
+
 void Server::OnHello(const Connection::Ptr& connection, const Hello& hello) {
-  auto refuse = [&](RefuseReason reason, const std::string& detail) {
-    DSLAM_LOG(WARNING, kModule) << "refusing " << connection->remote() << " (node "
-                                << hello.node_id << "): " << RefuseReasonName(reason) << ": "
-                                << detail;
-    connection->SendDirect(HelloRefuse{reason, detail, kProtocolVersion});
-    connection->CloseAfterFlush(Status::Error(std::string("refused: ") + RefuseReasonName(reason)));
-  };
+  const uint32_t node = hello.node_id;
   if (hello.protocol_version != kProtocolVersion) {
-    return refuse(RefuseReason::kProtocolVersion,
+    return Refuse(connection, node, RefuseReason::kProtocolVersion,
                   "peer speaks version " + std::to_string(hello.protocol_version) +
                       ", this node " + std::to_string(kProtocolVersion));
   }
-  if (!IsValidNodeId(hello.node_id) || hello.node_id == options_.node_id) {
-    return refuse(RefuseReason::kInvalidNodeId, "node id " + std::to_string(hello.node_id));
-  }
+  if (!IsValidNodeId(node) || node == options_.node_id)
+    return Refuse(connection, node, RefuseReason::kInvalidNodeId, "node id " + std::to_string(node));
   const auto& roles = options_.accepted_roles;
   if (!roles.empty() && std::find(roles.begin(), roles.end(), hello.role) == roles.end())
-    return refuse(RefuseReason::kRole, std::string("role ") + NodeRoleName(hello.role));
-  PeerInfo info{hello.node_id, hello.role, hello.listen_address, connection->remote()};
+    return Refuse(connection, node, RefuseReason::kRole,
+                  std::string("role ") + NodeRoleName(hello.role));
+  const std::string& key = options_.connection.auth_key;
+  if (key.empty()) return Accept(connection, hello, "");
+  if (hello.auth_nonce.size() != kAuthNonceBytes)
+    return Refuse(connection, node, RefuseReason::kAuthFailed,
+                  "this node requires a shared key (--key-file); the peer sent no nonce");
+  std::string nonce = RandomNonce();
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (stopping_) return refuse(RefuseReason::kShuttingDown, "server stopping");
-    if (peers_.count(hello.node_id))
-      return refuse(RefuseReason::kDuplicateNodeId,
-                    "node " + std::to_string(hello.node_id) + " is already connected");
-    pending_.erase(connection);
-    peers_[hello.node_id] = Peer{connection, info};
+    if (!challenged_.emplace(connection, PendingAuth{hello, nonce}).second) {
+      challenged_.erase(connection);
+      connection->Close(Status::Error("second hello during the handshake"));
+      return;
+    }
   }
+  connection->SendDirect(AuthChallenge{std::move(nonce)});
+}
+
+void Server::OnAuthResponse(const Connection::Ptr& connection, const AuthResponse& response) {
+  std::optional<PendingAuth> pending;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = challenged_.find(connection);
+    if (it != challenged_.end()) {
+      pending = std::move(it->second);
+      challenged_.erase(it);
+    }
+  }
+  if (!pending) {
+    connection->Close(Status::Error("auth_response without a challenge"));
+    return;
+  }
+  const std::string& key = options_.connection.auth_key;
+  const Hello& hello = pending->hello;
+  const std::string expected =
+      ClientMac(key, hello.node_id, hello.role, hello.auth_nonce, pending->server_nonce);
+  if (!MacEqual(expected, response.mac)) {
+    return Refuse(connection, hello.node_id, RefuseReason::kAuthFailed,
+                  "bad HMAC for node " + std::to_string(hello.node_id) +
+                      " (wrong key, replayed handshake or spoofed node id)");
+  }
+  Accept(connection, hello,
+         ServerProof(key, options_.node_id, hello.node_id, hello.auth_nonce,
+                     pending->server_nonce));
+}
+
+void Server::Accept(const Connection::Ptr& connection, const Hello& hello, std::string proof) {
+  PeerInfo info{hello.node_id, hello.role, hello.listen_address, connection->remote(), 0};
+  std::optional<RefuseReason> refusal;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) {
+      refusal = RefuseReason::kShuttingDown;
+    } else if (peers_.count(hello.node_id)) {
+      refusal = RefuseReason::kDuplicateNodeId;
+    } else {
+      info.session = ++next_session_;
+      pending_.erase(connection);
+      peers_[hello.node_id] = Peer{connection, info};
+    }
+  }
+  if (refusal == RefuseReason::kShuttingDown)
+    return Refuse(connection, hello.node_id, *refusal, "server stopping");
+  if (refusal)
+    return Refuse(connection, hello.node_id, *refusal,
+                  "node " + std::to_string(hello.node_id) + " is already connected");
   DSLAM_LOG(INFO, kModule) << "handshake with node " << hello.node_id << " ("
                            << NodeRoleName(hello.role) << ", " << info.remote << ", listens on '"
-                           << hello.listen_address << "')";
-  connection->SendDirect(HelloAck{options_.node_id, options_.role, kProtocolVersion,
-                                  static_cast<uint32_t>(
-                                      options_.connection.heartbeat_interval.count())});
+                           << hello.listen_address << "'"
+                           << (proof.empty() ? ", unauthenticated" : ", authenticated") << ")";
+  HelloAck ack{options_.node_id, options_.role, kProtocolVersion,
+               static_cast<uint32_t>(options_.connection.heartbeat_interval.count())};
+  ack.auth_proof = std::move(proof);
+  ack.acknowledges = options_.acknowledges;
+  connection->SendDirect(std::move(ack));
   connection->EnableQueue(hello.node_id);
   if (callbacks_.on_connected) callbacks_.on_connected(info);
 }
@@ -145,6 +215,7 @@ void Server::OnClosed(const Connection::Ptr& connection, const Status& reason) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     pending_.erase(connection);
+    challenged_.erase(connection);
     auto it = peers_.find(connection->peer_node());
     if (it != peers_.end() && it->second.connection == connection) {
       info = it->second.info;
@@ -179,6 +250,27 @@ Status Server::Send(uint32_t node, const Message& message, Priority priority,
   return Status::Ok();
 }
 
+Status Server::SendAck(uint32_t node, uint64_t session, uint64_t sequence) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = peers_.find(node);
+    if (it == peers_.end() || it->second.info.session != session)
+      return Status::Error("ack for an old connection of node " + std::to_string(node));
+  }
+  return Send(node, Ack{sequence}, Priority::kControl);
+}
+
+void Server::Disconnect(uint32_t node, const std::string& why) {
+  Connection::Ptr connection;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = peers_.find(node);
+    if (it == peers_.end()) return;
+    connection = it->second.connection;
+  }
+  connection->Close(Status::Error(why));
+}
+
 std::vector<PeerInfo> Server::Peers() const {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<PeerInfo> out;
@@ -208,6 +300,7 @@ void Server::Stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     pending_.clear();
+    challenged_.clear();
     peers_.clear();
   }
   DSLAM_LOG(INFO, kModule) << "stopped (port " << port_ << ")";

@@ -1,7 +1,9 @@
 // Accepts connections and runs the server side of the handshake: the first message must be
 // a Hello with our protocol version, a valid node id that is not already connected, and an
-// accepted role; otherwise a HelloRefuse says why and the connection is closed. Callbacks
-// run on io threads and must not block (push to a queue).
+// accepted role; with a shared key (ConnectionOptions::auth_key) the peer must then answer
+// an AuthChallenge with the right HMAC. Otherwise a HelloRefuse says why and the connection
+// is closed. Nothing a connection sends before it is accepted reaches the callbacks.
+// Callbacks run on io threads and must not block (push to a queue).
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,9 @@ struct ServerOptions {
   NodeRole role = NodeRole::kMnode;
   std::vector<NodeRole> accepted_roles;  // empty: any role
   int io_threads = 1;
+  // Announced in HelloAck: the owner calls SendAck for every data message it has taken
+  // care of, so reliable clients keep and resend unacknowledged messages.
+  bool acknowledges = false;
   ConnectionOptions connection;
 };
 
@@ -36,6 +41,7 @@ struct PeerInfo {
   NodeRole role = NodeRole::kUnspecified;
   std::string listen_address;  // the peer's merge listener, from its Hello
   std::string remote;          // ip:port of the socket
+  uint64_t session = 0;        // distinct for every accepted connection
 };
 
 struct ServerCallbacks {
@@ -60,6 +66,11 @@ class Server {
   // failed, queue full (bulk is dropped; control only when 100k commands are pending).
   Status Send(uint32_t node, const Message& message, Priority priority,
               uint64_t coalesce_key = 0);
+  // Cumulative Ack of everything up to `sequence`, sent only if `session` is still the
+  // node's live connection (sequence numbers belong to one connection's sender).
+  Status SendAck(uint32_t node, uint64_t session, uint64_t sequence);
+  // Closes the node's connection (e.g. overload: the peer resends its backlog).
+  void Disconnect(uint32_t node, const std::string& why);
   std::vector<PeerInfo> Peers() const;
   // Closes every connection and joins the io threads. Idempotent.
   void Stop();
@@ -72,7 +83,15 @@ class Server {
   void DoAccept();
   void OnAccepted(const boost::system::error_code& ec, boost::asio::ip::tcp::socket socket);
   void OnEnvelope(const Connection::Ptr& connection, Envelope envelope);
+  struct PendingAuth {
+    Hello hello;
+    std::string server_nonce;
+  };
   void OnHello(const Connection::Ptr& connection, const Hello& hello);
+  void OnAuthResponse(const Connection::Ptr& connection, const AuthResponse& response);
+  void Accept(const Connection::Ptr& connection, const Hello& hello, std::string proof);
+  void Refuse(const Connection::Ptr& connection, uint32_t node, RefuseReason reason,
+              const std::string& detail);
   void OnClosed(const Connection::Ptr& connection, const Status& reason);
 
   ServerOptions options_;
@@ -85,6 +104,8 @@ class Server {
   mutable std::mutex mutex_;
   std::set<Connection::Ptr> pending_;  // guarded by mutex_: not yet handshaken
   std::map<uint32_t, Peer> peers_;     // guarded by mutex_
+  std::map<Connection::Ptr, PendingAuth> challenged_;  // guarded by mutex_
+  uint64_t next_session_ = 0;          // guarded by mutex_
   bool stopping_ = false;              // guarded by mutex_
 };
 

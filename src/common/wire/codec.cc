@@ -41,6 +41,12 @@ struct PayloadToProto {
   Status operator()(const MapTransfer& m) {
     return ToProto(m, options.depth, out->mutable_map_transfer());
   }
+  Status operator()(const AuthChallenge& m) {
+    return ToProto(m, out->mutable_auth_challenge()), Status::Ok();
+  }
+  Status operator()(const AuthResponse& m) {
+    return ToProto(m, out->mutable_auth_response()), Status::Ok();
+  }
   Status operator()(const VirtualObject& m) {
     return ToProto(m, out->mutable_virtual_object()), Status::Ok();
   }
@@ -63,6 +69,8 @@ Result<Message> PayloadFromProto(const proto::Envelope& in) {
     case E::kHeartbeat: return Convert<Heartbeat>(in.heartbeat());
     case E::kAck: return Convert<Ack>(in.ack());
     case E::kFragment: return Convert<Fragment>(in.fragment());
+    case E::kAuthChallenge: return Convert<AuthChallenge>(in.auth_challenge());
+    case E::kAuthResponse: return Convert<AuthResponse>(in.auth_response());
     case E::kLoopClosure: return Convert<LoopClosureCommand>(in.loop_closure());
     case E::kMerge: return Convert<MergeCommand>(in.merge());
     case E::kKeyframe: return Convert<Keyframe>(in.keyframe());

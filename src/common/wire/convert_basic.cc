@@ -105,6 +105,7 @@ void ToProto(const Hello& in, proto::Hello* out) {
   out->set_protocol_version(in.protocol_version);
   out->set_listen_address(in.listen_address);
   out->set_software(in.software);
+  out->set_auth_nonce(in.auth_nonce);
 }
 
 // Node id and version are checked by the handshake so that the refusal can say why.
@@ -112,6 +113,10 @@ Status FromProto(const proto::Hello& in, Hello* out) {
   DSLAM_RETURN_IF_ERROR(RoleFromProto(in.role(), &out->role));
   DSLAM_RETURN_IF_ERROR(CheckAddress(in.listen_address(), "hello listen_address"));
   if (in.software().size() > kMaxAddressLength) return Status::Error("hello software too long");
+  if (!in.auth_nonce().empty() && in.auth_nonce().size() != kAuthNonceBytes)
+    return Status::Error("hello auth_nonce must be empty or " + std::to_string(kAuthNonceBytes) +
+                         " bytes");
+  out->auth_nonce = in.auth_nonce();
   out->node_id = in.node_id();
   out->protocol_version = in.protocol_version();
   out->listen_address = in.listen_address();
@@ -124,6 +129,8 @@ void ToProto(const HelloAck& in, proto::HelloAck* out) {
   out->set_role(static_cast<proto::NodeRole>(in.role));
   out->set_protocol_version(in.protocol_version);
   out->set_heartbeat_interval_ms(in.heartbeat_interval_ms);
+  out->set_auth_proof(in.auth_proof);
+  out->set_acknowledges(in.acknowledges);
 }
 
 Status FromProto(const proto::HelloAck& in, HelloAck* out) {
@@ -132,6 +139,11 @@ Status FromProto(const proto::HelloAck& in, HelloAck* out) {
   out->node_id = in.node_id();
   out->protocol_version = in.protocol_version();
   out->heartbeat_interval_ms = in.heartbeat_interval_ms();
+  if (!in.auth_proof().empty() && in.auth_proof().size() != kAuthMacBytes)
+    return Status::Error("hello_ack auth_proof must be empty or " +
+                         std::to_string(kAuthMacBytes) + " bytes");
+  out->auth_proof = in.auth_proof();
+  out->acknowledges = in.acknowledges();
   return Status::Ok();
 }
 
@@ -178,6 +190,23 @@ Status FromProto(const proto::Fragment& in, Fragment* out) {
   out->total_bytes = in.total_bytes();
   out->offset = in.offset();
   out->data = in.data();
+  return Status::Ok();
+}
+
+void ToProto(const AuthChallenge& in, proto::AuthChallenge* out) { out->set_nonce(in.nonce); }
+Status FromProto(const proto::AuthChallenge& in, AuthChallenge* out) {
+  if (in.nonce().size() != kAuthNonceBytes)
+    return Status::Error("auth_challenge nonce must be " + std::to_string(kAuthNonceBytes) +
+                         " bytes");
+  out->nonce = in.nonce();
+  return Status::Ok();
+}
+
+void ToProto(const AuthResponse& in, proto::AuthResponse* out) { out->set_mac(in.mac); }
+Status FromProto(const proto::AuthResponse& in, AuthResponse* out) {
+  if (in.mac().size() != kAuthMacBytes)
+    return Status::Error("auth_response mac must be " + std::to_string(kAuthMacBytes) + " bytes");
+  out->mac = in.mac();
   return Status::Ok();
 }
 

@@ -27,6 +27,7 @@ struct Hello {
   uint32_t protocol_version = kProtocolVersion;
   std::string listen_address;  // host:port of the peer-to-peer merge listener, "" = none
   std::string software;
+  std::string auth_nonce;  // kAuthNonceBytes random bytes with a shared key, else empty
 };
 
 struct HelloAck {
@@ -34,6 +35,8 @@ struct HelloAck {
   NodeRole role = NodeRole::kUnspecified;
   uint32_t protocol_version = kProtocolVersion;
   uint32_t heartbeat_interval_ms = 0;
+  std::string auth_proof;  // HMAC from the accepting side with a shared key, else empty
+  bool acknowledges = false;  // the accepting side sends Acks for data messages
 };
 
 enum class RefuseReason : uint8_t {
@@ -43,6 +46,7 @@ enum class RefuseReason : uint8_t {
   kDuplicateNodeId = 3,  // transient
   kRole = 4,             // permanent
   kShuttingDown = 5,     // transient
+  kAuthFailed = 6,       // permanent: wrong/missing key, replayed or spoofed handshake
 };
 const char* RefuseReasonName(RefuseReason reason);
 bool IsPermanent(RefuseReason reason);
@@ -55,6 +59,18 @@ struct HelloRefuse {
 
 struct Heartbeat {
   uint64_t sent_unix_ns = 0;
+};
+
+inline constexpr size_t kAuthNonceBytes = 32;
+inline constexpr size_t kAuthMacBytes = 32;  // HMAC-SHA256
+
+// Shared-key handshake (docs/protocol.md, "Authentication"): the accepting side's nonce...
+struct AuthChallenge {
+  std::string nonce;
+};
+// ... answered with an HMAC over both nonces and the claimed node id.
+struct AuthResponse {
+  std::string mac;
 };
 
 // Acknowledges every sequence number <= `sequence`.
@@ -72,11 +88,11 @@ struct Fragment {
 
 using Message = std::variant<Hello, HelloAck, HelloRefuse, Heartbeat, Ack, Fragment,
                              LoopClosureCommand, MergeCommand, Keyframe, PoseGraph,
-                             MapTransfer, VirtualObject>;
+                             MapTransfer, VirtualObject, AuthChallenge, AuthResponse>;
 
 // Short name of the alternative held, for log lines ("keyframe", "merge", ...).
 const char* MessageName(const Message& message);
-// True for messages of the protocol itself (hello, heartbeat, ack, fragment).
+// True for messages of the protocol itself (hello, heartbeat, ack, fragment, auth).
 bool IsControlProtocol(const Message& message);
 
 struct Envelope {

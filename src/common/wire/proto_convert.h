@@ -35,6 +35,10 @@ void ToProto(const Ack& in, proto::Ack* out);
 Status FromProto(const proto::Ack& in, Ack* out);
 void ToProto(const Fragment& in, proto::Fragment* out);
 Status FromProto(const proto::Fragment& in, Fragment* out);
+void ToProto(const AuthChallenge& in, proto::AuthChallenge* out);
+Status FromProto(const proto::AuthChallenge& in, AuthChallenge* out);
+void ToProto(const AuthResponse& in, proto::AuthResponse* out);
+Status FromProto(const proto::AuthResponse& in, AuthResponse* out);
 
 // Map data and commands.
 Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyframe* out);

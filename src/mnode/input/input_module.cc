@@ -28,7 +28,8 @@ bool InputModule::Push(Item item, const char* what) {
   return false;
 }
 
-bool InputModule::Submit(uint32_t node, common::Message message) {
+bool InputModule::Submit(uint32_t node, common::Message message, uint64_t sequence,
+                         uint64_t session) {
   if (auto* keyframe = std::get_if<common::Keyframe>(&message)) {
     if (keyframe->id.node != node) {
       DSLAM_LOG(WARNING, kModule) << "node " << node << " sent keyframe "
@@ -37,11 +38,15 @@ bool InputModule::Submit(uint32_t node, common::Message message) {
     }
     Item item{Item::Kind::kKeyframe, node, nullptr, nullptr};
     item.keyframe = std::make_shared<const common::Keyframe>(std::move(*keyframe));
+    item.sequence = sequence;
+    item.session = session;
     return Push(std::move(item), "keyframe");
   }
   if (auto* graph = std::get_if<common::PoseGraph>(&message)) {
     Item item{Item::Kind::kPoseGraph, node, nullptr, nullptr};
     item.pose_graph = std::make_shared<const common::PoseGraph>(std::move(*graph));
+    item.sequence = sequence;
+    item.session = session;
     return Push(std::move(item), "pose graph");
   }
   DSLAM_VLOG(1, kModule) << "ignoring " << common::MessageName(message) << " from node " << node;
@@ -62,12 +67,22 @@ void InputModule::Stop() {
 }
 
 void InputModule::Run() {
-  while (auto item = queue_.Pop()) Handle(*item);
+  while (auto item = queue_.Pop()) {
+    Handle(*item);
+    const bool data = item->kind == Item::Kind::kKeyframe || item->kind == Item::Kind::kPoseGraph;
+    if (data && item->sequence != 0 && ack_sink_) ack_sink_(item->node, item->session, item->sequence);
+  }
 }
 
 void InputModule::Handle(const Item& item) {
   switch (item.kind) {
     case Item::Kind::kKeyframe: {
+      if (store_->Contains(item.keyframe->id)) {
+        duplicates_++;
+        DSLAM_LOG(INFO, kModule) << "duplicate keyframe " << item.keyframe->id.ToString()
+                                 << " from node " << item.node << " ignored (resent)";
+        break;
+      }
       const size_t count = store_->Add(item.keyframe);
       DSLAM_LOG(INFO, kModule) << "keyframe " << item.keyframe->id.ToString() << " from node "
                                << item.node << " (" << item.keyframe->features.size()
@@ -77,7 +92,7 @@ void InputModule::Handle(const Item& item) {
     }
     case Item::Kind::kPoseGraph:
       if (!store_->SetPoseGraph(item.node, item.pose_graph)) {
-        DSLAM_LOG(INFO, kModule) << "stale pose graph revision " << item.pose_graph->revision
+        DSLAM_LOG(INFO, kModule) << "stale or duplicate pose graph revision " << item.pose_graph->revision
                                  << " from node " << item.node << " ignored";
         break;
       }

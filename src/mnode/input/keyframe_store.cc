@@ -4,16 +4,22 @@ namespace dslam::mnode {
 
 size_t KeyframeStore::Add(const common::KeyframePtr& keyframe) {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto& keyframes = nodes_[keyframe->id.node].keyframes;
-  keyframes.push_back(keyframe);
-  return keyframes.size();
+  auto& node = nodes_[keyframe->id.node];
+  if (node.counters.insert(keyframe->id.local).second) node.keyframes.push_back(keyframe);
+  return node.keyframes.size();
+}
+
+bool KeyframeStore::Contains(common::KeyframeId id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = nodes_.find(id.node);
+  return it != nodes_.end() && it->second.counters.count(id.local) > 0;
 }
 
 bool KeyframeStore::SetPoseGraph(uint32_t node,
                                  const std::shared_ptr<const common::PoseGraph>& graph) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto& stored = nodes_[node].pose_graph;
-  if (stored && stored->revision > graph->revision) return false;
+  if (stored && stored->revision >= graph->revision) return false;
   stored = graph;
   return true;
 }

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <vector>
 
 #include "common/map/map_types.h"
@@ -16,6 +17,7 @@ class KeyframeStore {
  public:
   // Returns the number of keyframes stored for the keyframe's node.
   size_t Add(const common::KeyframePtr& keyframe);
+  bool Contains(common::KeyframeId id) const;
   // Keeps the graph if its revision is newer than the stored one; returns whether it did.
   bool SetPoseGraph(uint32_t node, const std::shared_ptr<const common::PoseGraph>& graph);
 
@@ -26,7 +28,8 @@ class KeyframeStore {
 
  private:
   struct NodeMap {
-    std::vector<common::KeyframePtr> keyframes;
+    std::vector<common::KeyframePtr> keyframes;  // in arrival order
+    std::set<uint32_t> counters;                 // KeyframeId::local of each
     std::shared_ptr<const common::PoseGraph> pose_graph;
   };
   mutable std::mutex mutex_;

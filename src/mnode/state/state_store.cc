@@ -1,0 +1,205 @@
+#include "mnode/state/state_store.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/core/logging.h"
+#include "common/wire/codec.h"
+
+namespace dslam::mnode {
+namespace {
+
+constexpr const char* kModule = "state";
+constexpr char kKeyframeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'K', 'F', '\n'};
+constexpr char kPoseGraphMagic[8] = {'D', 'S', 'L', 'A', 'M', 'P', 'G', '\n'};
+constexpr const char* kDecisionsHeader = "dslam-decisions ";
+namespace fs = std::filesystem;
+
+void AppendLe(uint64_t v, int bytes, std::string* out) {
+  for (int i = 0; i < bytes; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+uint64_t ReadLe(const std::string& s, size_t at, int bytes) {
+  uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v |= uint64_t{static_cast<unsigned char>(s[at + i])} << (8 * i);
+  return v;
+}
+
+common::Result<std::string> EncodeFile(const char* magic, const common::Message& message) {
+  auto payload = common::Encode(common::Envelope{common::kProtocolVersion, 0, 0, message});
+  if (!payload.ok()) return payload.status();
+  std::string out(magic, 8);
+  AppendLe(kStateFormatVersion, 4, &out);
+  AppendLe(payload->size(), 8, &out);
+  out += *payload;
+  return out;
+}
+
+common::Result<common::Message> DecodeFile(const std::string& path, const char* magic) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string bytes = buffer.str();
+  if (bytes.size() < 20 || bytes.compare(0, 8, std::string(magic, 8)) != 0)
+    return common::Status::Error("not a dslam state file");
+  const uint64_t version = ReadLe(bytes, 8, 4);
+  if (version != kStateFormatVersion)
+    return common::Status::Error("state format version " + std::to_string(version) +
+                                 ", this build reads " + std::to_string(kStateFormatVersion));
+  if (ReadLe(bytes, 12, 8) != bytes.size() - 20) return common::Status::Error("truncated");
+  auto envelope = common::Decode(std::string_view(bytes).substr(20));
+  if (!envelope.ok()) return envelope.status();
+  return std::move(envelope->payload);
+}
+
+}  // namespace
+
+common::Status WriteFileAtomically(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return common::Status::Error("cannot create " + tmp + ": " + std::strerror(errno));
+  size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = std::strerror(errno);
+      ::close(fd);
+      return common::Status::Error("cannot write " + tmp + ": " + why);
+    }
+    written += static_cast<size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  ::close(fd);
+  if (!synced || ::rename(tmp.c_str(), path.c_str()) != 0)
+    return common::Status::Error("cannot commit " + path + ": " + std::strerror(errno));
+  return common::Status::Ok();
+}
+
+common::Status StateStore::Open(const std::string& dir) {
+  dir_ = dir;
+  std::error_code ec;
+  fs::create_directories(fs::path(dir) / "keyframes", ec);
+  if (!ec) fs::create_directories(fs::path(dir) / "pose_graphs", ec);
+  if (ec) return common::Status::Error("--state-dir " + dir + ": " + ec.message());
+  const std::string decisions = dir + "/decisions.log";
+  if (!fs::exists(decisions)) {
+    std::ofstream out(decisions);
+    out << kDecisionsHeader << kStateFormatVersion << "\n";
+    if (!out) return common::Status::Error("cannot write " + decisions);
+    return common::Status::Ok();
+  }
+  std::ifstream in(decisions);
+  std::string header;
+  std::getline(in, header);
+  if (header != kDecisionsHeader + std::to_string(kStateFormatVersion))
+    return common::Status::Error(decisions + ": unsupported header '" + header + "'");
+  return common::Status::Ok();
+}
+
+common::Result<PersistedState> StateStore::Load() const {
+  PersistedState state;
+  std::vector<fs::path> nodes;
+  for (const auto& entry : fs::directory_iterator(fs::path(dir_) / "keyframes"))
+    if (entry.is_directory()) nodes.push_back(entry.path());
+  std::sort(nodes.begin(), nodes.end());
+  for (const fs::path& node_dir : nodes) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(node_dir))
+      if (entry.path().extension() == ".kf") files.push_back(entry.path());
+    std::sort(files.begin(), files.end());  // zero-padded local counters: creation order
+    for (const fs::path& file : files) {
+      auto message = DecodeFile(file.string(), kKeyframeMagic);
+      auto* kf = message.ok() ? std::get_if<common::Keyframe>(&*message) : nullptr;
+      if (!kf) {
+        DSLAM_LOG(WARNING, kModule) << "skipping " << file.string() << ": "
+                                    << (message.ok() ? "not a keyframe" : message.message());
+        state.skipped_files++;
+        continue;
+      }
+      state.keyframes.push_back(std::make_shared<const common::Keyframe>(std::move(*kf)));
+    }
+  }
+  for (const auto& entry : fs::directory_iterator(fs::path(dir_) / "pose_graphs")) {
+    if (entry.path().extension() != ".pg") continue;
+    auto message = DecodeFile(entry.path().string(), kPoseGraphMagic);
+    auto* graph = message.ok() ? std::get_if<common::PoseGraph>(&*message) : nullptr;
+    if (!graph) {
+      DSLAM_LOG(WARNING, kModule) << "skipping " << entry.path().string();
+      state.skipped_files++;
+      continue;
+    }
+    state.pose_graphs.push_back(std::make_shared<const common::PoseGraph>(std::move(*graph)));
+  }
+  std::ifstream in(dir_ + "/decisions.log");
+  std::string line;
+  std::getline(in, line);  // header, checked by Open
+  while (std::getline(in, line)) {
+    if (in.eof()) break;  // no newline: torn last line
+    std::istringstream fields(line);
+    std::string kind;
+    uint64_t a = 0, b = 0;
+    if (!(fields >> kind >> a >> b)) continue;
+    if (kind == "merge")
+      state.merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
+    else if (kind == "loop")
+      state.loops.emplace_back(common::KeyframeId::FromPacked(a), common::KeyframeId::FromPacked(b));
+  }
+  return state;
+}
+
+void StateStore::OnKeyframe(const common::KeyframePtr& keyframe) {
+  const fs::path node_dir = fs::path(dir_) / "keyframes" / std::to_string(keyframe->id.node);
+  std::error_code ec;
+  fs::create_directories(node_dir, ec);
+  char name[32];
+  std::snprintf(name, sizeof(name), "%010u.kf", keyframe->id.local);
+  auto bytes = EncodeFile(kKeyframeMagic, *keyframe);
+  const common::Status status =
+      bytes.ok() ? WriteFileAtomically((node_dir / name).string(), *bytes) : bytes.status();
+  if (!status.ok()) {
+    write_failures_++;
+    DSLAM_LOG(ERROR, kModule) << "keyframe " << keyframe->id.ToString()
+                              << " not persisted: " << status.message();
+  }
+}
+
+void StateStore::OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& graph) {
+  auto bytes = EncodeFile(kPoseGraphMagic, *graph);
+  const std::string path = dir_ + "/pose_graphs/" + std::to_string(graph->node) + ".pg";
+  const common::Status status = bytes.ok() ? WriteFileAtomically(path, *bytes) : bytes.status();
+  if (!status.ok()) {
+    write_failures_++;
+    DSLAM_LOG(ERROR, kModule) << "pose graph of node " << graph->node
+                              << " not persisted: " << status.message();
+  }
+}
+
+common::Status StateStore::AppendDecision(const std::string& line) {
+  std::lock_guard<std::mutex> lock(decisions_mutex_);
+  const std::string path = dir_ + "/decisions.log";
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd < 0) return common::Status::Error("cannot open " + path + ": " + std::strerror(errno));
+  const std::string text = line + "\n";
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) &&
+                  ::fsync(fd) == 0;
+  ::close(fd);
+  return ok ? common::Status::Ok() : common::Status::Error("cannot append to " + path);
+}
+
+common::Status StateStore::RecordMerge(uint32_t a, uint32_t b) {
+  return AppendDecision("merge " + std::to_string(std::min(a, b)) + " " +
+                        std::to_string(std::max(a, b)));
+}
+
+common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b) {
+  return AppendDecision("loop " + std::to_string(a.Packed()) + " " + std::to_string(b.Packed()));
+}
+
+}  // namespace dslam::mnode

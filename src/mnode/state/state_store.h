@@ -1,0 +1,61 @@
+// The mnode's persisted state (--state-dir DIR), so a restarted mnode (even after kill -9)
+// keeps every node's keyframe database and never orders a merge or loop closure twice:
+//   DIR/keyframes/<node>/<local 10 digits>.kf  one file per keyframe
+//   DIR/pose_graphs/<node>.pg                  the latest pose graph of each node
+//   DIR/decisions.log                          issued merges and loop closures, one a line
+// .kf/.pg files: 8-byte magic, u32 LE format version, u64 LE payload size, payload = one
+// wire Envelope (common/wire/codec.h); written to a .tmp file, fsync'ed, renamed, so a file
+// is either complete or absent. decisions.log starts with "dslam-decisions <version>" and
+// is append-only; a torn last line (crash mid-write) is ignored on load.
+// As a KeyframeSink it runs on the input module's thread, before the mnode acknowledges.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/core/status.h"
+#include "mnode/input/keyframe_sink.h"
+
+namespace dslam::mnode {
+
+inline constexpr uint32_t kStateFormatVersion = 1;
+
+struct PersistedState {
+  std::vector<common::KeyframePtr> keyframes;  // per node in arrival (file) order
+  std::vector<std::shared_ptr<const common::PoseGraph>> pose_graphs;
+  std::vector<std::pair<uint32_t, uint32_t>> merges;
+  std::vector<std::pair<common::KeyframeId, common::KeyframeId>> loops;
+  int skipped_files = 0;  // unreadable / wrong version, logged
+};
+
+class StateStore : public KeyframeSink {
+ public:
+  // Creates the directories; fails on an unusable directory or a decisions log of another
+  // format version.
+  common::Status Open(const std::string& dir);
+  common::Result<PersistedState> Load() const;
+
+  void OnKeyframe(const common::KeyframePtr& keyframe) override;
+  void OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& graph) override;
+  // From the overlap module's thread, before the command is sent.
+  common::Status RecordMerge(uint32_t a, uint32_t b);
+  common::Status RecordLoop(common::KeyframeId a, common::KeyframeId b);
+
+  uint64_t write_failures() const { return write_failures_; }
+
+ private:
+  common::Status AppendDecision(const std::string& line);
+
+  std::string dir_;
+  std::mutex decisions_mutex_;  // serialises appends to decisions.log
+  uint64_t write_failures_ = 0;  // input thread only
+};
+
+// Atomic file write: DIR/name.tmp, fsync, rename over `path`.
+common::Status WriteFileAtomically(const std::string& path, const std::string& bytes);
+
+}  // namespace dslam::mnode
