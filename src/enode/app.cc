@@ -1,0 +1,173 @@
+#include "enode/app.h"
+
+#include <chrono>
+#include <thread>
+
+#include "common/camera/calibration_io.h"
+#include "common/core/logging.h"
+#include "enode/app_collab.h"
+#include "enode/pipeline/backend_stages.h"
+#include "enode/pipeline/outputs.h"
+
+namespace dslam::enode {
+
+common::Status AppOptions::Check() const {
+  if (dataset.empty()) return common::Status::Error("--dataset is required");
+  if (format.empty()) return common::Status::Error("--format is required");
+  if (calib.empty()) return common::Status::Error("--calib is required");
+  if (out.empty()) return common::Status::Error("--out is required");
+  if (node_id < 0) return common::Status::Error("--node-id must be >= 0");
+  if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
+    return common::Status::Error("--pyramid-levels must be in [2, 7]");
+  return common::Status::Ok();
+}
+
+int RunApp(const AppOptions& options) {
+  const common::Status check = options.Check();
+  if (!check.ok()) {
+    DSLAM_LOG(ERROR, "app") << check.message();
+    return kExitError;
+  }
+  common::SetLogNodeId(options.node_id);
+  auto reader = common::OpenSequence({options.format, options.dataset, options.first, options.last});
+  if (!reader.ok()) {
+    DSLAM_LOG(ERROR, "app") << "cannot open dataset: " << reader.message();
+    return kExitError;
+  }
+  const cv::Size size = (*reader)->image_size();
+  common::Result<common::PinholeCamera> camera =
+      common::LoadCalibration(options.calib, size.width, size.height);
+  if (!camera.ok()) {
+    DSLAM_LOG(ERROR, "app") << "bad calibration: " << camera.message();
+    return kExitError;
+  }
+  if (camera->width != size.width || camera->height != size.height) {
+    DSLAM_LOG(ERROR, "app") << "calibration is for " << camera->width << "x" << camera->height
+                            << " but the images are " << size.width << "x" << size.height;
+    return kExitError;
+  }
+  if (const common::Status s = camera->Check(); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << "bad calibration: " << s.message();
+    return kExitError;
+  }
+  const common::PinholeCamera slam_camera = camera->Undistorted();
+  DSLAM_LOG(INFO, "app") << "camera " << camera->ToString() << ", "
+                         << ((*reader)->size() >= 0 ? std::to_string((*reader)->size()) : "?")
+                         << " frames, " << (options.deterministic ? "deterministic" : "asynchronous")
+                         << " mapping";
+
+  // Queues joining the threads.
+  common::BoundedQueue<FramePtr> frames(8);
+  common::BoundedQueue<MappingRequest> mapping_in(options.deterministic ? 2 : 4);
+  common::BoundedQueue<MappingUpdate> updates(2);
+  common::BoundedQueue<FinishedKeyframe> keyframes(16);
+  common::BoundedQueue<FinishedKeyframe> constrained(16);
+  RunRecorder recorder;
+
+  TrackingStageOptions tracking_options = options.tracking;
+  tracking_options.deterministic = options.deterministic;
+  MappingStageOptions mapping_options = options.mapping;
+  mapping_options.node_id = static_cast<uint32_t>(options.node_id);
+  InputStageOptions input_options = options.input;
+  input_options.realtime = options.realtime;
+
+  CollabHubOptions collab;
+  collab.node_id = static_cast<uint32_t>(options.node_id);
+  collab.link.mnode = options.mnode;
+  collab.link.listen_host = options.listen_host;
+  collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
+  if (!options.ar_script.empty()) {
+    auto script = ReadArScript(options.ar_script);
+    if (!script.ok()) {
+      DSLAM_LOG(ERROR, "app") << script.message();
+      return kExitError;
+    }
+    collab.ar_script = std::move(*script);
+  }
+  CollabHub hub(collab, [&constrained](const common::PoseGraphEdge& edge) {
+    FinishedKeyframe loop;
+    loop.extra_edges.push_back(edge);
+    constrained.Push(std::move(loop));
+  });
+  if (const common::Status s = hub.Start(); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << "cannot start the network side: " << s.message();
+    return kExitError;
+  }
+
+  InputStage input(std::move(*reader), *camera, input_options, &frames);
+  TrackingStage tracking(slam_camera, tracking_options, &frames, &mapping_in, &updates, &recorder);
+  MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
+  ConstraintSearchStage constraints(common::FeatureExtractionOptions(), &keyframes, &constrained);
+  OptimisationStage optimisation(
+      mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained, &recorder,
+      [&hub](std::shared_ptr<const common::Keyframe> kf) { hub.OnOwnKeyframe(std::move(kf)); },
+      [&hub](const common::PoseGraph& graph) { hub.OnOwnGraph(graph); });
+
+  const auto t0 = std::chrono::steady_clock::now();
+  common::Status input_status;
+  std::thread input_thread([&] { input_status = input.Run(); });
+  std::thread tracking_thread([&] {
+    tracking.Run();
+    frames.Close();  // stops the input thread too if tracking ended first
+  });
+  std::thread mapping_thread([&] {
+    mapping.Run();
+    updates.Close();
+  });
+  std::thread constraint_thread([&] { constraints.Run(); });
+  std::thread optimisation_thread([&] { optimisation.Run(); });
+  input_thread.join();
+  tracking_thread.join();
+  mapping_thread.join();
+  constraint_thread.join();
+  hub.Linger();  // merges and loop closures still reach the optimisation thread
+  constrained.Close();
+  optimisation_thread.join();
+  hub.Finish();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const RunSnapshot snapshot = recorder.Snapshot();
+  RunSummary summary;
+  summary.elapsed_s = elapsed;
+  summary.dropped_frames = input.dropped();
+  summary.deterministic = options.deterministic;
+  const CollabStats link = hub.link_stats();
+  summary.keyframe_bytes_median = Percentile(link.keyframe_bytes, 0.5);
+  summary.keyframe_bytes_p95 = Percentile(link.keyframe_bytes, 0.95);
+  summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
+  summary.merges = hub.merges();
+  summary.peer_keyframes = hub.PeerKeyframePoses().size();
+  summary.write_keyframes = options.write_keyframes;
+  if (const common::Status s = WriteRunOutputs(snapshot, summary, options.out); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
+    return kExitError;
+  }
+  if (const common::Status s = WriteMergedKeyframes(snapshot, hub, options.out); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
+    return kExitError;
+  }
+  const std::string ar_dir = !options.ar_out.empty() ? options.ar_out : (options.ar ? options.out + "/ar" : "");
+  if (!ar_dir.empty()) {
+    const common::Status s = WriteArFrames(
+        snapshot, hub, {options.format, options.dataset, options.first, options.last}, *camera, ar_dir);
+    if (!s.ok()) DSLAM_LOG(ERROR, "app") << "AR frames: " << s.message();
+  }
+  if (!input_status.ok()) {
+    DSLAM_LOG(ERROR, "app") << "reading the dataset failed: " << input_status.message();
+    return kExitError;
+  }
+  const std::vector<double>& ms = snapshot.tracking_ms;
+  DSLAM_LOG(INFO, "app") << "done in " << elapsed << " s: " << snapshot.frames_in << " frames in, "
+                         << snapshot.frames.size() << " tracked, " << snapshot.keyframes.size()
+                         << " keyframes, " << snapshot.tracking_lost << " lost, tracking median "
+                         << Percentile(ms, 0.5) << " ms, p95 " << Percentile(ms, 0.95)
+                         << " ms; outputs in " << options.out;
+  if (!snapshot.initialised) {
+    DSLAM_LOG(ERROR, "app") << "refusing to start: " << snapshot.init_message;
+    return kExitNotInitialised;
+  }
+  return kExitOk;
+}
+
+}  // namespace dslam::enode

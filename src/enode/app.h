@@ -1,0 +1,49 @@
+// The enode in standalone mode: options and the one place where the pipeline threads
+// (input, tracking, mapping, constraint search, optimisation) and their queues are wired.
+#pragma once
+
+#include <string>
+
+#include "common/core/status.h"
+#include "enode/pipeline/input_stage.h"
+#include "enode/pipeline/mapping_stage.h"
+#include "enode/pipeline/tracking_stage.h"
+
+namespace dslam::enode {
+
+struct AppOptions {
+  std::string dataset;
+  std::string format;
+  std::string calib;
+  std::string out;
+  int first = 0;
+  int last = -1;
+  int node_id = 0;
+  bool realtime = false;
+  bool deterministic = true;
+  bool write_keyframes = false;
+  // Collaboration: the mnode to join (host:port; empty = standalone), where peers reach this
+  // node's merge listener, and how long to wait after the replay for merges to complete.
+  std::string mnode;
+  std::string listen_host = "127.0.0.1";
+  double linger_s = 20.0;
+  // AR: objects placed by script; headless frames to `ar_out` (or OUT/ar with `ar`).
+  std::string ar_script;
+  std::string ar_out;
+  bool ar = false;
+  InputStageOptions input;
+  TrackingStageOptions tracking;
+  MappingStageOptions mapping;
+
+  common::Status Check() const;
+};
+
+// Exit codes of RunApp (documented in --help).
+constexpr int kExitOk = 0;
+constexpr int kExitError = 1;
+constexpr int kExitNotInitialised = 3;
+
+// Runs the whole sequence; returns an exit code. Errors are logged.
+int RunApp(const AppOptions& options);
+
+}  // namespace dslam::enode

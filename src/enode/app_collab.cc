@@ -1,0 +1,92 @@
+#include "enode/app_collab.h"
+
+#include <algorithm>
+#include <map>
+
+#include "common/core/logging.h"
+#include "common/io/trajectory_io.h"
+#include "enode/ar/ar_output.h"
+#include "enode/pipeline/outputs.h"
+
+namespace dslam::enode {
+
+common::Status WriteMergedKeyframes(const RunSnapshot& snapshot, const CollabHub& hub,
+                                    const std::string& out_dir) {
+  common::Trajectory own = KeyframeTrajectory(snapshot);
+  DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(own, out_dir + "/own_keyframes.tum"));
+  common::Trajectory merged = own;
+  for (const JoinedKeyframePose& p : hub.PeerKeyframePoses())
+    merged.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});
+  std::sort(merged.begin(), merged.end(),
+            [](const common::StampedPose& a, const common::StampedPose& b) {
+              return a.timestamp_s < b.timestamp_s;
+            });
+  return common::WriteTumTrajectory(merged, out_dir + "/keyframes.tum");
+}
+
+namespace {
+
+std::optional<common::Sim3d> AnchorPose(const RunSnapshot& snapshot, const CollabHub& hub,
+                                        common::KeyframeId id) {
+  if (auto it = snapshot.world_from_kf.find(id); it != snapshot.world_from_kf.end()) return it->second;
+  for (const auto& p : hub.PeerKeyframePoses())
+    if (p.id == id) return p.map_from_kf;
+  return std::nullopt;
+}
+
+}  // namespace
+
+common::Status WriteArFrames(const RunSnapshot& snapshot, const CollabHub& hub,
+                             const common::SequenceOptions& sequence,
+                             const common::PinholeCamera& input_camera, const std::string& ar_dir) {
+  auto reader = common::OpenSequence(sequence);
+  if (!reader.ok()) return reader.status();
+  const common::PinholeCamera camera = input_camera.Undistorted();
+  const common::UndistortMaps maps = common::MakeUndistortMaps(input_camera);
+  ArOutput out;
+  DSLAM_RETURN_IF_ERROR(out.Open(ar_dir, camera));
+
+  std::vector<PlacedObject> objects;
+  for (const auto& o : hub.Objects()) {
+    auto anchor = AnchorPose(snapshot, hub, o.anchor);
+    if (!anchor) continue;
+    objects.push_back({o, *anchor * o.anchor_from_object});
+  }
+  std::map<int, const FrameRecord*> by_index;
+  for (const auto& f : snapshot.frames) by_index[f.index] = &f;
+  std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> keyframes;
+  for (const auto& kf : snapshot.keyframes) keyframes[kf->id] = kf;
+
+  while (true) {
+    auto frame = (*reader)->Next();
+    if (!frame.ok()) return frame.status();
+    if (!frame->has_value()) break;
+    auto rec = by_index.find((*frame)->index);
+    if (rec == by_index.end()) continue;  // not tracked (before initialisation)
+    const FrameRecord& f = *rec->second;
+    auto kf_pose = snapshot.world_from_kf.find(f.kf);
+    if (kf_pose == snapshot.world_from_kf.end()) continue;
+    ArFrame ar;
+    ar.index = f.index;
+    ar.timestamp_s = f.timestamp_s;
+    ar.grey = common::Undistort((*frame)->image, maps);
+    const common::Sim3d map_from_cam = kf_pose->second * common::Sim3d(f.frame_from_kf.Inverse());
+    ar.cam_from_map = map_from_cam.Inverse();
+    // The keyframe's semi-dense points (every 4th), in the map.
+    if (auto kf = keyframes.find(f.kf); kf != keyframes.end()) {
+      const cv::Mat& d = kf->second->inv_depth;
+      for (int y = 0; y < d.rows; y += 2)
+        for (int x = (y / 2) % 2; x < d.cols; x += 2) {
+          const float id = d.at<float>(y, x);
+          if (id > 0)
+            ar.points_in_map.push_back(kf_pose->second * (kf->second->camera.Unproject({x, y}) / id));
+        }
+    }
+    DSLAM_RETURN_IF_ERROR(out.Write(ar, objects));
+  }
+  DSLAM_LOG(INFO, "ar") << out.frames_written() << " AR frames with " << objects.size()
+                        << " objects in " << ar_dir;
+  return common::Status::Ok();
+}
+
+}  // namespace dslam::enode

@@ -1,0 +1,184 @@
+#include "enode/collab/collab_hub.h"
+
+#include "common/core/logging.h"
+#include "enode/ar/object_placement.h"
+#include "enode/optimisation/pose_graph_optimiser.h"
+
+namespace dslam::enode {
+namespace {
+constexpr const char* kModule = "collab";
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
+CollabHub::CollabHub(CollabHubOptions options, LoopEdgeSink loop_edges)
+    : options_(std::move(options)),
+      loop_edges_(std::move(loop_edges)),
+      queue_(4096),
+      state_(options_.node_id, nullptr) {
+  own_graph_.node = options_.node_id;
+}
+
+CollabHub::~CollabHub() { Finish(); }
+
+common::Status CollabHub::Start() {
+  if (!options_.link.mnode.empty()) {
+    link_ = std::make_unique<CollabLink>();
+    options_.link.node_id = options_.node_id;
+    DSLAM_RETURN_IF_ERROR(link_->Start(options_.link, [this](CollabEvent e) {
+      last_event_ns_.store(NowNs());
+      // Commands are never dropped: Push blocks only while the hub is busy.
+      queue_.Push(std::move(e));
+    }));
+    state_ = CollabState(options_.node_id, link_.get());
+  }
+  thread_ = std::thread([this] { Run(); });
+  return common::Status::Ok();
+}
+
+void CollabHub::OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe) {
+  queue_.Push(OwnKeyframe{std::move(keyframe)});
+}
+
+void CollabHub::OnOwnGraph(const common::PoseGraph& graph) { queue_.Push(OwnGraph{graph}); }
+
+void CollabHub::Linger() {
+  if (link_ && options_.linger_s > 0) {
+    // Wait for merges to complete (a map from every linked peer) and a quiet link.
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::milliseconds(static_cast<int64_t>(options_.linger_s * 1000));
+    DSLAM_LOG(INFO, kModule) << "replay done; waiting up to " << options_.linger_s
+                             << " s for merges to complete";
+    while (std::chrono::steady_clock::now() < deadline) {
+      const bool quiet = NowNs() - last_event_ns_.load() > 1'500'000'000;
+      if (merges_.load() > 0 && maps_received_.load() >= merges_.load() && quiet) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+}
+
+void CollabHub::Finish() {
+  if (!thread_.joinable()) return;
+  queue_.Close();
+  thread_.join();
+  if (link_) link_->Stop();
+}
+
+void CollabHub::Run() {
+  while (auto item = queue_.Pop()) Handle(*item);
+}
+
+common::MapTransfer CollabHub::Snapshot() const {
+  common::MapTransfer map;
+  map.node = options_.node_id;
+  std::map<common::KeyframeId, common::Sim3d> poses;
+  for (const auto& v : own_graph_.vertices) poses[v.id] = v.map_from_kf;
+  for (const auto& [id, kf] : own_keyframes_) {
+    common::Keyframe copy = *kf;
+    if (auto it = poses.find(id); it != poses.end()) copy.map_from_kf = it->second;
+    map.keyframes.push_back(std::move(copy));
+  }
+  map.pose_graph = own_graph_;
+  map.objects = own_objects_;
+  return map;
+}
+
+void CollabHub::Handle(Item& item) {
+  if (auto* own = std::get_if<OwnKeyframe>(&item)) {
+    const common::Keyframe& kf = *own->keyframe;
+    own_keyframes_[kf.id] = own->keyframe;
+    if (own_graph_.vertices.empty() || own_graph_.vertices.back().id != kf.id)
+      own_graph_.vertices.push_back({kf.id, kf.map_from_kf});
+    state_.OnOwnKeyframe(kf);
+    PlaceScripted(kf);
+    return;
+  }
+  if (auto* graph = std::get_if<OwnGraph>(&item)) {
+    own_graph_ = graph->graph;
+    state_.OnOptimised(own_graph_);
+    if (state_.merges() > 0) OptimiseJoined();
+    return;
+  }
+  const CollabEvent& event = std::get<CollabEvent>(item);
+  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
+    common::PoseGraph probe = own_graph_;
+    const size_t before = probe.edges.size();
+    state_.OnEvent(event, &probe, [this] { return Snapshot(); });
+    if (probe.edges.size() > before) {
+      own_graph_.edges.push_back(probe.edges.back());  // stays known for duplicate checks
+      loop_edges_(probe.edges.back());
+    }
+    (void)lc;
+    return;
+  }
+  const bool was_map = std::holds_alternative<PeerMessage>(event) &&
+                       std::holds_alternative<common::MapTransfer>(std::get<PeerMessage>(event).message);
+  const CollabEventResult r = state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
+  if (std::holds_alternative<common::MergeCommand>(event)) merges_.store(state_.merges());
+  if (was_map) ++maps_received_;
+  if (r.reoptimise && state_.merges() > 0) OptimiseJoined();
+}
+
+void CollabHub::PlaceScripted(const common::Keyframe& kf) {
+  if (first_timestamp_s_ < 0) first_timestamp_s_ = kf.timestamp_s;
+  while (next_script_ < options_.ar_script.size()) {
+    const ArCommand& c = options_.ar_script[next_script_];
+    if (kf.timestamp_s - first_timestamp_s_ + 1e-9 < c.time_s) break;
+    ++next_script_;
+    if (c.kind == ArCommand::Kind::kRemove) {
+      if (c.index >= 0 && static_cast<size_t>(c.index) < own_objects_.size()) {
+        own_objects_[c.index].removed = true;
+        state_.OnOwnObject(own_objects_[c.index]);
+      }
+      continue;
+    }
+    auto object = PlaceOnSurface(kf, kf.map_from_kf.Inverse(), kf.camera, {c.u, c.v}, {}, c.size_rel);
+    if (!object.ok()) {
+      DSLAM_LOG(WARNING, kModule) << "AR: cannot place an object at (" << c.u << ", " << c.v
+                                  << ") on keyframe " << kf.id.ToString() << ": " << object.message();
+      continue;
+    }
+    object->owner = options_.node_id;
+    object->id = (static_cast<uint64_t>(options_.node_id) << 32) | own_objects_.size();
+    object->rgba = options_.node_id % 2 == 1 ? 0xff8020ffu : 0x2080ffffu;
+    own_objects_.push_back(*object);
+    state_.OnOwnObject(*object);
+    DSLAM_LOG(INFO, kModule) << "AR: cube " << object->id << " placed on keyframe " << kf.id.ToString()
+                             << " at pixel (" << c.u << ", " << c.v << ")";
+  }
+}
+
+void CollabHub::OptimiseJoined() {
+  common::PoseGraph joined = state_.joined().JoinGraph(own_graph_);
+  PoseGraphOptimiserOptions options;
+  for (const auto& v : own_graph_.vertices) options.fixed.push_back(v.id);
+  if (options.fixed.empty()) return;
+  auto result = OptimisePoseGraph(joined, options);
+  if (!result.ok()) {
+    DSLAM_LOG(WARNING, kModule) << "joined pose graph not optimised: " << result.message();
+    return;
+  }
+  state_.joined().ApplyOptimised(result->vertices);
+  DSLAM_VLOG(1, kModule) << "joined graph: " << joined.vertices.size() << " keyframes, "
+                         << result->summary.edges_used << " edges";
+}
+
+std::vector<JoinedKeyframePose> CollabHub::PeerKeyframePoses() const {
+  return state_.joined().PeerKeyframePoses();
+}
+
+std::vector<common::VirtualObject> CollabHub::Objects() const {
+  std::vector<common::VirtualObject> out = own_objects_;
+  for (const auto& [id, o] : state_.joined().objects())
+    if (o.owner != options_.node_id) out.push_back(o);
+  return out;
+}
+
+CollabStats CollabHub::link_stats() const { return link_ ? link_->stats() : CollabStats(); }
+int CollabHub::merges() const { return merges_.load(); }
+
+}  // namespace dslam::enode

@@ -1,0 +1,85 @@
+// The enode's collaboration thread: everything between the local SLAM pipeline and the
+// other nodes. It receives the node's own finished keyframes and optimised pose graphs
+// (from the optimisation thread) and the network's events (CollabLink), streams the map to
+// the mnode and merged peers, places scripted AR objects on keyframes, joins peers' maps on
+// merge commands and keeps them current by optimising the joined pose graph with the own
+// keyframes held fixed (the own map is authoritative; peers are fitted to it through the
+// merge correspondences). Loop-closure commands go back to the optimisation thread.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <thread>
+#include <variant>
+
+#include "common/concurrency/bounded_queue.h"
+#include "enode/ar/ar_script.h"
+#include "enode/collab/collab_link.h"
+#include "enode/collab/collab_state.h"
+
+namespace dslam::enode {
+
+struct CollabHubOptions {
+  uint32_t node_id = 0;
+  CollabLinkOptions link;              // link.mnode empty = standalone (no network at all)
+  std::vector<ArCommand> ar_script;    // objects to place (times relative to the first frame)
+  double linger_s = 0;                 // after the replay: wait this long for merges to finish
+};
+
+class CollabHub {
+ public:
+  using LoopEdgeSink = std::function<void(const common::PoseGraphEdge&)>;
+
+  CollabHub(CollabHubOptions options, LoopEdgeSink loop_edges);
+  ~CollabHub();
+
+  common::Status Start();
+  // From the optimisation thread.
+  void OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe);
+  void OnOwnGraph(const common::PoseGraph& graph);
+  // After the replay: waits (up to options.linger_s) for merges to complete while the
+  // pipeline's optimisation thread still takes loop edges.
+  void Linger();
+  // Processes what is queued, stops the thread and the network.
+  void Finish();
+
+  // After Finish(): the peers' keyframes in our frame and every object known.
+  std::vector<JoinedKeyframePose> PeerKeyframePoses() const;
+  std::vector<common::VirtualObject> Objects() const;
+  CollabStats link_stats() const;
+  int merges() const;
+
+ private:
+  struct OwnKeyframe {
+    std::shared_ptr<const common::Keyframe> keyframe;
+  };
+  struct OwnGraph {
+    common::PoseGraph graph;
+  };
+  using Item = std::variant<OwnKeyframe, OwnGraph, CollabEvent>;
+  void Run();
+  void Handle(Item& item);
+  void PlaceScripted(const common::Keyframe& kf);
+  void OptimiseJoined();
+  common::MapTransfer Snapshot() const;
+
+  CollabHubOptions options_;
+  LoopEdgeSink loop_edges_;
+  common::BoundedQueue<Item> queue_;
+  std::unique_ptr<CollabLink> link_;
+  std::thread thread_;
+  std::atomic<int64_t> last_event_ns_{0};
+  // Owned by the hub thread (read by the accessors only after Finish):
+  CollabState state_;
+  common::PoseGraph own_graph_;
+  std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> own_keyframes_;
+  std::vector<common::VirtualObject> own_objects_;
+  size_t next_script_ = 0;
+  double first_timestamp_s_ = -1;
+  std::atomic<int> maps_received_{0};
+  std::atomic<int> merges_{0};
+};
+
+}  // namespace dslam::enode

@@ -1,0 +1,87 @@
+// enode: the exploring node (standalone mode): semi-dense direct monocular SLAM over a
+// recorded sequence. See docs/enode.md.
+#include <iostream>
+
+#include "common/core/flags.h"
+#include "common/core/logging.h"
+#include "enode/app.h"
+
+int main(int argc, char** argv) {
+  using namespace dslam;
+  common::InitLogging(argv[0]);
+  enode::AppOptions o;
+  bool deterministic = false, asynchronous = false;
+  common::FlagParser flags(
+      "enode",
+      "Exploring node, standalone: semi-dense direct monocular SLAM over a recorded sequence.\n"
+      "Writes to --out: frames.tum (every tracked frame, camera-to-world, TUM format),\n"
+      "keyframes.tum, map.ply (semi-dense points in the world), stats.json.\n"
+      "Mapping mode: dataset replay is deterministic by default (tracking waits for mapping\n"
+      "after every frame, so the same input gives the same output); --realtime switches to\n"
+      "asynchronous mapping (tracking never waits; mapping skips frames when behind) unless\n"
+      "--deterministic is also given.\n"
+      "Exit codes: 0 ok, 1 error (bad arguments, dataset, calibration, output), 3 refused to\n"
+      "start: no two frames with enough parallax (e.g. a static camera).");
+  flags.Add("dataset", &o.dataset, "sequence directory (or video file)");
+  flags.Add("format", &o.format, "tum | euroc | kitti | folder | video");
+  flags.Add("calib", &o.calib,
+            "calibration: OpenCV YAML, KITTI calib.txt (P0) or EuRoC sensor.yaml; distorted "
+            "input is undistorted");
+  flags.Add("out", &o.out, "output directory (created)");
+  flags.Add("first", &o.first, "first frame index");
+  flags.Add("last", &o.last, "last frame index, inclusive (-1 = to the end)");
+  flags.Add("node-id", &o.node_id, "node id (high 32 bits of keyframe ids, log tag)");
+  flags.AddSwitch("realtime", &o.realtime, "replay at the recorded frame rate (drops frames)");
+  flags.AddSwitch("deterministic", &deterministic,
+                  "tracking waits for mapping after every frame (default unless --realtime)");
+  flags.AddSwitch("async", &asynchronous, "asynchronous mapping even without --realtime");
+  flags.AddSwitch("write-keyframes", &o.write_keyframes,
+                  "also write keyframes/<id>_{image.png,inv_depth.tiff,variance.tiff}");
+  flags.Add("mnode", &o.mnode, "join the mnode at HOST:PORT (default: standalone)");
+  flags.Add("listen-host", &o.listen_host, "address peers use to reach this node's merge listener");
+  flags.Add("linger", &o.linger_s, "with --mnode: seconds to wait after the replay for merges");
+  flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
+  flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");
+  flags.AddSwitch("ar", &o.ar, "write headless AR frames to OUT/ar");
+  flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
+  flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
+            "finest pyramid level used by tracking (0 = full resolution)");
+  flags.Add("keyframe-distance", &o.tracking.keyframe_distance,
+            "new keyframe when |t| * mean inverse depth exceeds this");
+  flags.Add("track-max-points", &o.mapping.tracking_max_points,
+            "points per pyramid level used by tracking (0 = all semi-dense pixels)");
+  flags.Add("track-iterations", &o.tracking.tracker.max_iterations,
+            "Levenberg-Marquardt iterations per pyramid level");
+  double min_baseline = o.mapping.depth.min_relative_baseline;
+  flags.Add("min-stereo-baseline", &min_baseline,
+            "depth filter: skip frames whose |t| * mean inverse depth is below this");
+  double sigma_epl = o.mapping.depth.stereo.sigma_epl_px;
+  flags.Add("sigma-epl", &sigma_epl, "depth filter: epipolar line position error, px");
+  flags.Add("init-refinements", &o.mapping.init_refinements,
+            "two-view start: direct-alignment refinements of the essential-matrix pose");
+  flags.Add("init-parallax", &o.tracking.initializer.min_parallax_deg,
+            "two-view start: median triangulation angle needed, degrees");
+  double var_growth = o.mapping.depth.prediction_var_growth;
+  flags.Add("depth-var-growth", &var_growth,
+            "depth filter: prior variance inflation per observation");
+  double sigma_intensity = o.tracking.tracker.sigma_intensity;
+  flags.Add("track-sigma", &sigma_intensity, "image noise assumed by tracking, grey levels");
+  bool no_affine = false;
+  flags.AddSwitch("no-affine", &no_affine, "do not estimate affine brightness in tracking");
+  const common::Status st = flags.Parse(argc, argv);
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return 0;
+  }
+  if (!st.ok()) {
+    std::cerr << "enode: " << st.message() << "\n\n" << flags.Help();
+    return enode::kExitError;
+  }
+  o.tracking.tracker.sigma_intensity = static_cast<float>(sigma_intensity);
+  o.mapping.depth.min_relative_baseline = static_cast<float>(min_baseline);
+  o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
+  o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
+  o.tracking.tracker.estimate_affine = !no_affine;
+  o.deterministic = deterministic || (!o.realtime && !asynchronous);
+  return enode::RunApp(o);
+}

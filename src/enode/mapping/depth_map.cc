@@ -1,0 +1,215 @@
+#include "enode/mapping/depth_map.h"
+
+#include <cmath>
+
+#include <glog/logging.h>
+
+namespace dslam::enode {
+
+DepthMap::DepthMap(const common::PinholeCamera& camera,
+                   std::shared_ptr<const common::ImagePyramid> pyramid, DepthMapOptions options)
+    : camera_(camera), pyramid_(std::move(pyramid)), options_(options) {
+  const common::ImageLevel& l0 = pyramid_->level(0);
+  width_ = l0.width;
+  height_ = l0.height;
+  CHECK_EQ(width_, camera.width);
+  CHECK_EQ(height_, camera.height);
+  pixels_.assign(static_cast<size_t>(width_) * height_, DepthPixel());
+  const float g2min = options_.stereo.min_gradient * options_.stereo.min_gradient;
+  for (int y = 3; y < height_ - 3; ++y)
+    for (int x = 3; x < width_ - 3; ++x) {
+      const int i = y * width_ + x;
+      if (l0.gradient_sq[i] >= g2min) candidates_.push_back(i);
+    }
+}
+
+void DepthMap::SetHypothesis(int x, int y, float inv_depth, float variance, int validity) {
+  DepthPixel& p = pixels_[static_cast<size_t>(y) * width_ + x];
+  p.inv_depth = inv_depth;
+  p.variance = variance;
+  p.validity = validity;
+  p.smoothed = inv_depth;
+  p.valid = inv_depth > 0.f && variance > 0.f;
+}
+
+ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
+                               const common::Rigid3d& frame_from_kf, float affine_a,
+                               float affine_b, bool create) {
+  ObserveStats stats;
+  const float mean_id = MeanInvDepth();
+  if (frame_from_kf.translation.norm() * (mean_id > 0.f ? mean_id : 1.f) <
+      options_.min_relative_baseline)
+    return stats;
+  EpipolarStereo stereo(camera_, pyramid_->level(0), frame.level(0), frame_from_kf, affine_a,
+                        affine_b, options_.stereo);
+  const float n2 = options_.outlier_sigmas * options_.outlier_sigmas;
+  for (int i : candidates_) {
+    DepthPixel& p = pixels_[i];
+    const int x = i % width_, y = i / width_;
+    if (p.valid) {
+      const float sd = std::sqrt(p.variance);
+      const float lo = std::max(p.inv_depth - 2.f * sd, options_.min_inv_depth * 0.5f);
+      const float hi = p.inv_depth + 2.f * sd;
+      const StereoResult r = stereo.Search(x, y, lo, hi);
+      if (r.status == StereoStatus::kOk) {
+        const float prior_var = p.variance * options_.prediction_var_growth;
+        const float diff = r.inv_depth - p.inv_depth;
+        if (diff * diff > n2 * (prior_var + r.variance)) {
+          p.variance = prior_var * 1.1f;
+          if (--p.validity <= 0) p.valid = false;
+          ++stats.failed;
+          continue;
+        }
+        p.inv_depth = (r.variance * p.inv_depth + prior_var * r.inv_depth) / (prior_var + r.variance);
+        p.variance = prior_var * r.variance / (prior_var + r.variance);
+        p.validity = std::min(p.validity + 1, options_.validity_max);
+        ++stats.updated;
+      } else if (r.status == StereoStatus::kBadMatch || r.status == StereoStatus::kAmbiguous) {
+        if (r.status == StereoStatus::kBadMatch && --p.validity <= 0) p.valid = false;
+        ++stats.failed;
+      } else {
+        ++stats.skipped;
+      }
+    } else if (create) {
+      const StereoResult r =
+          stereo.Search(x, y, options_.min_inv_depth, options_.max_inv_depth * mean_id);
+      if (r.status != StereoStatus::kOk || r.variance > options_.max_initial_variance * mean_id * mean_id)
+        continue;
+      p.inv_depth = r.inv_depth;
+      p.variance = r.variance;
+      p.validity = options_.validity_initial;
+      p.valid = true;
+      p.smoothed = 0.f;
+      ++stats.created;
+    }
+  }
+  return stats;
+}
+
+void DepthMap::Regularise() {
+  const int rad = options_.regularise_radius;
+  std::vector<float> smoothed(pixels_.size(), 0.f);
+  std::vector<char> keep(pixels_.size(), 0);
+  for (int y = rad; y < height_ - rad; ++y)
+    for (int x = rad; x < width_ - rad; ++x) {
+      const size_t i = static_cast<size_t>(y) * width_ + x;
+      const DepthPixel& p = pixels_[i];
+      if (!p.valid) continue;
+      float sw = 1.f / p.variance, swd = p.inv_depth / p.variance;
+      int compatible = 0;
+      for (int dy = -rad; dy <= rad; ++dy)
+        for (int dx = -rad; dx <= rad; ++dx) {
+          if (dx == 0 && dy == 0) continue;
+          const DepthPixel& q = pixels_[i + dy * width_ + dx];
+          if (!q.valid) continue;
+          const float diff = q.inv_depth - p.inv_depth;
+          if (diff * diff > 4.f * (p.variance + q.variance)) continue;
+          const float wq = 1.f / q.variance;
+          sw += wq;
+          swd += wq * q.inv_depth;
+          ++compatible;
+        }
+      if (compatible < options_.min_neighbours) continue;
+      smoothed[i] = swd / sw;
+      keep[i] = 1;
+    }
+  for (size_t i = 0; i < pixels_.size(); ++i) {
+    if (!pixels_[i].valid) continue;
+    if (!keep[i]) {
+      pixels_[i].valid = false;
+      continue;
+    }
+    pixels_[i].smoothed = smoothed[i];
+    if (options_.regularise_in_place) pixels_[i].inv_depth = smoothed[i];
+  }
+}
+
+std::unique_ptr<DepthMap> DepthMap::Propagate(
+    const common::Rigid3d& new_from_this,
+    std::shared_ptr<const common::ImagePyramid> new_pyramid) const {
+  auto out = std::make_unique<DepthMap>(camera_, std::move(new_pyramid), options_);
+  const Eigen::Matrix3f R = new_from_this.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = new_from_this.translation.cast<float>();
+  const common::ImageLevel& old_img = pyramid_->level(0);
+  const common::ImageLevel& new_img = out->pyramid_->level(0);
+  const float g2min = 0.25f * options_.stereo.min_gradient * options_.stereo.min_gradient;
+  const float fx = camera_.fx, fy = camera_.fy, cx = camera_.cx, cy = camera_.cy;
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      const DepthPixel& p = pixels_[static_cast<size_t>(y) * width_ + x];
+      if (!p.valid) continue;
+      const Eigen::Vector3f ray((x - cx) / fx, (y - cy) / fy, 1.f);
+      const Eigen::Vector3f q = R * ray + t * p.inv_depth;  // point * inverse depth
+      if (q.z() <= 1e-6f) continue;
+      const float new_d = p.inv_depth / q.z();
+      const int u = static_cast<int>(std::lround(fx * q.x() / q.z() + cx));
+      const int v = static_cast<int>(std::lround(fy * q.y() / q.z() + cy));
+      if (u < 2 || v < 2 || u >= width_ - 2 || v >= height_ - 2) continue;
+      const size_t j = static_cast<size_t>(v) * width_ + u;
+      if (new_img.gradient_sq[j] < g2min) continue;
+      if (std::abs(new_img.intensity[j] - old_img.intensity[static_cast<size_t>(y) * width_ + x]) >
+          options_.max_propagation_intensity_diff)
+        continue;
+      const float ratio = new_d / p.inv_depth;
+      const float new_var = p.variance * ratio * ratio * ratio * ratio +
+                            new_d * new_d * options_.propagation_noise * options_.propagation_noise;
+      DepthPixel& dst = out->pixels_[j];
+      if (dst.valid) {
+        const float diff = new_d - dst.inv_depth;
+        if (diff * diff > 4.f * (new_var + dst.variance)) {
+          // Occlusion: keep the closer point.
+          if (new_d < dst.inv_depth) continue;
+        } else {
+          // Same surface: fuse the two.
+          const float d = (dst.variance * new_d + new_var * dst.inv_depth) / (new_var + dst.variance);
+          dst.variance = new_var * dst.variance / (new_var + dst.variance);
+          dst.inv_depth = d;
+          dst.validity = std::max(dst.validity, p.validity);
+          continue;
+        }
+      }
+      dst.inv_depth = new_d;
+      dst.variance = new_var;
+      dst.validity = p.validity;
+      dst.valid = true;
+      dst.smoothed = 0.f;
+    }
+  return out;
+}
+
+int DepthMap::NumValid() const {
+  int n = 0;
+  for (const DepthPixel& p : pixels_) n += p.valid ? 1 : 0;
+  return n;
+}
+
+float DepthMap::MeanInvDepth() const {
+  double s = 0.0;
+  int n = 0;
+  for (const DepthPixel& p : pixels_)
+    if (p.valid) {
+      s += p.inv_depth;
+      ++n;
+    }
+  return n > 0 ? static_cast<float>(s / n) : 1.f;
+}
+
+void DepthMap::ScaleInvDepth(float factor) {
+  for (DepthPixel& p : pixels_) {
+    p.inv_depth *= factor;
+    p.smoothed *= factor;
+    p.variance *= factor * factor;
+  }
+}
+
+void DepthMap::Export(std::vector<float>* inv_depth, std::vector<float>* variance) const {
+  inv_depth->assign(pixels_.size(), 0.f);
+  variance->assign(pixels_.size(), 0.f);
+  for (size_t i = 0; i < pixels_.size(); ++i)
+    if (pixels_[i].valid) {
+      (*inv_depth)[i] = pixels_[i].smoothed > 0.f ? pixels_[i].smoothed : pixels_[i].inv_depth;
+      (*variance)[i] = pixels_[i].variance;
+    }
+}
+
+}  // namespace dslam::enode

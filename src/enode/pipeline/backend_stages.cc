@@ -1,0 +1,62 @@
+#include "enode/pipeline/backend_stages.h"
+
+#include "common/core/logging.h"
+
+namespace dslam::enode {
+
+void ConstraintSearchStage::Run() {
+  while (std::optional<FinishedKeyframe> fk = in_->Pop()) {
+    const common::Status st = common::ExtractKeyframeFeatures(features_, fk->keyframe.get());
+    if (!st.ok() && failures_logged_++ < 5)
+      DSLAM_LOG(WARNING, "constraint_search")
+          << "keyframe " << fk->keyframe->id.ToString() << ": no features: " << st.message();
+    DSLAM_VLOG(1, "constraint_search") << "keyframe " << fk->keyframe->id.ToString() << ": "
+                                       << fk->keyframe->features.size() << " features";
+    out_->Push(std::move(*fk));
+  }
+}
+
+void OptimisationStage::Run() {
+  while (std::optional<FinishedKeyframe> fk = in_->Pop()) {
+    if (!fk->keyframe) {  // constraints only (e.g. a loop closure ordered by the mnode)
+      for (const common::PoseGraphEdge& e : fk->extra_edges) graph_.edges.push_back(e);
+      if (!fk->extra_edges.empty()) Optimise();
+      continue;
+    }
+    const common::Keyframe& kf = *fk->keyframe;
+    graph_.vertices.push_back({kf.id, kf.map_from_kf});
+    if (fk->edge_from_previous) {
+      common::PoseGraphEdge e = *fk->edge_from_previous;
+      // Keep the information positive definite even for weakly constrained frames.
+      for (int i = 0; i < 7; ++i) e.information(i, i) += 1e-3;
+      graph_.edges.push_back(e);
+    }
+    for (const common::PoseGraphEdge& e : fk->extra_edges) {
+      graph_.edges.push_back(e);
+      dirty_ = true;
+    }
+    recorder_->AddKeyframe(fk->keyframe);
+    if (on_keyframe_) on_keyframe_(fk->keyframe);
+    if (dirty_) Optimise();
+  }
+  if (dirty_) Optimise();
+}
+
+void OptimisationStage::Optimise() {
+  dirty_ = false;
+  common::Result<PoseGraphOptimisationResult> res = OptimisePoseGraph(graph_, options_);
+  if (!res.ok()) {
+    DSLAM_LOG(WARNING, "optimisation") << "pose graph optimisation failed: " << res.message();
+    return;
+  }
+  graph_.vertices = res->vertices;
+  ++graph_.revision;
+  for (const common::PoseGraphVertex& v : graph_.vertices)
+    recorder_->SetKeyframePose(v.id, v.map_from_kf);
+  if (on_optimised_) on_optimised_(graph_);
+  DSLAM_LOG(INFO, "optimisation") << "pose graph revision " << graph_.revision << ": "
+                                  << graph_.vertices.size() << " keyframes, "
+                                  << res->summary.edges_used << " edges";
+}
+
+}  // namespace dslam::enode

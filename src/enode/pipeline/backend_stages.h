@@ -1,0 +1,69 @@
+// The constraint-search and optimisation threads of the enode.
+// Constraint search: computes each finished keyframe's features (common/features, at
+// confident-depth pixels) and forwards it. Optimisation: owns the pose graph (odometry
+// edges from mapping plus any extra constraints), runs the Sim(3) pose-graph optimiser
+// (enode/optimisation) when a non-odometry constraint arrives and at the end, and publishes
+// the keyframe poses to the run recorder.
+#pragma once
+
+#include <functional>
+
+#include "common/concurrency/bounded_queue.h"
+#include "common/features/feature_extraction.h"
+#include "common/map/map_types.h"
+#include "enode/optimisation/pose_graph_optimiser.h"
+#include "enode/pipeline/messages.h"
+#include "enode/pipeline/run_recorder.h"
+
+namespace dslam::enode {
+
+class ConstraintSearchStage {
+ public:
+  ConstraintSearchStage(common::FeatureExtractionOptions features,
+                        common::BoundedQueue<FinishedKeyframe>* in,
+                        common::BoundedQueue<FinishedKeyframe>* out)
+      : features_(features), in_(in), out_(out) {}
+  // Until `in` is closed. The app closes `out` (other producers may still push to it).
+  void Run();
+
+ private:
+  common::FeatureExtractionOptions features_;
+  common::BoundedQueue<FinishedKeyframe>* in_;
+  common::BoundedQueue<FinishedKeyframe>* out_;
+  int failures_logged_ = 0;
+};
+
+class OptimisationStage {
+ public:
+  // Optional sinks (the collaboration thread): every keyframe once it is in the graph, and
+  // the graph after every optimisation.
+  using KeyframeSink = std::function<void(std::shared_ptr<const common::Keyframe>)>;
+  using GraphSink = std::function<void(const common::PoseGraph&)>;
+
+  OptimisationStage(uint32_t node_id, PoseGraphOptimiserOptions options,
+                    common::BoundedQueue<FinishedKeyframe>* in, RunRecorder* recorder,
+                    KeyframeSink on_keyframe = nullptr, GraphSink on_optimised = nullptr)
+      : options_(options),
+        in_(in),
+        recorder_(recorder),
+        on_keyframe_(std::move(on_keyframe)),
+        on_optimised_(std::move(on_optimised)) {
+    graph_.node = node_id;
+  }
+  // Until `in` is closed.
+  void Run();
+  const common::PoseGraph& graph() const { return graph_; }
+
+ private:
+  void Optimise();
+
+  PoseGraphOptimiserOptions options_;
+  common::BoundedQueue<FinishedKeyframe>* in_;
+  RunRecorder* recorder_;
+  KeyframeSink on_keyframe_;
+  GraphSink on_optimised_;
+  common::PoseGraph graph_;  // optimisation-thread state
+  bool dirty_ = false;       // extra constraints since the last optimisation
+};
+
+}  // namespace dslam::enode

@@ -1,0 +1,63 @@
+// Payloads passed between the enode's pipeline threads (each carries its timestamp).
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <variant>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/geometry/rigid3.h"
+#include "common/image/image_pyramid.h"
+#include "common/map/map_types.h"
+#include "enode/tracking/tracking_reference.h"
+#include "enode/tracking/two_view_initializer.h"
+
+namespace dslam::enode {
+
+// An undistorted camera frame with its pyramid (built once by the input thread).
+struct FramePacket {
+  int index = 0;
+  double timestamp_s = 0.0;
+  cv::Mat image;  // CV_8UC1, undistorted
+  std::shared_ptr<const common::ImagePyramid> pyramid;
+};
+using FramePtr = std::shared_ptr<const FramePacket>;
+
+// tracking -> mapping: start the map from a two-view geometry.
+struct InitRequest {
+  FramePtr keyframe;
+  FramePtr second;
+  common::Rigid3d second_from_kf;  // unit baseline
+  std::vector<DepthSeed> seeds;    // inverse depths in baseline units
+};
+
+// tracking -> mapping: a tracked frame (refines the keyframe depth; may start a keyframe).
+struct TrackedFrame {
+  FramePtr frame;
+  common::KeyframeId kf;
+  common::Rigid3d frame_from_kf;
+  float affine_a = 1.f, affine_b = 0.f;
+  bool make_keyframe = false;
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Identity();
+};
+
+using MappingRequest = std::variant<InitRequest, TrackedFrame>;
+
+// mapping -> tracking: the keyframe to track against (always the latest state).
+struct MappingUpdate {
+  TrackingReferencePtr reference;
+  // Set for the answer to an InitRequest: second_from_kf in keyframe units.
+  std::optional<common::Rigid3d> second_from_kf;
+};
+
+// mapping -> constraint search -> optimisation: a finished keyframe and the odometry edge
+// from its predecessor (none for the first keyframe).
+struct FinishedKeyframe {
+  std::shared_ptr<common::Keyframe> keyframe;
+  std::optional<common::PoseGraphEdge> edge_from_previous;
+  std::vector<common::PoseGraphEdge> extra_edges;  // loop / neighbour constraints
+};
+
+}  // namespace dslam::enode

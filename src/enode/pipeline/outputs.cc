@@ -1,0 +1,131 @@
+#include "enode/pipeline/outputs.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/io/ply_io.h"
+
+namespace dslam::enode {
+
+namespace {
+common::Rigid3d ToRigid(const common::Sim3d& s) { return common::Rigid3d(s.rotation, s.translation); }
+
+std::string JsonEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    out += c;
+  }
+  return out;
+}
+}  // namespace
+
+common::Trajectory FrameTrajectory(const RunSnapshot& snapshot) {
+  common::Trajectory traj;
+  for (const FrameRecord& f : snapshot.frames) {
+    auto it = snapshot.world_from_kf.find(f.kf);
+    if (it == snapshot.world_from_kf.end()) continue;
+    const common::Sim3d world_from_cam = it->second * common::Sim3d(f.frame_from_kf.Inverse());
+    traj.push_back({f.timestamp_s, ToRigid(world_from_cam)});
+  }
+  std::sort(traj.begin(), traj.end(),
+            [](const common::StampedPose& a, const common::StampedPose& b) {
+              return a.timestamp_s < b.timestamp_s;
+            });
+  return traj;
+}
+
+common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot) {
+  common::Trajectory traj;
+  for (const auto& kf : snapshot.keyframes) {
+    auto it = snapshot.world_from_kf.find(kf->id);
+    traj.push_back({kf->timestamp_s, ToRigid(it != snapshot.world_from_kf.end() ? it->second
+                                                                                : kf->map_from_kf)});
+  }
+  std::sort(traj.begin(), traj.end(),
+            [](const common::StampedPose& a, const common::StampedPose& b) {
+              return a.timestamp_s < b.timestamp_s;
+            });
+  return traj;
+}
+
+double Percentile(std::vector<double> values, double q) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const size_t i = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1) + 0.5));
+  return values[i];
+}
+
+common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& summary,
+                               const std::string& out_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return common::Status::Error("cannot create output directory " + out_dir + ": " + ec.message());
+  const common::Trajectory frames = FrameTrajectory(snapshot);
+  DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(frames, out_dir + "/frames.tum"));
+  DSLAM_RETURN_IF_ERROR(
+      common::WriteTumTrajectory(KeyframeTrajectory(snapshot), out_dir + "/keyframes.tum"));
+
+  // Semi-dense points of every keyframe with a fairly certain depth, in the world.
+  std::vector<common::ColoredPoint> points;
+  for (const auto& kf : snapshot.keyframes) {
+    auto it = snapshot.world_from_kf.find(kf->id);
+    const common::Sim3d world_from_kf = it != snapshot.world_from_kf.end() ? it->second : kf->map_from_kf;
+    for (int y = 0; y < kf->inv_depth.rows; ++y)
+      for (int x = 0; x < kf->inv_depth.cols; ++x) {
+        const float d = kf->inv_depth.at<float>(y, x), v = kf->variance.at<float>(y, x);
+        if (!(d > 0.f) || std::sqrt(v) > 0.1f * d) continue;
+        const Eigen::Vector3d p = kf->camera.Unproject({x, y}) / d;
+        common::ColoredPoint cp;
+        cp.position = (world_from_kf * p).cast<float>();
+        const uint8_t g = kf->image.at<uint8_t>(y, x);
+        cp.r = cp.g = cp.b = g;
+        points.push_back(cp);
+      }
+  }
+  DSLAM_RETURN_IF_ERROR(common::WritePly(points, out_dir + "/map.ply"));
+
+  if (summary.write_keyframes) {
+    std::filesystem::create_directories(out_dir + "/keyframes", ec);
+    for (const auto& kf : snapshot.keyframes) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "/keyframes/%06u", kf->id.local);
+      const std::string base = out_dir + name;
+      if (!cv::imwrite(base + "_image.png", kf->image) ||
+          !cv::imwrite(base + "_inv_depth.tiff", kf->inv_depth) ||
+          !cv::imwrite(base + "_variance.tiff", kf->variance))
+        return common::Status::Error("cannot write " + base + "_*");
+    }
+  }
+  std::ofstream js(out_dir + "/stats.json");
+  if (!js) return common::Status::Error("cannot write " + out_dir + "/stats.json");
+  js << std::setprecision(6) << "{\n"
+     << "  \"frames\": " << frames.size() << ",\n"
+     << "  \"frames_in\": " << snapshot.frames_in << ",\n"
+     << "  \"keyframes\": " << snapshot.keyframes.size() << ",\n"
+     << "  \"map_points\": " << points.size() << ",\n"
+     << "  \"tracking_median_ms\": " << Percentile(snapshot.tracking_ms, 0.5) << ",\n"
+     << "  \"tracking_p95_ms\": " << Percentile(snapshot.tracking_ms, 0.95) << ",\n"
+     << "  \"tracking_lost\": " << snapshot.tracking_lost << ",\n"
+     << "  \"initialised\": " << (snapshot.initialised ? "true" : "false") << ",\n"
+     << "  \"init_message\": \"" << JsonEscape(snapshot.init_message) << "\",\n"
+     << "  \"dropped_frames\": " << summary.dropped_frames << ",\n"
+     << "  \"deterministic\": " << (summary.deterministic ? "true" : "false") << ",\n"
+     << "  \"keyframe_bytes_median\": " << summary.keyframe_bytes_median << ",\n"
+     << "  \"keyframe_bytes_p95\": " << summary.keyframe_bytes_p95 << ",\n"
+     << "  \"bytes_per_s\": " << summary.bytes_per_s << ",\n"
+     << "  \"merges\": " << summary.merges << ",\n"
+     << "  \"peer_keyframes\": " << summary.peer_keyframes << ",\n"
+     << "  \"elapsed_s\": " << summary.elapsed_s << "\n"
+     << "}\n";
+  if (!js) return common::Status::Error("cannot write " + out_dir + "/stats.json");
+  return common::Status::Ok();
+}
+
+}  // namespace dslam::enode

@@ -1,0 +1,36 @@
+// Files an enode run leaves in --out: frames.tum (every tracked frame, camera-to-world),
+// keyframes.tum, map.ply (semi-dense points in the world) and stats.json.
+#pragma once
+
+#include <string>
+
+#include "common/core/status.h"
+#include "common/io/trajectory_io.h"
+#include "enode/pipeline/run_recorder.h"
+
+namespace dslam::enode {
+
+struct RunSummary {
+  double elapsed_s = 0.0;
+  int dropped_frames = 0;
+  bool deterministic = true;
+  // Also write keyframes/<local id>_{image.png,inv_depth.tiff,variance.tiff}.
+  bool write_keyframes = false;
+  // Collaboration (0 when standalone): encoded keyframe sizes and traffic.
+  double keyframe_bytes_median = 0, keyframe_bytes_p95 = 0;
+  double bytes_per_s = 0;  // to the mnode and peers, over the run
+  int merges = 0;
+  size_t peer_keyframes = 0;
+};
+
+// Camera-to-world trajectory of the tracked frames, with the final keyframe poses.
+common::Trajectory FrameTrajectory(const RunSnapshot& snapshot);
+common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot);
+
+// Median / 95th percentile (0 for an empty list).
+double Percentile(std::vector<double> values, double q);
+
+common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& summary,
+                               const std::string& out_dir);
+
+}  // namespace dslam::enode

@@ -1,0 +1,165 @@
+#include "enode/pipeline/tracking_stage.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "common/core/logging.h"
+
+namespace dslam::enode {
+
+using common::Rigid3d;
+using common::Sim3d;
+
+void TrackingStage::Run() {
+  while (std::optional<FramePtr> frame = frames_->Pop()) {
+    recorder_->AddFrameIn();
+    if (!ref_) {
+      HandleUninitialised(*frame);
+    } else {
+      if (!options_.deterministic) ReceiveUpdates(false);
+      TrackFrame(*frame, nullptr);
+    }
+    if (options_.progress_every > 0 && ((*frame)->index + 1) % options_.progress_every == 0) {
+      const RunSnapshot s = recorder_->Snapshot();
+      DSLAM_LOG(INFO, "tracking") << "frame " << (*frame)->index + 1 << ": tracked "
+                                  << s.frames.size() << ", lost " << s.tracking_lost
+                                  << (ref_ ? ", keyframe " + ref_->id.ToString()
+                                           : std::string(", not initialised: ") +
+                                                 initializer_.last_reason());
+    }
+  }
+  if (!ref_) {
+    std::ostringstream msg;
+    msg << "not initialised: no two frames with enough parallax (best median parallax "
+        << initializer_.best_parallax_deg() << " deg, need "
+        << options_.initializer.min_parallax_deg << " deg; last: " << initializer_.last_reason()
+        << ")";
+    recorder_->SetInitialised(false, msg.str());
+  }
+  mapping_->Close();
+}
+
+void TrackingStage::HandleUninitialised(const FramePtr& frame) {
+  init_buffer_.push_back(frame);
+  std::optional<TwoViewResult> tv = initializer_.AddFrame(frame->index, frame->image);
+  while (!init_buffer_.empty() && init_buffer_.front()->index < initializer_.reference_id())
+    init_buffer_.pop_front();
+  if (!tv) return;
+  DSLAM_LOG(INFO, "tracking") << "two-view initialisation between frames " << tv->reference_id
+                              << " and " << tv->second_id << ": " << tv->inliers
+                              << " inliers, median parallax " << tv->median_parallax_deg << " deg";
+  DSLAM_VLOG(1, "tracking") << "two-view second_from_kf t = "
+                            << tv->second_from_reference.translation.transpose() << " w = "
+                            << tv->second_from_reference.Log().tail<3>().transpose();
+  const FramePtr kf_frame = init_buffer_.front();
+  InitRequest req;
+  req.keyframe = kf_frame;
+  req.second = frame;
+  req.second_from_kf = tv->second_from_reference;
+  req.seeds = std::move(tv->seeds);
+  const Rigid3d unit_second_from_kf = tv->second_from_reference;
+  mapping_->Push(MappingRequest(std::move(req)));
+  // The first keyframe is needed before anything can be tracked: wait for it.
+  std::optional<MappingUpdate> up = updates_->Pop();
+  if (!up || !up->reference) return;
+  const Rigid3d second_from_kf = up->second_from_kf.value_or(unit_second_from_kf);
+  SwitchReference(up->reference);
+  recorder_->SetInitialised(true, "initialised from frames " + std::to_string(tv->reference_id) +
+                                      " and " + std::to_string(tv->second_id));
+  // The keyframe itself, then the buffered frames with guesses interpolated along the
+  // two-view motion, then the second frame.
+  recorder_->AddFrame({kf_frame->index, kf_frame->timestamp_s, ref_->id, Rigid3d()});
+  const int n = static_cast<int>(init_buffer_.size()) - 1;
+  last_from_kf_ = Rigid3d();
+  have_prev_ = false;
+  const Eigen::Matrix<double, 6, 1> xi = second_from_kf.Log();
+  for (int i = 1; i <= n; ++i) {
+    const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / n));
+    TrackFrame(init_buffer_[i], &guess);
+  }
+  init_buffer_.clear();
+}
+
+void TrackingStage::SwitchReference(TrackingReferencePtr ref) {
+  if (ref_ && ref->id != ref_->id) {
+    // Re-express the motion state in the new keyframe: new_from_old is a Sim(3); the
+    // rigid camera poses keep their rotation and take the scaled translation.
+    const Sim3d new_from_old = ref->world_from_kf.Inverse() * ref_->world_from_kf;
+    auto convert = [&](const Rigid3d& frame_from_old) {
+      const Sim3d new_from_frame = new_from_old * Sim3d(frame_from_old.Inverse());
+      return Rigid3d(new_from_frame.rotation, new_from_frame.translation).Inverse();
+    };
+    last_from_kf_ = convert(last_from_kf_);
+    prev_from_kf_ = convert(prev_from_kf_);
+    keyframe_pending_ = false;
+  }
+  ref_ = std::move(ref);
+}
+
+bool TrackingStage::ReceiveUpdates(bool wait) {
+  std::optional<MappingUpdate> latest;
+  if (wait) {
+    latest = updates_->Pop();
+    if (!latest) return false;
+  }
+  while (std::optional<MappingUpdate> u = updates_->TryPop()) latest = std::move(u);
+  if (latest && latest->reference) SwitchReference(latest->reference);
+  return latest.has_value();
+}
+
+void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_override) {
+  // Constant velocity: the motion last <- prev applied once more.
+  const Rigid3d motion = have_prev_ ? last_from_kf_ * prev_from_kf_.Inverse() : Rigid3d();
+  const Rigid3d guess = guess_override ? *guess_override : motion * last_from_kf_;
+  std::vector<Rigid3d> alternatives = {last_from_kf_, motion * motion * last_from_kf_};
+  const auto t0 = std::chrono::steady_clock::now();
+  const TrackResult res =
+      tracker_.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_, alternatives,
+                     last_good_fraction_);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  recorder_->AddTrackingTime(ms);
+  DSLAM_VLOG(1, "tracking") << "frame " << frame->index << " good " << res.good_fraction
+                            << " inside " << res.inside_fraction << " attempts " << res.attempts
+                            << " " << ms << " ms";
+  if (res.lost) {
+    recorder_->AddLost();
+    DSLAM_LOG(WARNING, "tracking") << "frame " << frame->index << " lost (good fraction "
+                                   << res.good_fraction << ")";
+    return;
+  }
+  prev_from_kf_ = last_from_kf_;
+  have_prev_ = true;
+  last_from_kf_ = res.frame_from_kf;
+  affine_a_ = res.affine_a;
+  affine_b_ = res.affine_b;
+  last_good_fraction_ = res.good_fraction;
+  ++tracked_;
+  recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
+
+  const double dist = res.frame_from_kf.translation.norm() * ref_->mean_inv_depth;
+  const double rot_deg = common::RotationAngle(res.frame_from_kf.rotation) * 180.0 / M_PI;
+  const bool need_kf = !keyframe_pending_ && (dist > options_.keyframe_distance ||
+                                              rot_deg > options_.keyframe_rotation_deg ||
+                                              res.inside_fraction < options_.min_inside_fraction);
+  TrackedFrame tf;
+  tf.frame = frame;
+  tf.kf = ref_->id;
+  tf.frame_from_kf = res.frame_from_kf;
+  tf.affine_a = res.affine_a;
+  tf.affine_b = res.affine_b;
+  tf.make_keyframe = need_kf;
+  tf.information = res.information;
+  if (need_kf) keyframe_pending_ = true;
+  if (options_.deterministic) {
+    mapping_->Push(MappingRequest(std::move(tf)));
+    ReceiveUpdates(true);
+    keyframe_pending_ = false;
+  } else if (need_kf) {
+    mapping_->Push(MappingRequest(std::move(tf)));  // a keyframe request is never dropped
+  } else {
+    mapping_->TryPush(MappingRequest(std::move(tf)));  // mapping behind: skip this frame
+  }
+}
+
+}  // namespace dslam::enode

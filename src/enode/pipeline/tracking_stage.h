@@ -1,0 +1,70 @@
+// The tracking thread: initialises the map from two views, then aligns every frame to the
+// current keyframe (DirectTracker) with a constant-velocity prior, decides new keyframes
+// and detects loss. Input: frames; output: requests to mapping; feedback: keyframe
+// snapshots from mapping. In deterministic mode it waits for mapping's answer to every
+// frame, so the same input gives the same output.
+#pragma once
+
+#include <deque>
+
+#include "common/camera/pinhole_camera.h"
+#include "common/concurrency/bounded_queue.h"
+#include "enode/pipeline/messages.h"
+#include "enode/pipeline/run_recorder.h"
+#include "enode/tracking/direct_tracker.h"
+#include "enode/tracking/two_view_initializer.h"
+
+namespace dslam::enode {
+
+struct TrackingStageOptions {
+  TrackerOptions tracker;
+  InitializerOptions initializer;
+  bool deterministic = true;
+  // New keyframe when |t| * mean inverse depth exceeds this, or when the fraction of
+  // keyframe points still inside the frame falls below min_inside_fraction.
+  double keyframe_distance = 0.15;
+  float keyframe_rotation_deg = 15.f;
+  float min_inside_fraction = 0.5f;
+  int progress_every = 50;  // frames between progress lines
+};
+
+class TrackingStage {
+ public:
+  TrackingStage(const common::PinholeCamera& camera, TrackingStageOptions options,
+                common::BoundedQueue<FramePtr>* frames, common::BoundedQueue<MappingRequest>* mapping,
+                common::BoundedQueue<MappingUpdate>* updates, RunRecorder* recorder)
+      : camera_(camera), options_(options), frames_(frames), mapping_(mapping),
+        updates_(updates), recorder_(recorder), tracker_(options.tracker),
+        initializer_(camera, options.initializer) {}
+
+  // Runs until the frame queue is closed and drained; then closes the mapping queue.
+  void Run();
+
+ private:
+  void HandleUninitialised(const FramePtr& frame);
+  void TrackFrame(const FramePtr& frame, const common::Rigid3d* guess_override);
+  // Applies the newest mapping update (waits for one when `wait`).
+  bool ReceiveUpdates(bool wait);
+  void SwitchReference(TrackingReferencePtr ref);
+
+  const common::PinholeCamera camera_;
+  const TrackingStageOptions options_;
+  common::BoundedQueue<FramePtr>* frames_;
+  common::BoundedQueue<MappingRequest>* mapping_;
+  common::BoundedQueue<MappingUpdate>* updates_;
+  RunRecorder* recorder_;
+  DirectTracker tracker_;
+  TwoViewInitializer initializer_;
+
+  // Tracking-thread state.
+  std::deque<FramePtr> init_buffer_;
+  TrackingReferencePtr ref_;
+  common::Rigid3d last_from_kf_, prev_from_kf_;
+  bool have_prev_ = false;
+  float affine_a_ = 1.f, affine_b_ = 0.f;
+  float last_good_fraction_ = 0.f;
+  bool keyframe_pending_ = false;
+  int tracked_ = 0;
+};
+
+}  // namespace dslam::enode

@@ -1,0 +1,203 @@
+#include "enode/tracking/direct_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+namespace dslam::enode {
+
+using common::Rigid3d;
+
+void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel& img,
+                             const State& s, const State& prior, Accumulator* acc) const {
+  acc->H.setZero();
+  acc->g.setZero();
+  acc->cost = 0.0;
+  acc->valid = acc->good = 0;
+  acc->total = static_cast<int>(ref.size());
+  point_evaluations_ += acc->total;
+  const Eigen::Matrix3f R = s.pose.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = s.pose.translation.cast<float>();
+  const float fx = ref.fx, fy = ref.fy, cx = ref.cx, cy = ref.cy;
+  const float a = s.a, b = s.b;
+  const float var_i2 = 2.f * options_.sigma_intensity * options_.sigma_intensity;
+  const float k = options_.huber_k;
+  const float max_x = img.width - 2.f, max_y = img.height - 2.f;
+  const common::Texel* tex = img.texels.data();
+  const int w = img.width;
+  const size_t n = ref.size();
+  // Fixed-size normal equations (vectorised rank-1 updates).
+  Eigen::Matrix<float, 8, 8> H = Eigen::Matrix<float, 8, 8>::Zero();
+  Eigen::Matrix<float, 8, 1> G = Eigen::Matrix<float, 8, 1>::Zero();
+  float cost = 0.f;
+  int valid = 0, good = 0;
+  const bool affine = options_.estimate_affine;
+  for (size_t i = 0; i < n; ++i) {
+    const float rx = ref.ray_x[i], ry = ref.ray_y[i], d = ref.inv_depth[i];
+    const float depth = ref.depth[i];
+    // Y' = R * ray + t * d  (the point times its inverse depth, in the frame).
+    const float px = R(0, 0) * rx + R(0, 1) * ry + R(0, 2) + t.x() * d;
+    const float py = R(1, 0) * rx + R(1, 1) * ry + R(1, 2) + t.y() * d;
+    const float pz = R(2, 0) * rx + R(2, 1) * ry + R(2, 2) + t.z() * d;
+    if (pz <= 1e-6f) continue;
+    const float ipz = 1.f / pz;
+    const float u = fx * px * ipz + cx, v = fy * py * ipz + cy;
+    if (!(u >= 1.f && v >= 1.f && u < max_x && v < max_y)) continue;
+    const common::Texel T = common::InterpolateBilinear(tex, w, u, v);
+    const float r = a * T.intensity + b - ref.intensity[i];
+    // Point in the frame: Y = Y' / d; 1 / Y.z = d / pz.
+    const float iz = d * ipz;
+    const float X = px * ipz, Yy = py * ipz;  // Y.x / Y.z, Y.y / Y.z
+    const float gu = a * T.gx * fx, gvv = a * T.gy * fy;
+    const float j0 = gu * iz, j1 = gvv * iz, j2 = -(gu * X + gvv * Yy) * iz;
+    // Y = (X, Yy, 1) / iz; J_w = Y x J_v.
+    const float yz = pz * depth, yx = X * yz, yy = Yy * yz;
+    const float j3 = yy * j2 - yz * j1, j4 = yz * j0 - yx * j2, j5 = yx * j1 - yy * j0;
+    // dr/dd = J_v . dY/dd with dY/dd = -(Y - t) / d.
+    const float drdd = -(j0 * (yx - t.x()) + j1 * (yy - t.y()) + j2 * (yz - t.z())) * depth;
+    const float var = var_i2 + drdd * drdd * ref.variance[i];
+    const float e2 = r * r / var;
+    float wh = 1.f;
+    if (e2 > k * k) {
+      const float ae = std::sqrt(e2);
+      wh = k / ae;
+      cost += 2.f * k * ae - k * k;
+    } else {
+      cost += e2;
+      ++good;
+    }
+    ++valid;
+    const float wgt = wh / var;
+    const float ja = affine ? T.intensity : 0.f, jb = affine ? 1.f : 0.f;
+    Eigen::Matrix<float, 8, 1> J;
+    J << j0, j1, j2, j3, j4, j5, ja, jb;
+    const Eigen::Matrix<float, 8, 1> wJ = wgt * J;
+    H.noalias() += wJ * J.transpose();
+    G.noalias() += wJ * r;
+  }
+  acc->H = H;
+  acc->g = G;
+  if (affine) {
+    const float wa = options_.affine_prior_a * std::max(valid, 1);
+    const float wb = options_.affine_prior_b * std::max(valid, 1);
+    acc->H(6, 6) += wa;
+    acc->H(7, 7) += wb;
+    acc->g(6) += wa * (s.a - prior.a);
+    acc->g(7) += wb * (s.b - prior.b);
+    cost += wa * (s.a - prior.a) * (s.a - prior.a) + wb * (s.b - prior.b) * (s.b - prior.b);
+  } else {
+    acc->H(6, 6) = acc->H(7, 7) = 1.f;
+  }
+  acc->cost = cost;
+  acc->valid = valid;
+  acc->good = good;
+}
+
+DirectTracker::Accumulator DirectTracker::OptimiseLevel(const ReferenceLevel& ref,
+                                                        const common::ImageLevel& img,
+                                                        State* state, const State& prior,
+                                                        int max_iterations) {
+  Accumulator cur;
+  Evaluate(ref, img, *state, prior, &cur);
+  if (cur.valid < options_.min_points) return cur;
+  float lambda = 0.01f;
+  for (int it = 0; it < max_iterations; ++it) {
+    Eigen::Matrix<float, 8, 8> A = cur.H;
+    for (int p = 0; p < 8; ++p) A(p, p) *= (1.f + lambda);
+    const Eigen::Matrix<float, 8, 1> delta = -A.ldlt().solve(cur.g);
+    if (!delta.allFinite()) break;
+    State next = *state;
+    next.pose = Rigid3d::Exp(delta.head<6>().cast<double>()) * state->pose;
+    if (options_.estimate_affine) {
+      next.a += delta(6);
+      next.b += delta(7);
+    }
+    Accumulator trial;
+    Evaluate(ref, img, next, prior, &trial);
+    if (trial.valid >= options_.min_points && trial.MeanCost() < cur.MeanCost()) {
+      const double gain = (cur.MeanCost() - trial.MeanCost()) / cur.MeanCost();
+      *state = next;
+      cur = trial;
+      lambda = std::max(lambda * 0.5f, 1e-4f);
+      if (gain < options_.min_relative_gain || delta.head<6>().norm() < 1e-6f) break;
+    } else {
+      lambda *= 5.f;
+      if (lambda > 1e3f) break;
+    }
+  }
+  return cur;
+}
+
+TrackResult DirectTracker::TrackFrom(const TrackingReference& ref,
+                                     const common::ImagePyramid& frame, State start,
+                                     int finest_level) {
+  const int num_levels = std::min<int>(frame.num_levels(), static_cast<int>(ref.levels.size()));
+  const int coarsest = std::min(options_.coarsest_level, num_levels - 1);
+  const int finest = std::min(finest_level, coarsest);
+  const State prior = start;
+  State s = start;
+  Accumulator acc;
+  for (int l = coarsest; l >= finest; --l) {
+    const int iterations = l == 0 ? options_.max_iterations_level0 : options_.max_iterations;
+    acc = OptimiseLevel(ref.levels[l], frame.level(l), &s, prior, iterations);
+  }
+  TrackResult res;
+  res.frame_from_kf = s.pose;
+  res.affine_a = s.a;
+  res.affine_b = s.b;
+  res.points = acc.total;
+  res.good_fraction = acc.total > 0 ? static_cast<float>(acc.good) / acc.total : 0.f;
+  res.inside_fraction = acc.total > 0 ? static_cast<float>(acc.valid) / acc.total : 0.f;
+  res.mean_cost = static_cast<float>(acc.MeanCost());
+  res.lost = acc.valid < options_.min_points || res.good_fraction < options_.lost_good_fraction ||
+             !s.pose.translation.allFinite();
+  res.information = acc.H.topLeftCorner<6, 6>().cast<double>();
+  return res;
+}
+
+TrackResult DirectTracker::Track(const TrackingReference& ref, const common::ImagePyramid& frame,
+                                 const Rigid3d& guess, float a, float b,
+                                 const std::vector<Rigid3d>& alternatives, float expected_good) {
+  point_evaluations_ = 0;
+  TrackResult best = TrackFrom(ref, frame, State{guess, a, b}, options_.finest_level);
+  best.point_evaluations = point_evaluations_;
+  const float want = std::max(options_.lost_good_fraction, options_.retry_ratio * expected_good);
+  if (!best.lost && best.good_fraction >= want) return best;
+  // Perturbed starts: the given alternatives, then small rotations and translations around
+  // the guess (scaled with the scene depth). Each is aligned on the coarse levels only; the
+  // best of them is refined to the finest level and kept if it beats the first result.
+  std::vector<Rigid3d> starts = alternatives;
+  const double step_t = 0.02 / std::max(ref.mean_inv_depth, 1e-3f);
+  const double step_r = 0.02;
+  for (int axis = 0; axis < 3; ++axis)
+    for (double sign : {-1.0, 1.0}) {
+      Eigen::Matrix<double, 6, 1> dt = Eigen::Matrix<double, 6, 1>::Zero();
+      dt(axis) = sign * step_t;
+      starts.push_back(Rigid3d::Exp(dt) * guess);
+      Eigen::Matrix<double, 6, 1> dr = Eigen::Matrix<double, 6, 1>::Zero();
+      dr(3 + axis) = sign * step_r;
+      starts.push_back(Rigid3d::Exp(dr) * guess);
+    }
+  const int coarse_finest = std::min(options_.coarsest_level, 2);
+  float best_coarse_cost = 1e30f;
+  const Rigid3d* best_start = nullptr;
+  for (const Rigid3d& alt : starts) {
+    const TrackResult r = TrackFrom(ref, frame, State{alt, a, b}, coarse_finest);
+    if (!r.lost && r.mean_cost < best_coarse_cost) {
+      best_coarse_cost = r.mean_cost;
+      best_start = &alt;
+    }
+  }
+  int attempts = 1 + static_cast<int>(starts.size());
+  if (best_start) {
+    const TrackResult r = TrackFrom(ref, frame, State{*best_start, a, b}, options_.finest_level);
+    if ((best.lost && !r.lost) || (r.lost == best.lost && r.good_fraction > best.good_fraction))
+      best = r;
+  }
+  best.attempts = attempts;
+  best.point_evaluations = point_evaluations_;
+  return best;
+}
+
+}  // namespace dslam::enode

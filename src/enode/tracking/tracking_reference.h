@@ -1,0 +1,47 @@
+// The current keyframe as tracking sees it: an immutable snapshot (built by the mapping
+// thread, read by the tracking thread) of the semi-dense points on every pyramid level, in
+// structure-of-arrays layout so that one tracking iteration is one linear pass.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "common/camera/pinhole_camera.h"
+#include "common/geometry/sim3.h"
+#include "common/image/image_pyramid.h"
+#include "common/map/keyframe_id.h"
+
+namespace dslam::enode {
+
+struct ReferenceLevel {
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;
+  // One entry per point: normalised ray (x/z, y/z), inverse depth (and depth = 1 / it, to
+  // avoid divisions), its variance and the
+  // keyframe's intensity at the point.
+  std::vector<float> ray_x, ray_y, inv_depth, depth, variance, intensity;
+  size_t size() const { return ray_x.size(); }
+};
+
+struct TrackingReference {
+  common::KeyframeId id;
+  // Pose of the keyframe in the node's map, fixed when the keyframe is created.
+  common::Sim3d world_from_kf;
+  float mean_inv_depth = 1.f;
+  std::vector<ReferenceLevel> levels;
+};
+using TrackingReferencePtr = std::shared_ptr<const TrackingReference>;
+
+// Builds the per-level points from a level-0 inverse depth / variance (0 = no depth).
+// Coarser levels merge each 2x2 block of valid pixels (inverse-variance weighted mean).
+// A level with more than max_points_per_level points keeps an evenly spread subset (every
+// k-th point in scan order), which bounds the tracking cost per frame.
+TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
+                                            const common::Sim3d& world_from_kf,
+                                            const common::PinholeCamera& camera,
+                                            const common::ImagePyramid& pyramid,
+                                            const std::vector<float>& inv_depth,
+                                            const std::vector<float>& variance,
+                                            int max_points_per_level = 0);
+
+}  // namespace dslam::enode

@@ -1,0 +1,221 @@
+#include "enode/tracking/two_view_initializer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+namespace dslam::enode {
+namespace {
+
+// Reprojection of a point given by its reference ray and inverse depth into the second
+// view: u = proj(R ray + rho t) (multiplied through by rho, so rho = 0 is a point at
+// infinity).
+struct SecondViewReprojection {
+  SecondViewReprojection(const Eigen::Vector3d& ray, const Eigen::Vector2d& obs, double fx,
+                         double fy, double cx, double cy)
+      : ray_(ray), obs_(obs), fx_(fx), fy_(fy), cx_(cx), cy_(cy) {}
+  template <typename T>
+  bool operator()(const T* q, const T* t, const T* rho, T* r) const {
+    const T ray[3] = {T(ray_.x()), T(ray_.y()), T(ray_.z())};
+    T p[3];
+    ceres::QuaternionRotatePoint(q, ray, p);
+    for (int i = 0; i < 3; ++i) p[i] += rho[0] * t[i];
+    if (p[2] <= T(1e-9)) {
+      r[0] = r[1] = T(0);
+      return true;
+    }
+    r[0] = T(fx_) * p[0] / p[2] + T(cx_) - T(obs_.x());
+    r[1] = T(fy_) * p[1] / p[2] + T(cy_) - T(obs_.y());
+    return true;
+  }
+  Eigen::Vector3d ray_;
+  Eigen::Vector2d obs_;
+  double fx_, fy_, cx_, cy_;
+};
+
+// Two-view bundle adjustment: rotation, unit translation and one inverse depth per point,
+// Huber loss. The essential-matrix pose alone confuses small rotations with translation
+// direction when the parallax is a few degrees.
+void RefineTwoView(const common::PinholeCamera& cam, const std::vector<Eigen::Vector3d>& rays,
+                   const std::vector<Eigen::Vector2d>& obs, Eigen::Matrix3d* R,
+                   Eigen::Vector3d* t, std::vector<double>* rho) {
+  const Eigen::Quaterniond q0(*R);
+  double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
+  double tt[3] = {t->x(), t->y(), t->z()};
+  ceres::Problem problem;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    auto* cost = new ceres::AutoDiffCostFunction<SecondViewReprojection, 2, 4, 3, 1>(
+        new SecondViewReprojection(rays[i], obs[i], cam.fx, cam.fy, cam.cx, cam.cy));
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(1.0), q, tt, &(*rho)[i]);
+    problem.SetParameterLowerBound(&(*rho)[i], 0, 0.0);
+  }
+  problem.SetManifold(q, new ceres::QuaternionManifold());
+  problem.SetManifold(tt, new ceres::SphereManifold<3>());
+  ceres::Solver::Options options;
+  options.max_num_iterations = 30;
+  options.linear_solver_type = ceres::DENSE_SCHUR;
+  options.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return;
+  *R = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  *t = Eigen::Vector3d(tt[0], tt[1], tt[2]).normalized();
+}
+
+}  // namespace
+
+void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
+  reference_id_ = id;
+  frames_since_reference_ = 0;
+  previous_ = image.clone();
+  reference_points_.clear();
+  cv::goodFeaturesToTrack(image, reference_points_, options_.max_corners, options_.corner_quality,
+                          options_.corner_min_distance_px);
+  current_points_ = reference_points_;
+}
+
+std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat& image) {
+  if (reference_id_ < 0 || frames_since_reference_ >= options_.max_frames_per_reference ||
+      static_cast<int>(current_points_.size()) < options_.min_inliers) {
+    Restart(id, image);
+    last_reason_ = "first frame of a new reference";
+    return std::nullopt;
+  }
+  ++frames_since_reference_;
+  // Track previous -> current, keep points that track back to where they started.
+  std::vector<cv::Point2f> next, back;
+  std::vector<uchar> ok_f, ok_b;
+  std::vector<float> err;
+  const cv::Size win(21, 21);
+  cv::calcOpticalFlowPyrLK(previous_, image, current_points_, next, ok_f, err, win, 4);
+  cv::calcOpticalFlowPyrLK(image, previous_, next, back, ok_b, err, win, 4);
+  std::vector<cv::Point2f> ref_kept, cur_kept;
+  for (size_t i = 0; i < next.size(); ++i) {
+    if (!ok_f[i] || !ok_b[i]) continue;
+    const cv::Point2f d = back[i] - current_points_[i];
+    if (d.dot(d) > 1.0f) continue;
+    if (next[i].x < 0 || next[i].y < 0 || next[i].x > image.cols - 1 || next[i].y > image.rows - 1)
+      continue;
+    ref_kept.push_back(reference_points_[i]);
+    cur_kept.push_back(next[i]);
+  }
+  reference_points_.swap(ref_kept);
+  current_points_.swap(cur_kept);
+  previous_ = image.clone();
+  if (static_cast<int>(current_points_.size()) < options_.min_inliers) {
+    last_reason_ = "too few tracked corners (" + std::to_string(current_points_.size()) + ")";
+    return std::nullopt;
+  }
+  std::vector<float> flow;
+  for (size_t i = 0; i < current_points_.size(); ++i)
+    flow.push_back(static_cast<float>(cv::norm(current_points_[i] - reference_points_[i])));
+  std::nth_element(flow.begin(), flow.begin() + flow.size() / 2, flow.end());
+  const double median_flow = flow[flow.size() / 2];
+  if (median_flow < options_.min_median_flow_px) {
+    std::ostringstream s;
+    s << "median optical flow " << median_flow << " px < " << options_.min_median_flow_px
+      << " px";
+    last_reason_ = s.str();
+    return std::nullopt;
+  }
+  return TryTwoView(id);
+}
+
+std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
+  const cv::Mat K = camera_.CvK();
+  cv::Mat mask;
+  const cv::Mat E = cv::findEssentialMat(reference_points_, current_points_, K, cv::RANSAC, 0.999,
+                                         options_.ransac_threshold_px, mask);
+  if (E.rows != 3 || E.cols != 3) {
+    last_reason_ = "essential matrix estimation failed";
+    return std::nullopt;
+  }
+  cv::Mat R, t;
+  const int good = cv::recoverPose(E, reference_points_, current_points_, K, R, t, mask);
+  if (good < options_.min_inliers) {
+    last_reason_ = "too few essential-matrix inliers (" + std::to_string(good) + ")";
+    return std::nullopt;
+  }
+  Eigen::Matrix3d Re;
+  Eigen::Vector3d te;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
+    te(r) = t.at<double>(r);
+  }
+  te.normalize();
+  if (options_.bundle_adjust) {
+    // Initial inverse depths by least squares along the reference ray, then refine all.
+    std::vector<Eigen::Vector3d> rays;
+    std::vector<Eigen::Vector2d> obs;
+    std::vector<double> rho;
+    for (size_t i = 0; i < reference_points_.size(); ++i) {
+      if (!mask.at<uchar>(static_cast<int>(i))) continue;
+      const Eigen::Vector3d r1 = camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
+      const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
+      Eigen::Matrix<double, 3, 2> A;
+      A.col(0) = Re * r1;
+      A.col(1) = -r2;
+      const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * te);
+      if (!(z(0) > 0)) continue;
+      rays.push_back(r1);
+      obs.emplace_back(current_points_[i].x, current_points_[i].y);
+      rho.push_back(1.0 / z(0));
+    }
+    if (static_cast<int>(rays.size()) >= options_.min_inliers) RefineTwoView(camera_, rays, obs, &Re, &te, &rho);
+  }
+  const common::Rigid3d second_from_ref(Eigen::Quaterniond(Re), te);
+  const Eigen::Vector3d centre2 = -(Re.transpose() * te);  // second camera in reference coords
+  // Linear (midpoint-free) triangulation per inlier: least squares depth along the
+  // reference ray so that the point projects onto the second image point.
+  TwoViewResult res;
+  std::vector<double> angles;
+  for (size_t i = 0; i < reference_points_.size(); ++i) {
+    if (!mask.at<uchar>(static_cast<int>(i))) continue;
+    const Eigen::Vector3d r1 =
+        camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
+    const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
+    // Solve z1 * (R r1) + t = z2 * r2 for z1, z2 (least squares).
+    Eigen::Matrix<double, 3, 2> A;
+    A.col(0) = Re * r1;
+    A.col(1) = -r2;
+    const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * te);
+    if (!(z(0) > 0 && z(1) > 0)) continue;
+    const Eigen::Vector3d X = z(0) * r1;
+    const Eigen::Vector3d X2 = Re * X + te;
+    const Eigen::Vector2d reproj = camera_.Project(X2);
+    const double err2 = (reproj - Eigen::Vector2d(current_points_[i].x, current_points_[i].y)).norm();
+    if (err2 > options_.max_reprojection_px) continue;
+    const double cos_a = X.normalized().dot((X - centre2).normalized());
+    angles.push_back(std::acos(std::clamp(cos_a, -1.0, 1.0)) * 180.0 / M_PI);
+    res.seeds.push_back({Eigen::Vector2f(reference_points_[i].x, reference_points_[i].y),
+                         static_cast<float>(1.0 / z(0))});
+  }
+  if (static_cast<int>(angles.size()) < options_.min_inliers) {
+    last_reason_ = "too few triangulated inliers (" + std::to_string(angles.size()) + ")";
+    return std::nullopt;
+  }
+  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+  res.median_parallax_deg = angles[angles.size() / 2];
+  best_parallax_deg_ = std::max(best_parallax_deg_, res.median_parallax_deg);
+  if (res.median_parallax_deg < options_.min_parallax_deg) {
+    std::ostringstream s;
+    s << "median parallax " << res.median_parallax_deg << " deg < " << options_.min_parallax_deg
+      << " deg";
+    last_reason_ = s.str();
+    return std::nullopt;
+  }
+  res.reference_id = reference_id_;
+  res.second_id = id;
+  res.second_from_reference = second_from_ref;
+  res.inliers = static_cast<int>(angles.size());
+  last_reason_ = "initialised";
+  return res;
+}
+
+}  // namespace dslam::enode

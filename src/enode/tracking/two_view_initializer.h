@@ -1,0 +1,76 @@
+// Two-view start of a monocular map (docs/enode.md, "Initialisation"): corners of a
+// reference frame are tracked frame to frame with pyramidal optical flow until their
+// parallax is large enough; then the essential matrix (RANSAC), recoverPose and
+// triangulation give the second view's pose (unit baseline) and depth seeds. Without
+// parallax it never succeeds: the caller refuses to start.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "common/camera/pinhole_camera.h"
+#include "common/geometry/rigid3.h"
+
+namespace dslam::enode {
+
+struct InitializerOptions {
+  int max_corners = 1500;
+  double corner_quality = 0.005;
+  double corner_min_distance_px = 8.0;
+  double min_median_flow_px = 6.0;    // below: do not even try the essential matrix
+  double min_parallax_deg = 3.0;      // median triangulation angle of the inliers
+  int min_inliers = 60;
+  double ransac_threshold_px = 1.0;
+  double max_reprojection_px = 2.0;
+  int max_frames_per_reference = 40;  // then restart from a newer reference frame
+  bool bundle_adjust = true;  // refine the essential-matrix pose (two-view BA, Ceres)
+};
+
+struct DepthSeed {
+  Eigen::Vector2f px;  // in the reference (first keyframe) image
+  float inv_depth = 0.f;  // in units of the two-view baseline
+};
+
+struct TwoViewResult {
+  int reference_id = 0;  // caller's id of the reference frame
+  int second_id = 0;     // caller's id of the frame that gave enough parallax
+  common::Rigid3d second_from_reference;  // |translation| = 1
+  std::vector<DepthSeed> seeds;
+  double median_parallax_deg = 0.0;
+  int inliers = 0;
+};
+
+class TwoViewInitializer {
+ public:
+  TwoViewInitializer(const common::PinholeCamera& camera, InitializerOptions options)
+      : camera_(camera), options_(options) {}
+
+  // Adds the next frame (undistorted grey image) with the caller's id. Returns the two-view
+  // geometry once the parallax is enough.
+  std::optional<TwoViewResult> AddFrame(int id, const cv::Mat& image);
+
+  // Id of the current reference frame (frames before it are no longer needed).
+  int reference_id() const { return reference_id_; }
+  // Why the last frame did not initialise (for the refusal message).
+  const std::string& last_reason() const { return last_reason_; }
+  double best_parallax_deg() const { return best_parallax_deg_; }
+
+ private:
+  void Restart(int id, const cv::Mat& image);
+  std::optional<TwoViewResult> TryTwoView(int id);
+
+  common::PinholeCamera camera_;
+  InitializerOptions options_;
+  int reference_id_ = -1;
+  int frames_since_reference_ = 0;
+  cv::Mat previous_;
+  std::vector<cv::Point2f> reference_points_, current_points_;
+  std::string last_reason_ = "no frames";
+  double best_parallax_deg_ = 0.0;
+};
+
+}  // namespace dslam::enode

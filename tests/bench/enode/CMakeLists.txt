@@ -1,0 +1,5 @@
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  dslam_executable(enode_tracking_benchmark SOURCES tracking_benchmark.cc
+    DEPS dslam_enode_tracking benchmark::benchmark)
+endif()

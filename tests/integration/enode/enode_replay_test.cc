@@ -1,0 +1,95 @@
+// End-to-end replays of the enode's pipeline (all threads) on the real sequences in
+// /work/shared/data: KITTI 07 frames 0-44 must be tracked with a small ATE after Sim(3)
+// alignment; the static EuRoC snippet must be refused cleanly; bad input is an error.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "common/geometry/umeyama.h"
+#include "common/io/trajectory_io.h"
+#include "enode/app.h"
+
+namespace dslam::enode {
+namespace {
+
+const std::string kData = "/work/shared/data";
+
+std::string TempDir(const std::string& name) {
+  const std::string d = std::string(DSLAM_BINARY_DIR) + "/test_out/" + name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+double AlignedRmse(const common::Trajectory& gt, const common::Trajectory& est, int* matched) {
+  std::vector<Eigen::Vector3d> src, dst;
+  for (const common::StampedPose& e : est)
+    for (const common::StampedPose& g : gt)
+      if (std::abs(g.timestamp_s - e.timestamp_s) < 1e-3) {
+        src.push_back(e.world_from_cam.translation);
+        dst.push_back(g.world_from_cam.translation);
+        break;
+      }
+  *matched = static_cast<int>(src.size());
+  common::Result<common::Sim3d> a = common::AlignUmeyama(src, dst, /*estimate_scale=*/true);
+  if (!a.ok()) return 1e9;
+  double s = 0.0;
+  for (size_t i = 0; i < src.size(); ++i) s += (*a * src[i] - dst[i]).squaredNorm();
+  return std::sqrt(s / src.size());
+}
+
+TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
+  const std::string seq = kData + "/kitti07_0-99";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o;
+  o.dataset = seq;
+  o.format = "kitti";
+  o.calib = seq + "/calib.txt";
+  o.out = TempDir("kitti45");
+  o.last = 44;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  for (const char* f : {"frames.tum", "keyframes.tum", "map.ply", "stats.json"})
+    EXPECT_TRUE(std::filesystem::exists(o.out + "/" + f)) << f;
+  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
+  ASSERT_TRUE(est.ok()) << est.message();
+  ASSERT_TRUE(gt.ok()) << gt.message();
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  // Every frame has a pose (those before the two-view start are tracked afterwards).
+  EXPECT_GE(matched, 44);
+  double length = 0.0;
+  for (size_t i = 1; i < 45 && i < gt->size(); ++i)
+    length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  // The bar is 2% of the path length (about 15 m).
+  EXPECT_LT(rmse, 0.02 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+}
+
+TEST(EnodeReplayTest, StaticEurocRefusesToStart) {
+  const std::string seq = kData + "/euroc_v101_micro";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o;
+  o.dataset = seq;
+  o.format = "euroc";
+  o.calib = seq + "/mav0/cam0/sensor.yaml";
+  o.out = TempDir("euroc");
+  EXPECT_EQ(RunApp(o), kExitNotInitialised);
+  EXPECT_TRUE(std::filesystem::exists(o.out + "/stats.json"));
+}
+
+TEST(EnodeReplayTest, BadInputIsAnError) {
+  AppOptions o;
+  o.dataset = "/nonexistent/dataset";
+  o.format = "tum";
+  o.calib = "/nonexistent/calib.yaml";
+  o.out = TempDir("bad");
+  EXPECT_EQ(RunApp(o), kExitError);
+  const std::string seq = kData + "/kitti07_0-99";
+  if (!std::filesystem::exists(seq)) return;
+  o.dataset = seq;
+  o.format = "kitti";
+  o.calib = seq + "/times.txt";  // not a calibration
+  EXPECT_EQ(RunApp(o), kExitError);
+}
+
+}  // namespace
+}  // namespace dslam::enode

@@ -1,0 +1,82 @@
+// Direct alignment recovers a known SE(3) motion between two rendered views of a textured
+// plane, with exact keyframe depth, coarse to fine, including a brightness change.
+#include <gtest/gtest.h>
+
+#include "enode/tracking/direct_tracker.h"
+#include "textured_plane.h"
+
+namespace dslam::enode {
+namespace {
+
+using common::Rigid3d;
+
+struct Scene {
+  common::PinholeCamera cam = testing::TexturedPlane::Camera();
+  testing::TexturedPlane plane{Eigen::Vector3d(0.1, -0.2, 1.0), 2.0};
+  Rigid3d world_from_kf;
+  std::shared_ptr<common::ImagePyramid> kf_pyr;
+  TrackingReferencePtr ref;
+
+  Scene() {
+    kf_pyr = std::make_shared<common::ImagePyramid>(plane.Render(cam, world_from_kf), 4);
+    std::vector<float> d = plane.InvDepth(cam, world_from_kf);
+    std::vector<float> v(d.size(), 1e-6f);
+    // Semi-dense: keep pixels with gradient only.
+    const common::ImageLevel& l0 = kf_pyr->level(0);
+    for (size_t i = 0; i < d.size(); ++i)
+      if (l0.gradient_sq[i] < 16.f) d[i] = v[i] = 0.f;
+    ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, *kf_pyr, d, v);
+  }
+};
+
+TEST(DirectTrackerTest, RecoversKnownMotion) {
+  Scene s;
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.06, -0.04, 0.10, 0.02, -0.03, 0.015;
+  const Rigid3d world_from_frame = Rigid3d::Exp(xi);
+  cv::Mat img = s.plane.Render(s.cam, world_from_frame);
+  const common::ImagePyramid frame(img, 4);
+  TrackerOptions opt;
+  opt.coarsest_level = 3;
+  DirectTracker tracker(opt);
+  const TrackResult r = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  const Rigid3d truth = world_from_frame.Inverse();  // frame_from_kf, kf = world
+  ASSERT_FALSE(r.lost);
+  EXPECT_GT(r.good_fraction, 0.8f);
+  EXPECT_LT((r.frame_from_kf.translation - truth.translation).norm(), 0.003);
+  EXPECT_LT(common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+            0.05);
+}
+
+TEST(DirectTrackerTest, EstimatesAffineBrightness) {
+  Scene s;
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << -0.05, 0.03, -0.05, -0.01, 0.02, 0.0;
+  const Rigid3d world_from_frame = Rigid3d::Exp(xi);
+  cv::Mat img = s.plane.Render(s.cam, world_from_frame);
+  cv::Mat brighter;
+  img.convertTo(brighter, CV_8UC1, 0.8, 20.0);  // frame = 0.8 * kf + 20
+  const common::ImagePyramid frame(brighter, 4);
+  TrackerOptions opt;
+  opt.coarsest_level = 3;
+  DirectTracker tracker(opt);
+  const TrackResult r = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  const Rigid3d truth = world_from_frame.Inverse();
+  ASSERT_FALSE(r.lost);
+  EXPECT_LT((r.frame_from_kf.translation - truth.translation).norm(), 0.005);
+  // a * I_frame + b = I_kf  =>  a = 1.25, b = -25.
+  EXPECT_NEAR(r.affine_a, 1.25f, 0.03f);
+  EXPECT_NEAR(r.affine_b, -25.f, 4.f);
+}
+
+TEST(DirectTrackerTest, DetectsLossOnUnrelatedImage) {
+  Scene s;
+  testing::TexturedPlane other(Eigen::Vector3d(0, 0, 1), 2.0, 4.0, /*seed=*/99);
+  const common::ImagePyramid frame(other.Render(s.cam, Rigid3d()), 4);
+  DirectTracker tracker(TrackerOptions{});
+  const TrackResult r = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  EXPECT_TRUE(r.lost) << "good fraction " << r.good_fraction;
+}
+
+}  // namespace
+}  // namespace dslam::enode
