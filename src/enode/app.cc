@@ -97,7 +97,10 @@ int RunApp(const AppOptions& options) {
   InputStage input(std::move(*reader), *camera, input_options, &frames);
   TrackingStage tracking(slam_camera, tracking_options, &frames, &mapping_in, &updates, &recorder);
   MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
-  ConstraintSearchStage constraints(common::FeatureExtractionOptions(), &keyframes, &constrained);
+  common::FeatureExtractionOptions feature_options;
+  feature_options.max_features = options.max_features;
+  feature_options.max_detections = 4 * options.max_features;
+  ConstraintSearchStage constraints(feature_options, &keyframes, &constrained);
   OptimisationStage optimisation(
       mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained, &recorder,
       [&hub](std::shared_ptr<const common::Keyframe> kf) { hub.OnOwnKeyframe(std::move(kf)); },

@@ -31,6 +31,9 @@ struct AppOptions {
   std::string ar_script;
   std::string ar_out;
   bool ar = false;
+  // Keyframe features (what the mnode matches): enough that a quarter of a view shared
+  // with another node yields a verified overlap.
+  int max_features = 600;
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

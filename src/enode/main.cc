@@ -43,11 +43,14 @@ int main(int argc, char** argv) {
   flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");
   flags.AddSwitch("ar", &o.ar, "write headless AR frames to OUT/ar");
+  flags.Add("max-features", &o.max_features, "SIFT features per keyframe (at confident depth)");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
             "finest pyramid level used by tracking (0 = full resolution)");
   flags.Add("keyframe-distance", &o.tracking.keyframe_distance,
             "new keyframe when |t| * mean inverse depth exceeds this");
+  flags.Add("keyframe-interval", &o.tracking.keyframe_max_interval_s,
+            "new keyframe at least this often, seconds (0 = distance only)");
   flags.Add("track-max-points", &o.mapping.tracking_max_points,
             "points per pyramid level used by tracking (0 = all semi-dense pixels)");
   flags.Add("track-iterations", &o.tracking.tracker.max_iterations,

@@ -12,8 +12,8 @@ constexpr double kPlaneHeightM = 0.56;  // plane height above the table top at v
 
 const std::vector<LissajousPath>& Paths() {
   static const std::vector<LissajousPath> paths = {
-      {'A', -0.40, -0.23, 0.12, 0.07, 12.0, 19.0, 0.0, 0.0},
-      {'B', 0.40, -0.23, 0.12, 0.07, 13.0, 17.0, kPi, 0.5 * kPi},
+      {'A', -0.28, -0.23, 0.12, 0.07, 12.0, 19.0, 0.0, 0.0},
+      {'B', 0.28, -0.23, 0.12, 0.07, 13.0, 17.0, kPi, 0.5 * kPi},
       {'C', 0.00, 0.32, 0.13, 0.05, 14.0, 18.0, 0.0, -0.5 * kPi},
   };
   return paths;

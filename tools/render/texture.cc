@@ -107,6 +107,32 @@ ProceduralTextureParams ProceduralTextureParams::Random(TextureStyle style, std:
   return p;
 }
 
+namespace {
+
+// Knots, stains and specks: blobs of random size, shape and contrast scattered over the
+// surface. Grain and noise alone repeat too much for descriptors to tell places apart; the
+// blobs make every patch of the scene distinctive for a feature detector.
+void AddMarkings(double texel_m, std::mt19937* rng, cv::Mat* texels) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double area_m2 = texels->cols * texels->rows * texel_m * texel_m;
+  const int count = static_cast<int>(area_m2 / (0.045 * 0.045));
+  for (int i = 0; i < count; ++i) {
+    const cv::Point2d centre(unit(*rng) * texels->cols, unit(*rng) * texels->rows);
+    const double radius_m = 0.002 + 0.014 * unit(*rng) * unit(*rng);
+    const double aspect = 0.35 + 0.65 * unit(*rng);
+    const cv::Size2d axes(radius_m / texel_m, aspect * radius_m / texel_m);
+    const double value = unit(*rng) < 0.6 ? 0.05 + 0.2 * unit(*rng) : 0.75 + 0.25 * unit(*rng);
+    const double angle = 180.0 * unit(*rng);
+    const int shift = 4;
+    cv::ellipse(*texels,
+                cv::Point(cvRound(centre.x * (1 << shift)), cvRound(centre.y * (1 << shift))),
+                cv::Size(cvRound(axes.width * (1 << shift)), cvRound(axes.height * (1 << shift))),
+                angle, 0, 360, cv::Scalar(value), cv::FILLED, cv::LINE_AA, shift);
+  }
+}
+
+}  // namespace
+
 Texture MakeProceduralTexture(int width, int height, double texel_m,
                               const ProceduralTextureParams& params) {
   Texture texture;
@@ -117,6 +143,7 @@ Texture MakeProceduralTexture(int width, int height, double texel_m,
   } else {
     ConcreteTexels(texel_m, params, &rng, &texture.texels);
   }
+  AddMarkings(texel_m, &rng, &texture.texels);
   return texture;
 }
 

@@ -23,6 +23,9 @@ struct TrackingStageOptions {
   // New keyframe when |t| * mean inverse depth exceeds this, or when the fraction of
   // keyframe points still inside the frame falls below min_inside_fraction.
   double keyframe_distance = 0.15;
+  // ... or when this long has passed since the last new keyframe (slow or turning cameras
+  // still get keyframes spread over time: what the mnode matches).
+  double keyframe_max_interval_s = 1.0;
   float keyframe_rotation_deg = 15.f;
   float min_inside_fraction = 0.5f;
   int progress_every = 50;  // frames between progress lines
@@ -64,6 +67,7 @@ class TrackingStage {
   float affine_a_ = 1.f, affine_b_ = 0.f;
   float last_good_fraction_ = 0.f;
   bool keyframe_pending_ = false;
+  double last_keyframe_request_s_ = -1.0;  // tracking thread
   int tracked_ = 0;
 };
 

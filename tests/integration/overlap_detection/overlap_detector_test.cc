@@ -65,6 +65,22 @@ TEST_F(OverlapDetectorTest, FindsTheOverlapBetweenTwoNodesWithTheTrueTransform) 
   EXPECT_EQ(detector.NumKeyframes(2), 1u);
 }
 
+TEST_F(OverlapDetectorTest, FindsTheOverlapBetweenPathsAAndBWhereTheyMeet) {
+  // Paths A and B come closest about 3 s in; their views then share about a quarter of
+  // the image.
+  OverlapDetector detector({});
+  auto a = std::make_shared<common::Keyframe>(Render(*scene_, "S01-A-P20", 3.0, {1, 0}));
+  auto b = std::make_shared<common::Keyframe>(Render(*scene_, "S01-B-0", 3.25, {2, 0}));
+  ASSERT_TRUE(detector.Process(a).ok());
+  auto found = detector.Process(b);
+  ASSERT_TRUE(found.ok()) << found.message();
+  ASSERT_EQ(found->size(), 1u);
+  const Sim3d truth = b->map_from_kf.Inverse() * a->map_from_kf;
+  const Sim3d err = truth.Inverse() * (*found)[0].query_from_match;
+  EXPECT_LT(common::RotationAngle(err.rotation) * 180 / M_PI, 1.0);
+  EXPECT_LT(err.translation.norm(), 0.01);
+}
+
 TEST_F(OverlapDetectorTest, NoOverlapBetweenDisjointScenesOrWithNeighbours) {
   OverlapDetectorOptions options;
   options.threads = 2;
