@@ -23,8 +23,10 @@ TEST(RenderOverlapTest, NamedSequencesMatchTheSeedsLayout) {
     EXPECT_DOUBLE_EQ(table[i][i], 1.0);
     for (size_t j = 0; j < sequences.size(); ++j) {
       if (sequences[i].path == sequences[j].path) continue;
-      EXPECT_GT(table[i][j], 0.03) << sequences[i].name << " in " << sequences[j].name;
-      EXPECT_LT(table[i][j], 0.25) << sequences[i].name << " in " << sequences[j].name;
+      // The project's layout: paths share 10-40% of what they see (A and B about a third,
+      // so that two nodes meet within seconds; the seed's paths shared about 10%).
+      EXPECT_GT(table[i][j], 0.10) << sequences[i].name << " in " << sequences[j].name;
+      EXPECT_LT(table[i][j], 0.40) << sequences[i].name << " in " << sequences[j].name;
     }
   }
   // Index order: S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0.
