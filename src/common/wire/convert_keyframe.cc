@@ -16,7 +16,9 @@ struct DescriptorLayout {
 
 DescriptorLayout LayoutOf(DescriptorType type) {
   switch (type) {
-    case DescriptorType::kSift: return {128 * 4, 128, CV_32FC1};
+    // SIFT components are 0..255 by construction (OpenCV scales and saturates them):
+    // one byte each on the wire, floats in memory.
+    case DescriptorType::kSift: return {128, 128, CV_32FC1};
     case DescriptorType::kOrb: return {32, 32, CV_8UC1};
     default: return {0, 0, 0};
   }
@@ -35,9 +37,15 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
   out->set_timestamp_s(in.timestamp_s);
   ToProto(in.map_from_kf, out->mutable_map_from_kf());
   ToProto(in.camera, out->mutable_camera());
-  auto png = EncodePng(in.image, options.png_compression);
-  if (!png.ok()) return png.status().WithContext("keyframe " + in.id.ToString());
-  out->set_image_png(std::move(png).value());
+  if (options.jpeg_quality > 0) {
+    auto jpeg = EncodeJpeg(in.image, options.jpeg_quality);
+    if (!jpeg.ok()) return jpeg.status().WithContext("keyframe " + in.id.ToString());
+    out->set_image_jpeg(std::move(jpeg).value());
+  } else {
+    auto png = EncodePng(in.image, options.png_compression);
+    if (!png.ok()) return png.status().WithContext("keyframe " + in.id.ToString());
+    out->set_image_png(std::move(png).value());
+  }
 
   if (!in.inv_depth.empty()) {
     if (in.inv_depth.size() != in.image.size())
@@ -79,8 +87,20 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     p->set_angle(f.angle);
     p->set_response(f.response);
     p->set_octave(f.octave);
-    if (layout.bytes > 0)
-      p->set_descriptor_bytes(in.descriptors.ptr<char>(static_cast<int>(i)), layout.bytes);
+    if (layout.bytes > 0) {
+      const cv::Mat row = in.descriptors.row(static_cast<int>(i));
+      std::string bytes(static_cast<size_t>(layout.bytes), '\0');
+      if (layout.cv_type == CV_32FC1) {
+        if (!cv::checkRange(row, true))
+          return Status::Error("keyframe " + in.id.ToString() + ": descriptor not finite");
+        const float* v = row.ptr<float>();
+        for (int k = 0; k < layout.cols; ++k)
+          bytes[k] = static_cast<char>(cv::saturate_cast<uchar>(v[k]));
+      } else {
+        std::memcpy(bytes.data(), row.ptr<char>(), layout.bytes);
+      }
+      p->set_descriptor_bytes(std::move(bytes));
+    }
   }
   return Status::Ok();
 }
@@ -93,7 +113,9 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
   kf.timestamp_s = in.timestamp_s();
   DSLAM_RETURN_IF_ERROR(FromProto(in.map_from_kf(), &kf.map_from_kf).WithContext(where));
   DSLAM_RETURN_IF_ERROR(FromProto(in.camera(), &kf.camera).WithContext(where));
-  auto image = DecodePng(in.image_png());
+  if (in.image_png().empty() == in.image_jpeg().empty())
+    return Status::Error(where + ": needs exactly one of a PNG or a JPEG image");
+  auto image = in.image_jpeg().empty() ? DecodePng(in.image_png()) : DecodeJpeg(in.image_jpeg());
   if (!image.ok()) return image.status().WithContext(where);
   kf.image = std::move(image).value();
   if (kf.image.cols != kf.camera.width || kf.image.rows != kf.camera.height)
@@ -146,11 +168,13 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
     f.response = p.response();
     f.octave = p.octave();
     if (layout.bytes > 0) {
-      std::memcpy(kf.descriptors.ptr<char>(static_cast<int>(i)), p.descriptor_bytes().data(),
-                  layout.bytes);
-      if (layout.cv_type == CV_32FC1 &&
-          !cv::checkRange(kf.descriptors.row(static_cast<int>(i)), true))
-        return Status::Error(where + ": feature " + std::to_string(i) + " descriptor not finite");
+      const auto* bytes = reinterpret_cast<const uint8_t*>(p.descriptor_bytes().data());
+      if (layout.cv_type == CV_32FC1) {
+        float* v = kf.descriptors.ptr<float>(static_cast<int>(i));
+        for (int k = 0; k < layout.cols; ++k) v[k] = bytes[k];
+      } else {
+        std::memcpy(kf.descriptors.ptr<char>(static_cast<int>(i)), bytes, layout.bytes);
+      }
     }
   }
   *out = std::move(kf);

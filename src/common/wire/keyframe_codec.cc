@@ -156,6 +156,52 @@ Result<std::string> EncodePng(const cv::Mat& image, int compression) {
   return std::string(buffer.begin(), buffer.end());
 }
 
+Result<std::string> EncodeJpeg(const cv::Mat& image, int quality) {
+  if (image.empty() || image.type() != CV_8UC1) return Status::Error("image is not 8-bit grey");
+  if (quality < 1 || quality > 100) return Status::Error("JPEG quality must be 1..100");
+  std::vector<uchar> bytes;
+  if (!cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_QUALITY, quality}))
+    return Status::Error("JPEG encoding failed");
+  return std::string(bytes.begin(), bytes.end());
+}
+
+Result<cv::Mat> DecodeJpeg(const std::string& jpeg) {
+  const auto* p = reinterpret_cast<const uint8_t*>(jpeg.data());
+  if (jpeg.size() < 4 || p[0] != 0xff || p[1] != 0xd8) return Status::Error("image is not a JPEG");
+  // Walk the markers to the frame header (SOF0..SOF3) and check its size first.
+  size_t at = 2;
+  uint32_t width = 0, height = 0, components = 0, precision = 0;
+  while (at + 4 <= jpeg.size()) {
+    if (p[at] != 0xff) return Status::Error("JPEG marker structure is corrupt");
+    const uint8_t marker = p[at + 1];
+    const size_t length = (size_t{p[at + 2]} << 8) | p[at + 3];
+    if (length < 2 || at + 2 + length > jpeg.size()) return Status::Error("JPEG segment is truncated");
+    if (marker >= 0xc0 && marker <= 0xc3) {
+      if (length < 8) return Status::Error("JPEG frame header is truncated");
+      precision = p[at + 4];
+      height = (uint32_t{p[at + 5]} << 8) | p[at + 6];
+      width = (uint32_t{p[at + 7]} << 8) | p[at + 8];
+      components = p[at + 9];
+      break;
+    }
+    at += 2 + length;
+  }
+  if (width == 0 || height == 0 || width > kMaxImageSide || height > kMaxImageSide)
+    return Status::Error("JPEG size " + std::to_string(width) + "x" + std::to_string(height) +
+                         " outside 1.." + std::to_string(kMaxImageSide));
+  if (precision != 8 || components != 1) return Status::Error("JPEG is not 8-bit grey");
+  cv::Mat image;
+  try {
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(jpeg.size()), CV_8UC1, const_cast<char*>(jpeg.data())),
+                         cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    return Status::Error(std::string("JPEG decoding failed: ") + e.what());
+  }
+  if (image.empty() || image.cols != static_cast<int>(width) || image.rows != static_cast<int>(height))
+    return Status::Error("JPEG decoding failed (corrupt data)");
+  return image;
+}
+
 Result<cv::Mat> DecodePng(const std::string& png) {
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (png.size() < 33 || png.compare(0, 8, reinterpret_cast<const char*>(kSignature), 8) != 0 ||

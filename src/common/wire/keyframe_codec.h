@@ -22,6 +22,9 @@ struct DepthCodecOptions {
   int inv_depth_bits = 10;
   int variance_bits = 8;
   int png_compression = 3;  // 0..9 (OpenCV IMWRITE_PNG_COMPRESSION)
+  // Keyframe images travel as JPEG of this quality (1..100); 0 sends lossless PNG. The
+  // mnode matches descriptors, not pixels: the image is for inspection and display.
+  int jpeg_quality = 80;
 };
 
 // The compressed form of one semi-dense depth map (mirrors proto SemiDenseDepth).
@@ -43,6 +46,9 @@ double LogQuantisationRelativeError(double min, double max, int levels);
 Result<std::string> EncodePng(const cv::Mat& image, int compression);
 // Checks the PNG header (8-bit grey, sides in 1..kMaxImageSide) before decoding.
 Result<cv::Mat> DecodePng(const std::string& png);
+Result<std::string> EncodeJpeg(const cv::Mat& image, int quality);
+// Reads the frame header (8-bit, one component, sides in 1..kMaxImageSide) before decoding.
+Result<cv::Mat> DecodeJpeg(const std::string& jpeg);
 
 // inv_depth and variance: CV_32FC1 of the same size; pixels with inv_depth > 0 are kept.
 Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& variance,

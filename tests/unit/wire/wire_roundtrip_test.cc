@@ -10,9 +10,9 @@ namespace dslam::common {
 namespace {
 
 template <typename T>
-T RoundTrip(const T& message, uint32_t sender = 4) {
+T RoundTrip(const T& message, uint32_t sender = 4, const CodecOptions& options = {}) {
   Envelope in{kProtocolVersion, 77, sender, message};
-  auto bytes = Encode(in);
+  auto bytes = Encode(in, options);
   EXPECT_TRUE(bytes.ok()) << bytes.message();
   auto out = Decode(*bytes);
   EXPECT_TRUE(out.ok()) << out.message();
@@ -112,9 +112,10 @@ TEST(WireRoundTrip, PoseGraph) {
   }
 }
 
-// Checks a decoded keyframe against the original: lossless parts exact, depth within the
-// log-quantisation bound, same semi-dense support.
-void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out) {
+// Checks a decoded keyframe against the original: lossless parts exact, the image exact
+// (PNG) or close (JPEG), depth within the log-quantisation bound, same semi-dense support,
+// SIFT components rounded to whole numbers (OpenCV's are whole already).
+void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out, bool lossless_image = false) {
   EXPECT_EQ(out.id, in.id);
   EXPECT_EQ(out.timestamp_s, in.timestamp_s);
   ExpectSim3Eq(out.map_from_kf, in.map_from_kf);
@@ -122,7 +123,10 @@ void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out) {
   EXPECT_EQ(out.camera.fx, in.camera.fx);
   EXPECT_EQ(out.camera.cy, in.camera.cy);
   ASSERT_EQ(out.image.size(), in.image.size());
-  EXPECT_EQ(cv::norm(out.image, in.image, cv::NORM_INF), 0.0);
+  if (lossless_image)
+    EXPECT_EQ(cv::norm(out.image, in.image, cv::NORM_INF), 0.0);
+  else
+    EXPECT_GT(cv::PSNR(out.image, in.image), 30.0);
   ASSERT_EQ(out.inv_depth.size(), in.inv_depth.size());
   double d_min, d_max, v_min, v_max;
   cv::minMaxLoc(in.inv_depth, nullptr, &d_max);
@@ -157,6 +161,27 @@ void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out) {
   EXPECT_EQ(out.descriptor_type, in.descriptor_type);
   ASSERT_EQ(out.descriptors.size(), in.descriptors.size());
   ASSERT_EQ(out.descriptors.type(), in.descriptors.type());
+  if (in.descriptor_type == DescriptorType::kSift)
+    EXPECT_LE(cv::norm(out.descriptors, in.descriptors, cv::NORM_INF), 0.5);
+  else
+    EXPECT_EQ(cv::norm(out.descriptors, in.descriptors, cv::NORM_INF), 0.0);
+}
+
+TEST(WireRoundTrip, KeyframeLosslessImageWhenAsked) {
+  const Keyframe in = testing::MakeTestKeyframe(2, 9);
+  CodecOptions png;
+  png.depth.jpeg_quality = 0;
+  ExpectKeyframeClose(in, RoundTrip(in, 2, png), /*lossless_image=*/true);
+}
+
+TEST(WireRoundTrip, WholeSiftComponentsAreExact) {
+  Keyframe in = testing::MakeTestKeyframe(2, 9);
+  in.descriptor_type = DescriptorType::kSift;
+  in.descriptors.create(static_cast<int>(in.features.size()), 128, CV_32FC1);
+  cv::randu(in.descriptors, 0, 256);
+  for (float* v = in.descriptors.ptr<float>(); v != in.descriptors.ptr<float>() + in.descriptors.total(); ++v)
+    *v = std::floor(*v);
+  const Keyframe out = RoundTrip(in, 2);
   EXPECT_EQ(cv::norm(out.descriptors, in.descriptors, cv::NORM_INF), 0.0);
 }
 
@@ -177,7 +202,7 @@ TEST(WireRoundTrip, KeyframeWithoutDepthOrFeatures) {
   const Keyframe out = RoundTrip(in, 2);
   EXPECT_TRUE(out.inv_depth.empty());
   EXPECT_TRUE(out.features.empty());
-  EXPECT_EQ(cv::norm(out.image, in.image, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::PSNR(out.image, in.image), 30.0);  // JPEG
 }
 
 TEST(WireRoundTrip, MapTransfer) {

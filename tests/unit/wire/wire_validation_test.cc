@@ -97,8 +97,26 @@ TEST(WireValidation, KeyframeSizesAndDescriptors) {
       e.keyframe().depth().valid_count() + 1);
   ExpectError(e, "keyframe 2:1");
   e = EnvelopeOf(kf);
+  e.mutable_keyframe()->set_image_jpeg("garbage");
+  ExpectError(e, "not a JPEG");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->set_image_png("garbage");  // both forms at once
+  ExpectError(e, "exactly one of a PNG or a JPEG");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->clear_image_jpeg();
   e.mutable_keyframe()->set_image_png("garbage");
   ExpectError(e, "not a PNG");
+  e = EnvelopeOf(kf);  // a JPEG whose header claims a huge image is refused before decoding
+  {
+    std::string jpeg = e.keyframe().image_jpeg();
+    for (size_t at = 2; at + 9 < jpeg.size(); ++at)
+      if (static_cast<uint8_t>(jpeg[at]) == 0xff && static_cast<uint8_t>(jpeg[at + 1]) == 0xc0) {
+        jpeg[at + 5] = '\xff';  // height high byte
+        break;
+      }
+    e.mutable_keyframe()->set_image_jpeg(jpeg);
+  }
+  ExpectError(e, "outside 1..4096");
   e = EnvelopeOf(kf);
   e.mutable_keyframe()->mutable_camera()->set_fx(-1);
   ExpectError(e, "focal");
