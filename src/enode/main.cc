@@ -50,7 +50,8 @@ int main(int argc, char** argv) {
   flags.Add("keyframe-distance", &o.tracking.keyframe_distance,
             "new keyframe when |t| * mean inverse depth exceeds this");
   flags.Add("keyframe-interval", &o.tracking.keyframe_max_interval_s,
-            "new keyframe at least this often, seconds (0 = distance only)");
+            "new keyframe at least this often, seconds (0 = distance only; default 1 with "
+            "--mnode, 0 standalone)");
   flags.Add("track-max-points", &o.mapping.tracking_max_points,
             "points per pyramid level used by tracking (0 = all semi-dense pixels)");
   flags.Add("track-iterations", &o.tracking.tracker.max_iterations,
@@ -86,5 +87,7 @@ int main(int argc, char** argv) {
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
   o.deterministic = deterministic || (!o.realtime && !asynchronous);
+  // Keyframes spread over time are what the mnode matches; alone, distance decides.
+  if (!flags.WasSet("keyframe-interval") && o.mnode.empty()) o.tracking.keyframe_max_interval_s = 0;
   return enode::RunApp(o);
 }

@@ -140,13 +140,16 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
   const double dist = res.frame_from_kf.translation.norm() * ref_->mean_inv_depth;
   const double rot_deg = common::RotationAngle(res.frame_from_kf.rotation) * 180.0 / M_PI;
   if (last_keyframe_request_s_ < 0) last_keyframe_request_s_ = frame->timestamp_s;
+  // Time-based keyframes only once the camera has moved a little (none while at rest).
   const bool stale = options_.keyframe_max_interval_s > 0 &&
-                     frame->timestamp_s - last_keyframe_request_s_ > options_.keyframe_max_interval_s;
+                     frame->timestamp_s - last_keyframe_request_s_ > options_.keyframe_max_interval_s &&
+                     dist > 0.25 * options_.keyframe_distance;
   const bool need_kf = !keyframe_pending_ && (dist > options_.keyframe_distance ||
                                               rot_deg > options_.keyframe_rotation_deg ||
                                               res.inside_fraction < options_.min_inside_fraction ||
                                               stale);
-  if (need_kf) last_keyframe_request_s_ = frame->timestamp_s;
+  // Frames tracked out of order (those before the two-view start) never move the clock back.
+  if (need_kf) last_keyframe_request_s_ = std::max(last_keyframe_request_s_, frame->timestamp_s);
   TrackedFrame tf;
   tf.frame = frame;
   tf.kf = ref_->id;

@@ -23,8 +23,9 @@ struct TrackingStageOptions {
   // New keyframe when |t| * mean inverse depth exceeds this, or when the fraction of
   // keyframe points still inside the frame falls below min_inside_fraction.
   double keyframe_distance = 0.15;
-  // ... or when this long has passed since the last new keyframe (slow or turning cameras
-  // still get keyframes spread over time: what the mnode matches).
+  // ... or when this long has passed since the last new keyframe and the camera has moved
+  // a quarter of keyframe_distance (slow or turning cameras still get keyframes spread over
+  // time: what the mnode matches).
   double keyframe_max_interval_s = 1.0;
   float keyframe_rotation_deg = 15.f;
   float min_inside_fraction = 0.5f;
