@@ -32,6 +32,10 @@ struct CollabLinkOptions {
   std::string mnode;                  // host:port; empty = standalone (no mnode link)
   std::string listen_host = "127.0.0.1";  // where peers reach our merge listener
   int listen_port = 0;                // 0 = ephemeral
+  // Keyframes leave with the depth of confident pixels only (V < T * D, the features'
+  // criterion): the receivers match features and place peers' maps; unconverged depth
+  // would triple the bytes on the wire. 0 sends all semi-dense pixels.
+  double wire_depth_confidence_t = 0.01;
 };
 
 struct CollabStats {
