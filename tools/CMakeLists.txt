@@ -1,8 +1,4 @@
-# One folder per tool; each builds one executable into build/bin/.
-file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
-list(SORT children)
-foreach(child ${children})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
-    add_subdirectory(${child})
-  endif()
-endforeach()
+# One folder per part of src/ or tools/; each declares its own targets.
+add_subdirectory(eval)
+add_subdirectory(experiment)
+add_subdirectory(render)
