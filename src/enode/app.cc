@@ -75,6 +75,7 @@ int RunApp(const AppOptions& options) {
   collab.node_id = static_cast<uint32_t>(options.node_id);
   collab.link.mnode = options.mnode;
   collab.link.listen_host = options.listen_host;
+  collab.link.key_file = options.key_file;
   collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
   if (!options.ar_script.empty()) {
     auto script = ReadArScript(options.ar_script);

@@ -27,6 +27,7 @@ struct AppOptions {
   std::string mnode;
   std::string listen_host = "127.0.0.1";
   double linger_s = 20.0;
+  std::string key_file;  // shared key for the mnode and peer links (see docs/faults.md)
   // AR: objects placed by script; headless frames to `ar_out` (or OUT/ar with `ar`).
   std::string ar_script;
   std::string ar_out;

@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
                   "also write keyframes/<id>_{image.png,inv_depth.tiff,variance.tiff}");
   flags.Add("mnode", &o.mnode, "join the mnode at HOST:PORT (default: standalone)");
   flags.Add("listen-host", &o.listen_host, "address peers use to reach this node's merge listener");
+  flags.Add("key-file", &o.key_file, "shared key: authenticated mnode and peer links");
   flags.Add("linger", &o.linger_s, "with --mnode: seconds to wait after the replay for merges");
   flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 #include "common/net/endpoint.h"
 #include "common/wire/codec.h"
 
@@ -22,12 +23,18 @@ size_t EncodedSize(uint32_t node, const common::Message& message) {
 common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
   options_ = options;
   sink_ = std::move(sink);
+  if (!options.key_file.empty()) {
+    auto key = common::LoadKeyFile(options.key_file);
+    if (!key.ok()) return key.status().WithContext("--key-file");
+    auth_key_ = std::move(key).value();
+  }
   common::ServerOptions server;
   server.host = options.listen_host;
   server.port = static_cast<uint16_t>(options.listen_port);
   server.node_id = options.node_id;
   server.role = common::NodeRole::kEnode;
   server.accepted_roles = {common::NodeRole::kEnode};
+  server.connection.auth_key = auth_key_;
   common::ServerCallbacks callbacks;
   callbacks.on_connected = [this](const common::PeerInfo& peer) {
     {
@@ -61,8 +68,10 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
     handlers.on_link_state = [](bool up) {
       DSLAM_LOG(INFO, kModule) << (up ? "connected to the mnode" : "mnode link down (reconnecting)");
     };
+    common::MnodeLinkOptions link_options;
+    link_options.key_file = options.key_file;
     DSLAM_RETURN_IF_ERROR(mnode_->Start(endpoint->host, endpoint->port, options.node_id,
-                                        listen_address_, handlers));
+                                        listen_address_, handlers, link_options));
   }
   DSLAM_LOG(INFO, kModule) << "merge listener on " << listen_address_
                            << (mnode_ ? ", mnode " + options.mnode : ", standalone");
@@ -92,6 +101,7 @@ common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address
   o.node_id = options_.node_id;
   o.role = common::NodeRole::kEnode;
   o.listen_address = listen_address_;
+  o.connection.auth_key = auth_key_;
   common::ClientCallbacks callbacks;
   callbacks.on_connected = [this, peer](const common::HelloAck&) {
     DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;

@@ -32,6 +32,8 @@ struct CollabLinkOptions {
   std::string mnode;                  // host:port; empty = standalone (no mnode link)
   std::string listen_host = "127.0.0.1";  // where peers reach our merge listener
   int listen_port = 0;                // 0 = ephemeral
+  // Shared key (--key-file): authenticates the mnode link and peer-to-peer links.
+  std::string key_file;
   // Keyframes leave with the depth of confident pixels only (V < T * D, the features'
   // criterion): the receivers match features and place peers' maps; unconverged depth
   // would triple the bytes on the wire. 0 sends all semi-dense pixels.
@@ -80,6 +82,7 @@ class CollabLink {
   std::unique_ptr<common::MnodeLink> mnode_;
   common::Server peer_server_;
   std::string listen_address_;
+  std::string auth_key_;  // empty: links are not authenticated
   mutable std::mutex mutex_;
   std::map<uint32_t, std::unique_ptr<common::Client>> peer_clients_;  // guarded by mutex_
   std::vector<uint32_t> incoming_peers_;                              // guarded by mutex_
