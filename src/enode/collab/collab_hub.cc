@@ -33,6 +33,7 @@ common::Status CollabHub::Start() {
       last_event_ns_.store(NowNs());
       // Commands are never dropped: Push blocks only while the hub is busy.
       queue_.Push(std::move(e));
+      NotifyLinger();
     }));
     state_ = CollabState(options_.node_id, link_.get());
   }
@@ -46,6 +47,12 @@ void CollabHub::OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe) 
 
 void CollabHub::OnOwnGraph(const common::PoseGraph& graph) { queue_.Push(OwnGraph{graph}); }
 
+void CollabHub::NotifyLinger() {
+  // Taking the lock orders this with Linger()'s check, so no wake-up is lost.
+  { std::lock_guard<std::mutex> lock(linger_mutex_); }
+  linger_cv_.notify_all();
+}
+
 void CollabHub::Linger() {
   if (link_ && options_.linger_s > 0) {
     // Wait for merges to complete (a map from every linked peer) and a quiet link.
@@ -53,10 +60,17 @@ void CollabHub::Linger() {
                           std::chrono::milliseconds(static_cast<int64_t>(options_.linger_s * 1000));
     DSLAM_LOG(INFO, kModule) << "replay done; waiting up to " << options_.linger_s
                              << " s for merges to complete";
+    constexpr int64_t kQuietNs = 1'500'000'000;
+    std::unique_lock<std::mutex> lock(linger_mutex_);
     while (std::chrono::steady_clock::now() < deadline) {
-      const bool quiet = NowNs() - last_event_ns_.load() > 1'500'000'000;
-      if (merges_.load() > 0 && maps_received_.load() >= merges_.load() && quiet) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      const int64_t since_event = NowNs() - last_event_ns_.load();
+      const bool complete = merges_.load() > 0 && maps_received_.load() >= merges_.load();
+      if (complete && since_event > kQuietNs) break;
+      // Woken by every event; otherwise when the link would have been quiet long enough.
+      const auto wake = complete ? std::chrono::steady_clock::now() +
+                                       std::chrono::nanoseconds(kQuietNs - since_event + 1)
+                                 : deadline;
+      linger_cv_.wait_until(lock, std::min(wake, deadline));
     }
   }
 }
@@ -120,6 +134,7 @@ void CollabHub::Handle(Item& item) {
   const CollabEventResult r = state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
   if (std::holds_alternative<common::MergeCommand>(event)) merges_.store(state_.merges());
   if (was_map) ++maps_received_;
+  NotifyLinger();
   if (r.reoptimise && state_.merges() > 0) OptimiseJoined();
 }
 

@@ -9,6 +9,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <functional>
 #include <memory>
 #include <thread>
@@ -63,6 +65,7 @@ class CollabHub {
   void Handle(Item& item);
   void PlaceScripted(const common::Keyframe& kf);
   void OptimiseJoined();
+  void NotifyLinger();
   common::MapTransfer Snapshot() const;
 
   CollabHubOptions options_;
@@ -71,6 +74,8 @@ class CollabHub {
   std::unique_ptr<CollabLink> link_;
   std::thread thread_;
   std::atomic<int64_t> last_event_ns_{0};
+  std::mutex linger_mutex_;               // with linger_cv_: Linger() waits for events
+  std::condition_variable linger_cv_;
   // Owned by the hub thread (read by the accessors only after Finish):
   CollabState state_;
   common::PoseGraph own_graph_;
