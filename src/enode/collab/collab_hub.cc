@@ -118,15 +118,11 @@ void CollabHub::Handle(Item& item) {
     return;
   }
   const CollabEvent& event = std::get<CollabEvent>(item);
-  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
-    common::PoseGraph probe = own_graph_;
-    const size_t before = probe.edges.size();
-    state_.OnEvent(event, &probe, [this] { return Snapshot(); });
-    if (probe.edges.size() > before) {
-      own_graph_.edges.push_back(probe.edges.back());  // stays known for duplicate checks
-      loop_edges_(probe.edges.back());
-    }
-    (void)lc;
+  if (std::holds_alternative<common::LoopClosureCommand>(event)) {
+    // A new edge stays in own_graph_ for duplicate checks and goes to the optimisation thread.
+    const size_t before = own_graph_.edges.size();
+    state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
+    if (own_graph_.edges.size() > before) loop_edges_(own_graph_.edges.back());
     return;
   }
   const bool was_map = std::holds_alternative<PeerMessage>(event) &&

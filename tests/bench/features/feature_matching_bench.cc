@@ -15,6 +15,7 @@
 
 #include "common/features/keyframe_database.h"
 #include "common/features/ransac_sim3.h"
+#include "textured_scene.h"
 
 namespace dslam::common {
 namespace {
@@ -22,16 +23,7 @@ namespace {
 constexpr int kKeyframesPerDatabase = 250;
 constexpr int kFeaturesPerKeyframe = 250;
 
-cv::Mat RandomSift(int n, std::mt19937* rng) {
-  std::gamma_distribution<float> g(0.6f, 1.f);
-  cv::Mat d(n, 128, CV_32F);
-  for (int r = 0; r < n; ++r) {
-    float* row = d.ptr<float>(r);
-    for (int c = 0; c < 128; ++c) row[c] = g(*rng);
-    cv::normalize(d.row(r), d.row(r), 512.0, 0.0, cv::NORM_L2);
-  }
-  return d;
-}
+using test::RandomSiftDescriptors;
 
 struct Fixture {
   std::vector<std::unique_ptr<KeyframeDatabase>> databases;
@@ -51,7 +43,7 @@ const Fixture& GetFixture(int num_databases, int checks) {
   for (int n = 0; n < num_databases; ++n) {
     slot->databases.push_back(std::make_unique<KeyframeDatabase>(options));
     for (int k = 0; k < kKeyframesPerDatabase; ++k) {
-      const cv::Mat d = RandomSift(kFeaturesPerKeyframe, &rng);
+      const cv::Mat d = RandomSiftDescriptors(kFeaturesPerKeyframe, &rng);
       if (n == 0 && k == 123) planted = d.rowRange(0, 100).clone();
       CHECK(slot->databases.back()->Add(KeyframeId{static_cast<uint32_t>(n), static_cast<uint32_t>(k)}, d).ok());
     }
@@ -60,7 +52,7 @@ const Fixture& GetFixture(int num_databases, int checks) {
   for (int r = 0; r < planted.rows; ++r)
     for (int c = 0; c < 128; ++c)
       planted.at<float>(r, c) = std::max(0.f, planted.at<float>(r, c) + noise(rng));
-  cv::vconcat(planted, RandomSift(kFeaturesPerKeyframe - planted.rows, &rng), slot->query);
+  cv::vconcat(planted, RandomSiftDescriptors(kFeaturesPerKeyframe - planted.rows, &rng), slot->query);
   return *slot;
 }
 

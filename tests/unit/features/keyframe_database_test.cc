@@ -10,17 +10,7 @@
 namespace dslam::common {
 namespace {
 
-// SIFT-like descriptors: non-negative, L2 norm ~512.
-cv::Mat RandomSiftDescriptors(int n, std::mt19937* rng) {
-  std::gamma_distribution<float> g(0.6f, 1.f);
-  cv::Mat d(n, 128, CV_32F);
-  for (int r = 0; r < n; ++r) {
-    float* row = d.ptr<float>(r);
-    for (int c = 0; c < 128; ++c) row[c] = g(*rng);
-    cv::normalize(d.row(r), d.row(r), 512.0, 0.0, cv::NORM_L2);
-  }
-  return d;
-}
+using test::RandomSiftDescriptors;
 
 cv::Mat Perturb(const cv::Mat& d, float sigma, std::mt19937* rng) {
   std::normal_distribution<float> g(0.f, sigma);

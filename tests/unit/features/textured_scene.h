@@ -3,6 +3,8 @@
 // for a given seed.
 #pragma once
 
+#include <random>
+
 #include <cstdint>
 
 #include <Eigen/Core>
@@ -53,5 +55,8 @@ common::Rigid3d LookAtPlane(double x, double y, double height, double yaw_rad = 
 common::Keyframe MakeKeyframe(common::KeyframeId id, const TexturedPlane& plane,
                               const common::PinholeCamera& camera,
                               const common::Rigid3d& cam_from_world, double depth_scale = 1.0);
+
+// SIFT-like random descriptors: non-negative, L2 norm 512 (as OpenCV's SIFT).
+cv::Mat RandomSiftDescriptors(int n, std::mt19937* rng);
 
 }  // namespace dslam::test
