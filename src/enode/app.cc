@@ -95,13 +95,25 @@ int RunApp(const AppOptions& options) {
     return kExitError;
   }
 
-  InputStage input(std::move(*reader), *camera, input_options, &frames);
-  TrackingStage tracking(slam_camera, tracking_options, &frames, &mapping_in, &updates, &recorder);
-  MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
   common::FeatureExtractionOptions feature_options;
   feature_options.max_features = options.max_features;
   feature_options.max_detections = 4 * options.max_features;
-  ConstraintSearchStage constraints(feature_options, &keyframes, &constrained);
+  ConstraintSearchOptions search_options;
+  search_options.database.type = feature_options.type;
+  search_options.relocaliser.features.type = feature_options.type;
+  if (const common::Status s = search_options.Check(); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << s.message();
+    return kExitError;
+  }
+  MapIndex map_index(search_options);
+
+  InputStage input(std::move(*reader), *camera, input_options, &frames);
+  TrackingStage tracking(slam_camera, tracking_options, &frames, &mapping_in, &updates, &recorder,
+                         options.relocalise ? &map_index : nullptr);
+  MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
+  const bool index_keyframes = options.constraints || options.relocalise;
+  ConstraintSearchStage constraints(feature_options, index_keyframes ? &map_index : nullptr,
+                                    options.constraints, &keyframes, &constrained);
   OptimisationStage optimisation(
       mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained, &recorder,
       [&hub](std::shared_ptr<const common::Keyframe> kf) { hub.OnOwnKeyframe(std::move(kf)); },
@@ -142,6 +154,8 @@ int RunApp(const AppOptions& options) {
   summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
   summary.merges = hub.merges();
   summary.peer_keyframes = hub.PeerKeyframePoses().size();
+  summary.constraints = constraints.constraints();
+  summary.loop_closures = constraints.loop_closures();
   summary.write_keyframes = options.write_keyframes;
   if (const common::Status s = WriteRunOutputs(snapshot, summary, options.out); !s.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
@@ -164,7 +178,9 @@ int RunApp(const AppOptions& options) {
   const std::vector<double>& ms = snapshot.tracking_ms;
   DSLAM_LOG(INFO, "app") << "done in " << elapsed << " s: " << snapshot.frames_in << " frames in, "
                          << snapshot.frames.size() << " tracked, " << snapshot.keyframes.size()
-                         << " keyframes, " << snapshot.tracking_lost << " lost, tracking median "
+                         << " keyframes, " << snapshot.tracking_lost << " lost, " << snapshot.relocalisations
+                         << " relocalised, " << summary.constraints << " constraints ("
+                         << summary.loop_closures << " loop closures), tracking median "
                          << Percentile(ms, 0.5) << " ms, p95 " << Percentile(ms, 0.95)
                          << " ms; outputs in " << options.out;
   if (!snapshot.initialised) {

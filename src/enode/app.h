@@ -35,6 +35,10 @@ struct AppOptions {
   // Keyframe features (what the mnode matches): enough that a quarter of a view shared
   // with another node yields a verified overlap.
   int max_features = 600;
+  // Constraint search: neighbour and loop-closure edges for every keyframe; relocalisation
+  // against the keyframes after a tracking loss.
+  bool constraints = true;
+  bool relocalise = true;
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

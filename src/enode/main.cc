@@ -45,6 +45,10 @@ int main(int argc, char** argv) {
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");
   flags.AddSwitch("ar", &o.ar, "write headless AR frames to OUT/ar");
   flags.Add("max-features", &o.max_features, "SIFT features per keyframe (at confident depth)");
+  bool no_constraints = false, no_relocalise = false;
+  flags.AddSwitch("no-constraints", &no_constraints,
+                  "no neighbour / loop-closure edges from constraint search (odometry only)");
+  flags.AddSwitch("no-relocalise", &no_relocalise, "no relocalisation after tracking loss");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
             "finest pyramid level used by tracking (0 = full resolution)");
@@ -87,6 +91,8 @@ int main(int argc, char** argv) {
   o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
+  o.constraints = !no_constraints;
+  o.relocalise = !no_relocalise;
   o.deterministic = deterministic || (!o.realtime && !asynchronous);
   // Keyframes spread over time are what the mnode matches; alone, distance decides.
   if (!flags.WasSet("keyframe-interval") && o.mnode.empty()) o.tracking.keyframe_max_interval_s = 0;

@@ -66,6 +66,27 @@ std::optional<FoundConstraint> ConstraintSearch::Verify(const common::Keyframe& 
       InformationFromInliers(r->b_from_a, r->inlier_points_a, r->inlier_points_b,
                              r->rms_relative_error, options_.min_relative_sigma,
                              options_.information_scale);
+  if (options_.direct_refinement) {
+    const std::optional<DirectRefinement> d =
+        RefineConstraintDirect(keyframe, other, r->b_from_a, options_.direct);
+    if (!d) {
+      DSLAM_VLOG(2, "constraint_search") << "rejected " << keyframe.id.ToString() << " - "
+                                         << other.id.ToString() << ": direct alignment";
+      return std::nullopt;
+    }
+    DSLAM_VLOG(1, "constraint_search")
+        << "edge " << keyframe.id.ToString() << " - " << other.id.ToString() << ": "
+        << inliers << " inliers, scale " << r->b_from_a.scale << " -> " << d->from_from_to.scale
+        << " (" << d->scale_pixels << " px, information " << d->scale_information << "), direct correction "
+        << d->correction << ", good " << d->good_fraction;
+    c.edge.from_from_to = d->from_from_to;
+    c.edge.information.topLeftCorner<6, 6>() = d->information * options_.direct_information_scale;
+    c.edge.information.topRightCorner<6, 1>().setZero();
+    c.edge.information.bottomLeftCorner<1, 6>().setZero();
+    c.edge.information(6, 6) = d->scale_information > 0.0
+                                   ? d->scale_information
+                                   : std::min(c.edge.information(6, 6), options_.max_scale_information);
+  }
   return c;
 }
 

@@ -14,6 +14,7 @@
 #include "common/features/keyframe_database.h"
 #include "common/features/keyframe_match.h"
 #include "common/map/map_types.h"
+#include "enode/constraint_search/direct_refinement.h"
 #include "enode/constraint_search/relocalisation.h"
 
 namespace dslam::enode {
@@ -36,6 +37,16 @@ struct ConstraintSearchOptions {
   // Edge information (edge_information.h).
   double min_relative_sigma = 0.003;
   double information_scale = 0.25;
+  // Refine every verified edge by direct alignment (direct_refinement.h) and reject the
+  // edges that do not hold up photometrically; its information replaces the rotation and
+  // translation part of the feature-based one.
+  bool direct_refinement = true;
+  DirectRefinementOptions direct;
+  // Cap on the information of a refined edge's log-scale: feature depths far from the
+  // camera are noisier than the point model assumes, and scale is what odometry (1e4 per
+  // edge) already carries well between nearby keyframes.
+  double max_scale_information = 100.0;
+  double direct_information_scale = 1.0;
   RelocaliserOptions relocaliser;
 
   common::Status Check() const;

@@ -12,6 +12,23 @@ void ConstraintSearchStage::Run() {
           << "keyframe " << fk->keyframe->id.ToString() << ": no features: " << st.message();
     DSLAM_VLOG(1, "constraint_search") << "keyframe " << fk->keyframe->id.ToString() << ": "
                                        << fk->keyframe->features.size() << " features";
+    if (index_) {
+      common::Result<std::vector<FoundConstraint>> found =
+          index_->AddAndConstrain(fk->keyframe, search_);
+      if (!found.ok()) {
+        if (failures_logged_++ < 5)
+          DSLAM_LOG(WARNING, "constraint_search")
+              << "keyframe " << fk->keyframe->id.ToString() << ": " << found.message();
+      } else {
+        for (const FoundConstraint& c : *found) {
+          // The odometry edge already links a keyframe to its predecessor.
+          if (fk->edge_from_previous && c.edge.to == fk->edge_from_previous->from) continue;
+          fk->extra_edges.push_back(c.edge);
+          if (c.kind == ConstraintKind::kLoopClosure) ++loop_closures_;
+          ++constraints_;
+        }
+      }
+    }
     out_->Push(std::move(*fk));
   }
 }
@@ -19,7 +36,10 @@ void ConstraintSearchStage::Run() {
 void OptimisationStage::Run() {
   while (std::optional<FinishedKeyframe> fk = in_->Pop()) {
     if (!fk->keyframe) {  // constraints only (e.g. a loop closure ordered by the mnode)
-      for (const common::PoseGraphEdge& e : fk->extra_edges) graph_.edges.push_back(e);
+      for (common::PoseGraphEdge e : fk->extra_edges) {
+        e.information = 0.5 * (e.information + e.information.transpose()).eval();
+        graph_.edges.push_back(e);
+      }
       if (!fk->extra_edges.empty()) Optimise();
       continue;
     }
@@ -27,11 +47,14 @@ void OptimisationStage::Run() {
     graph_.vertices.push_back({kf.id, kf.map_from_kf});
     if (fk->edge_from_previous) {
       common::PoseGraphEdge e = *fk->edge_from_previous;
-      // Keep the information positive definite even for weakly constrained frames.
+      // Tracking's information is symmetric only up to rounding; keep it positive definite
+      // even for weakly constrained frames.
+      e.information = 0.5 * (e.information + e.information.transpose()).eval();
       for (int i = 0; i < 7; ++i) e.information(i, i) += 1e-3;
       graph_.edges.push_back(e);
     }
-    for (const common::PoseGraphEdge& e : fk->extra_edges) {
+    for (common::PoseGraphEdge e : fk->extra_edges) {
+      e.information = 0.5 * (e.information + e.information.transpose()).eval();
       graph_.edges.push_back(e);
       dirty_ = true;
     }

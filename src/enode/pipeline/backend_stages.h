@@ -1,6 +1,8 @@
 // The constraint-search and optimisation threads of the enode.
 // Constraint search: computes each finished keyframe's features (common/features, at
-// confident-depth pixels) and forwards it. Optimisation: owns the pose graph (odometry
+// confident-depth pixels), finds its Sim(3) constraints to neighbouring keyframes and
+// loop-closure candidates (MapIndex, shared with tracking for relocalisation) and forwards
+// it with them. Optimisation: owns the pose graph (odometry
 // edges from mapping plus any extra constraints), runs the Sim(3) pose-graph optimiser
 // (enode/optimisation) when a non-odometry constraint arrives and at the end, and publishes
 // the keyframe poses to the run recorder.
@@ -11,6 +13,7 @@
 #include "common/concurrency/bounded_queue.h"
 #include "common/features/feature_extraction.h"
 #include "common/map/map_types.h"
+#include "enode/constraint_search/map_index.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
 #include "enode/pipeline/messages.h"
 #include "enode/pipeline/run_recorder.h"
@@ -19,18 +22,26 @@ namespace dslam::enode {
 
 class ConstraintSearchStage {
  public:
-  ConstraintSearchStage(common::FeatureExtractionOptions features,
+  // `index` may be null (features only); `search` = look for constraints (else only index).
+  ConstraintSearchStage(common::FeatureExtractionOptions features, MapIndex* index, bool search,
                         common::BoundedQueue<FinishedKeyframe>* in,
                         common::BoundedQueue<FinishedKeyframe>* out)
-      : features_(features), in_(in), out_(out) {}
+      : features_(features), index_(index), search_(search), in_(in), out_(out) {}
   // Until `in` is closed. The app closes `out` (other producers may still push to it).
   void Run();
+  // After Run: constraints forwarded (neighbours and loop closures) and loop closures alone.
+  int constraints() const { return constraints_; }
+  int loop_closures() const { return loop_closures_; }
 
  private:
   common::FeatureExtractionOptions features_;
+  MapIndex* index_;
+  bool search_;
   common::BoundedQueue<FinishedKeyframe>* in_;
   common::BoundedQueue<FinishedKeyframe>* out_;
   int failures_logged_ = 0;
+  int constraints_ = 0;
+  int loop_closures_ = 0;
 };
 
 class OptimisationStage {

@@ -13,6 +13,8 @@ void MappingStage::Run() {
   while (std::optional<MappingRequest> req = in_->Pop()) {
     if (const auto* init = std::get_if<InitRequest>(&*req)) {
       HandleInit(*init);
+    } else if (const auto* reloc = std::get_if<RelocaliseRequest>(&*req)) {
+      HandleRelocalise(*reloc);
     } else {
       HandleTracked(std::get<TrackedFrame>(*req));
     }
@@ -117,15 +119,79 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
   Publish(std::nullopt);
 }
 
-void MappingStage::Publish(std::optional<Rigid3d> second_from_kf) {
-  if (!current_) return;
+void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
+  const common::Keyframe& old = *req.keyframe;
+  const int w = camera_.width, h = camera_.height;
+  if (old.inv_depth.rows != h || old.inv_depth.cols != w || old.variance.size() != old.inv_depth.size() ||
+      old.image.size() != old.inv_depth.size()) {
+    Publish(std::nullopt, false);
+    return;
+  }
+  // The old keyframe's depth as a filter state again (its pyramid rebuilt from the image).
+  auto pyramid = std::make_shared<common::ImagePyramid>(old.image, req.frame->pyramid->num_levels());
+  auto depth = std::make_unique<DepthMap>(camera_, pyramid, options_.depth);
+  for (int y = 1; y < h - 1; ++y) {
+    const float* d = old.inv_depth.ptr<float>(y);
+    const float* v = old.variance.ptr<float>(y);
+    for (int x = 1; x < w - 1; ++x)
+      if (d[x] > 0.f && v[x] > 0.f) depth->SetHypothesis(x, y, d[x], v[x], options_.depth.validity_max);
+  }
   std::vector<float> d, v;
-  current_->depth->Export(&d, &v);
+  depth->Export(&d, &v);
+  const TrackingReferencePtr ref = BuildTrackingReference(
+      old.id, old.map_from_kf, camera_, *pyramid, d, v, options_.tracking_max_points);
+  DirectTracker tracker(options_.init_tracker);
+  const TrackResult r = tracker.Track(*ref, *req.frame->pyramid, req.frame_from_kf, 1.f, 0.f);
+  const double correction = (r.frame_from_kf.Inverse().translation -
+                             req.frame_from_kf.Inverse().translation).norm();
+  if (r.lost || correction > options_.relocalisation_max_correction) {
+    DSLAM_LOG(INFO, "mapping") << "relocalisation of frame " << req.frame->index << " against "
+                               << old.id.ToString() << " rejected: "
+                               << (r.lost ? "direct alignment lost"
+                                          : "direct alignment moved the camera by " +
+                                                std::to_string(correction));
+    Publish(std::nullopt, false);
+    return;
+  }
+  if (current_) FinishCurrent();
+  // A new keyframe at the frame, as if it had been made while tracking the old keyframe.
+  std::unique_ptr<DepthMap> next_depth = depth->Propagate(r.frame_from_kf, req.frame->pyramid);
+  const float mean = next_depth->MeanInvDepth();
+  next_depth->ScaleInvDepth(1.f / mean);
+  const Sim3d frame_from_new(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), 1.0 / mean);
+  const Sim3d old_from_new = Sim3d(r.frame_from_kf.Inverse()) * frame_from_new;
+  ActiveKeyframe next;
+  next.id = NextId();
+  next.frame = req.frame;
+  next.world_from_kf = old.map_from_kf * old_from_new;
+  next.depth = std::move(next_depth);
+  common::PoseGraphEdge edge;
+  edge.from = old.id;
+  edge.to = next.id;
+  edge.from_from_to = old_from_new;
+  edge.information.setZero();
+  edge.information.topLeftCorner<6, 6>() = r.information;
+  edge.information(6, 6) = options_.edge_scale_information;
+  next.edge_from_previous = edge;
+  DSLAM_LOG(INFO, "mapping") << "relocalised frame " << req.frame->index << " against "
+                             << old.id.ToString() << ": new keyframe " << next.id.ToString()
+                             << ", " << next.depth->NumValid() << " depth pixels";
+  current_ = std::move(next);
+  Publish(std::nullopt, true);
+}
+
+void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<bool> relocalised) {
+  if (!current_ && !relocalised) return;  // an answer to a relocalisation is always sent
   MappingUpdate up;
-  up.reference = BuildTrackingReference(current_->id, current_->world_from_kf, camera_,
-                                        *current_->frame->pyramid, d, v,
-                                        options_.tracking_max_points);
+  if (current_) {
+    std::vector<float> d, v;
+    current_->depth->Export(&d, &v);
+    up.reference = BuildTrackingReference(current_->id, current_->world_from_kf, camera_,
+                                          *current_->frame->pyramid, d, v,
+                                          options_.tracking_max_points);
+  }
   up.second_from_kf = second_from_kf;
+  up.relocalised = relocalised;
   // The update channel is a mailbox: only the newest snapshot matters.
   while (!updates_->TryPush(up)) {
     if (updates_->closed()) return;

@@ -2,8 +2,9 @@
 // two-view request, refines the depth with every tracked frame (epipolar stereo +
 // fusion + regularisation), makes new keyframes by propagating the depth (mean inverse
 // depth re-normalised to 1, the scale going into the Sim(3) edge), and hands finished
-// keyframes with their pose-graph edge to constraint search. After every request it
-// publishes the keyframe snapshot tracking should use.
+// keyframes with their pose-graph edge to constraint search. After a relocalisation it
+// rebuilds the old keyframe's depth, checks the pose by direct alignment and starts a new
+// keyframe there. After every request it publishes the keyframe snapshot tracking should use.
 #pragma once
 
 #include <memory>
@@ -30,6 +31,9 @@ struct MappingStageOptions {
   TrackerOptions init_tracker;
   // Information of the log-scale part of odometry edges.
   double edge_scale_information = 1e4;
+  // Relocalisation is accepted when direct alignment against the old keyframe holds and
+  // moves the relocaliser's camera centre by at most this (keyframe units: mean depth 1).
+  double relocalisation_max_correction = 0.1;
 };
 
 class MappingStage {
@@ -53,7 +57,9 @@ class MappingStage {
 
   void HandleInit(const InitRequest& req);
   void HandleTracked(const TrackedFrame& tf);
-  void Publish(std::optional<common::Rigid3d> second_from_kf);
+  void HandleRelocalise(const RelocaliseRequest& req);
+  void Publish(std::optional<common::Rigid3d> second_from_kf,
+               std::optional<bool> relocalised = std::nullopt);
   void FinishCurrent();
   common::KeyframeId NextId() { return {options_.node_id, next_local_id_++}; }
 

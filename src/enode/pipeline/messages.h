@@ -43,13 +43,25 @@ struct TrackedFrame {
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Identity();
 };
 
-using MappingRequest = std::variant<InitRequest, TrackedFrame>;
+// tracking -> mapping: after a loss, the frame was relocalised against an earlier keyframe
+// of the map; mapping verifies the pose by direct alignment and, if it holds, starts a new
+// keyframe at the frame from that keyframe's depth.
+struct RelocaliseRequest {
+  FramePtr frame;
+  common::KeyframePtr keyframe;
+  common::Rigid3d frame_from_kf;  // the relocaliser's estimate, in the keyframe's units
+};
+
+using MappingRequest = std::variant<InitRequest, TrackedFrame, RelocaliseRequest>;
 
 // mapping -> tracking: the keyframe to track against (always the latest state).
 struct MappingUpdate {
   TrackingReferencePtr reference;
   // Set for the answer to an InitRequest: second_from_kf in keyframe units.
   std::optional<common::Rigid3d> second_from_kf;
+  // Set for the answer to a RelocaliseRequest: whether the relocalisation was accepted (then
+  // `reference` is the new keyframe at the relocalised frame, which has frame_from_kf = I).
+  std::optional<bool> relocalised;
 };
 
 // mapping -> constraint search -> optimisation: a finished keyframe and the odometry edge

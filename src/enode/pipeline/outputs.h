@@ -21,6 +21,9 @@ struct RunSummary {
   double bytes_per_s = 0;  // to the mnode and peers, over the run
   int merges = 0;
   size_t peer_keyframes = 0;
+  // Constraint search: extra pose-graph edges (neighbours + loop closures), loop closures.
+  int constraints = 0;
+  int loop_closures = 0;
 };
 
 // Camera-to-world trajectory of the tracked frames, with the final keyframe poses.

@@ -27,6 +27,7 @@ struct RunSnapshot {
   std::vector<double> tracking_ms;
   int frames_in = 0;
   int tracking_lost = 0;
+  int relocalisations = 0;
   bool initialised = false;
   std::string init_message;
 };
@@ -37,6 +38,7 @@ class RunRecorder {
   void AddFrame(const FrameRecord& r) { std::lock_guard<std::mutex> l(mutex_); data_.frames.push_back(r); }
   void AddTrackingTime(double ms) { std::lock_guard<std::mutex> l(mutex_); data_.tracking_ms.push_back(ms); }
   void AddLost() { std::lock_guard<std::mutex> l(mutex_); ++data_.tracking_lost; }
+  void AddRelocalisation() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalisations; }
   void SetInitialised(bool ok, const std::string& message) {
     std::lock_guard<std::mutex> l(mutex_);
     data_.initialised = ok;

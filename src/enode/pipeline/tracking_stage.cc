@@ -92,8 +92,47 @@ void TrackingStage::SwitchReference(TrackingReferencePtr ref) {
     last_from_kf_ = convert(last_from_kf_);
     prev_from_kf_ = convert(prev_from_kf_);
     keyframe_pending_ = false;
+    ++keyframes_finished_;
   }
   ref_ = std::move(ref);
+}
+
+bool TrackingStage::TryRelocalise(const FramePtr& frame) {
+  if (options_.deterministic &&
+      !index_->WaitForProcessed(keyframes_finished_, options_.relocalise_wait_s))
+    DSLAM_LOG(WARNING, "tracking") << "constraint search is behind; relocalising without "
+                                   << "its newest keyframes";
+  common::KeyframePtr kf;
+  const common::Result<Relocalisation> r = index_->Relocalise(frame->image, camera_, &kf);
+  if (!r.ok() || !kf) {
+    DSLAM_VLOG(1, "tracking") << "frame " << frame->index << ": " << r.message();
+    return false;
+  }
+  mapping_->Push(MappingRequest(RelocaliseRequest{frame, kf, r->frame_from_kf}));
+  // Mapping answers after any frames still queued before the request.
+  while (std::optional<MappingUpdate> up = updates_->Pop()) {
+    if (!up->relocalised) {
+      if (up->reference) SwitchReference(up->reference);
+      continue;
+    }
+    if (!*up->relocalised || !up->reference) {
+      if (up->reference) SwitchReference(up->reference);
+      return false;
+    }
+    SwitchReference(up->reference);
+    last_from_kf_ = prev_from_kf_ = Rigid3d();
+    have_prev_ = false;
+    affine_a_ = 1.f;  // the new keyframe is the frame itself
+    affine_b_ = 0.f;
+    lost_run_ = 0;
+    recorder_->AddRelocalisation();
+    recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, Rigid3d()});
+    DSLAM_LOG(INFO, "tracking") << "frame " << frame->index << " relocalised against keyframe "
+                                << r->keyframe.ToString() << " (" << r->inliers
+                                << " inliers); continuing from keyframe " << ref_->id.ToString();
+    return true;
+  }
+  return false;
 }
 
 bool TrackingStage::ReceiveUpdates(bool wait) {
@@ -123,17 +162,33 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
                             << " inside " << res.inside_fraction << " attempts " << res.attempts
                             << " " << ms << " ms";
   if (res.lost) {
+    ++lost_run_;
+    const int since = lost_run_ - options_.relocalise_after_lost;
+    if (index_ && !guess_override && since >= 0 && since % std::max(1, options_.relocalise_every) == 0 &&
+        TryRelocalise(frame))
+      return;
     recorder_->AddLost();
     DSLAM_LOG(WARNING, "tracking") << "frame " << frame->index << " lost (good fraction "
                                    << res.good_fraction << ")";
     return;
   }
+  // A sudden drop of the good fraction (after the tracker's retries) means the camera jumped
+  // or the view changed: the pose may be a wrong local minimum. Try relocalising, and never
+  // make a keyframe from such a frame.
+  const bool suspect = !guess_override && last_good_fraction_ > 0.f &&
+                       res.good_fraction < options_.suspect_ratio * last_good_fraction_;
+  if (suspect && index_ && TryRelocalise(frame)) return;
+  // The good fraction expected of the next frame follows trusted frames only, unless the
+  // drop persists (the view really changed).
+  suspect_run_ = suspect ? suspect_run_ + 1 : 0;
+  const bool trust = !suspect || suspect_run_ > options_.max_suspect_frames;
+  lost_run_ = 0;
   prev_from_kf_ = last_from_kf_;
   have_prev_ = true;
   last_from_kf_ = res.frame_from_kf;
   affine_a_ = res.affine_a;
   affine_b_ = res.affine_b;
-  last_good_fraction_ = res.good_fraction;
+  if (trust) last_good_fraction_ = res.good_fraction;
   ++tracked_;
   recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
 
@@ -144,7 +199,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
   const bool stale = options_.keyframe_max_interval_s > 0 &&
                      frame->timestamp_s - last_keyframe_request_s_ > options_.keyframe_max_interval_s &&
                      dist > 0.25 * options_.keyframe_distance;
-  const bool need_kf = !keyframe_pending_ && (dist > options_.keyframe_distance ||
+  const bool need_kf = !keyframe_pending_ && !suspect && (dist > options_.keyframe_distance ||
                                               rot_deg > options_.keyframe_rotation_deg ||
                                               res.inside_fraction < options_.min_inside_fraction ||
                                               stale);

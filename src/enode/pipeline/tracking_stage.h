@@ -1,14 +1,17 @@
 // The tracking thread: initialises the map from two views, then aligns every frame to the
 // current keyframe (DirectTracker) with a constant-velocity prior, decides new keyframes
 // and detects loss. Input: frames; output: requests to mapping; feedback: keyframe
-// snapshots from mapping. In deterministic mode it waits for mapping's answer to every
-// frame, so the same input gives the same output.
+// snapshots from mapping. After a loss it relocalises against the keyframes indexed by
+// constraint search (MapIndex) and asks mapping to continue from the keyframe found. In
+// deterministic mode it waits for mapping's answer to every frame, so the same input gives
+// the same output.
 #pragma once
 
 #include <deque>
 
 #include "common/camera/pinhole_camera.h"
 #include "common/concurrency/bounded_queue.h"
+#include "enode/constraint_search/map_index.h"
 #include "enode/pipeline/messages.h"
 #include "enode/pipeline/run_recorder.h"
 #include "enode/tracking/direct_tracker.h"
@@ -30,15 +33,28 @@ struct TrackingStageOptions {
   float keyframe_rotation_deg = 15.f;
   float min_inside_fraction = 0.5f;
   int progress_every = 50;  // frames between progress lines
+  // Relocalisation (needs a MapIndex): tried from the relocalise_after_lost-th consecutive
+  // lost frame on, then on every relocalise_every-th one.
+  int relocalise_after_lost = 2;
+  int relocalise_every = 1;
+  // A tracked frame whose good fraction fell below this ratio of the previous frame's is
+  // suspect: relocalisation is tried, and it never becomes a keyframe.
+  float suspect_ratio = 0.7f;
+  // After this many suspect frames in a row, the lower good fraction becomes the new normal.
+  int max_suspect_frames = 15;
+  // Deterministic mode: how long to wait for constraint search to index the finished
+  // keyframes before relocalising (so the result does not depend on thread timing).
+  double relocalise_wait_s = 10.0;
 };
 
 class TrackingStage {
  public:
   TrackingStage(const common::PinholeCamera& camera, TrackingStageOptions options,
                 common::BoundedQueue<FramePtr>* frames, common::BoundedQueue<MappingRequest>* mapping,
-                common::BoundedQueue<MappingUpdate>* updates, RunRecorder* recorder)
+                common::BoundedQueue<MappingUpdate>* updates, RunRecorder* recorder,
+                const MapIndex* index = nullptr)
       : camera_(camera), options_(options), frames_(frames), mapping_(mapping),
-        updates_(updates), recorder_(recorder), tracker_(options.tracker),
+        updates_(updates), recorder_(recorder), index_(index), tracker_(options.tracker),
         initializer_(camera, options.initializer) {}
 
   // Runs until the frame queue is closed and drained; then closes the mapping queue.
@@ -50,6 +66,8 @@ class TrackingStage {
   // Applies the newest mapping update (waits for one when `wait`).
   bool ReceiveUpdates(bool wait);
   void SwitchReference(TrackingReferencePtr ref);
+  // After a loss: relocalises `frame` and continues from the keyframe mapping makes there.
+  bool TryRelocalise(const FramePtr& frame);
 
   const common::PinholeCamera camera_;
   const TrackingStageOptions options_;
@@ -57,6 +75,7 @@ class TrackingStage {
   common::BoundedQueue<MappingRequest>* mapping_;
   common::BoundedQueue<MappingUpdate>* updates_;
   RunRecorder* recorder_;
+  const MapIndex* index_;
   DirectTracker tracker_;
   TwoViewInitializer initializer_;
 
@@ -70,6 +89,9 @@ class TrackingStage {
   bool keyframe_pending_ = false;
   double last_keyframe_request_s_ = -1.0;  // tracking thread
   int tracked_ = 0;
+  int lost_run_ = 0;             // consecutive lost frames
+  int suspect_run_ = 0;          // consecutive suspect frames
+  int keyframes_finished_ = 0;   // keyframes mapping has handed on (reference changes)
 };
 
 }  // namespace dslam::enode
