@@ -115,6 +115,16 @@ common::Status App::Start() {
     return status;
   }
   started_ = true;
+  started_at_ = std::chrono::steady_clock::now();
+  if (!options_.status_file.empty() || options_.status_terminal) {
+    const common::Status reporting =
+        status_.Start({options_.status_file, options_.status_terminal, 1.0},
+                      [this] { return CurrentStatus(); });
+    if (!reporting.ok()) {
+      Stop();
+      return reporting;
+    }
+  }
   DSLAM_LOG(INFO, kModule) << "mnode " << options_.node_id << " listening on " << endpoint.host
                            << ":" << server_.port() << ", " << options_.threads
                            << " matching threads, merge threshold " << options_.merge_threshold
@@ -189,6 +199,7 @@ common::Status App::Run() {
 void App::Stop() {
   if (!started_) return;
   started_ = false;
+  status_.Stop();  // writes the last status, before the modules go away
   server_.Stop();  // no more callbacks after this
   input_->Stop();
   overlap_->Stop();

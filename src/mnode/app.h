@@ -3,6 +3,8 @@
 // Wiring of the modules happens here and only here.
 #pragma once
 
+#include <chrono>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -17,6 +19,7 @@
 #include "mnode/input/keyframe_store.h"
 #include "mnode/overlap_module.h"
 #include "mnode/state/state_store.h"
+#include "mnode/status/status_report.h"
 
 namespace dslam::mnode {
 
@@ -36,6 +39,10 @@ struct AppOptions {
   // connection.max_messages_per_s when > 0.
   double max_messages_per_s = 2000;
   common::ConnectionOptions connection;
+  // Live status (mnode/status/): JSON rewritten every second to this file ("" = none), and
+  // redrawn on stdout when `status_terminal` (main sets it when stdout is a terminal).
+  std::string status_file;
+  bool status_terminal = false;
 
   common::Status Check() const;
 };
@@ -59,6 +66,8 @@ class App : public CommandChannel {
   const OverlapModule* overlap() const { return overlap_.get(); }
   // Keyframes reloaded from --state-dir by the last Start.
   size_t restored_keyframes() const { return restored_keyframes_; }
+  // What --status-file holds: nodes, keyframes, fusion-graph edges, commands, traffic.
+  MnodeStatus CurrentStatus() const;
 
   common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) override;
   common::Status SendMerge(uint32_t node, const common::MergeCommand& c) override;
@@ -80,6 +89,15 @@ class App : public CommandChannel {
   std::set<uint32_t> overloaded_;  // guarded by overload_mutex_: links being closed
   common::Server server_;
   bool started_ = false;
+  std::chrono::steady_clock::time_point started_at_;
+  struct Traffic {
+    uint64_t session = 0;
+    uint64_t bytes = 0, messages = 0;            // of that session, last seen
+    uint64_t past_bytes = 0, past_messages = 0;  // of the node's earlier sessions
+  };
+  mutable std::mutex traffic_mutex_;
+  mutable std::map<uint32_t, Traffic> traffic_;  // guarded by traffic_mutex_
+  StatusReporter status_;
 };
 
 }  // namespace dslam::mnode

@@ -1,4 +1,6 @@
 // mnode: the monitoring node of dslam (docs/protocol.md, DESIGN.md).
+#include <unistd.h>
+
 #include <iostream>
 
 #include "common/core/flags.h"
@@ -25,6 +27,13 @@ int main(int argc, char** argv) {
             "it the handshake is unauthenticated (trusted networks only)");
   flags.Add("max-msg-rate", &options.max_messages_per_s,
             "messages per second one enode may send (token bucket); 0 = unlimited");
+  flags.Add("status-file", &options.status_file,
+            "write the live status (nodes, keyframes, fusion-graph edges c_ij, merges, loop "
+            "closures, bytes received) as JSON to this file, rewritten every second");
+  bool no_status = false;
+  flags.AddSwitch("no-status", &no_status,
+                  "do not redraw the live status on stdout (shown by default when stdout is a "
+                  "terminal)");
   const dslam::common::Status parsed = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();
@@ -38,6 +47,7 @@ int main(int argc, char** argv) {
     std::cerr << "mnode: " << check.message() << "\n";
     return 2;
   }
+  options.status_terminal = !no_status && isatty(STDOUT_FILENO);
   dslam::common::InitLogging(argv[0]);
   dslam::common::SetLogNodeId(options.node_id);
   dslam::mnode::App app(options);

@@ -79,6 +79,7 @@ void OverlapModule::Run() {
       for (const auto& v : (*graph)->vertices) poses_[v.id] = v.map_from_kf;
       // A better pose graph can make a pending merge computable.
       Send(planner_.OnOverlaps({}, [this](common::KeyframeId id) { return PoseOf(id); }));
+      PublishStats();
     } else if (auto* address = std::get_if<Address>(&*item)) {
       planner_.SetNodeAddress(address->node, address->address);
     }
@@ -106,13 +107,23 @@ void OverlapModule::HandleKeyframe(const common::KeyframePtr& kf) {
   DSLAM_VLOG(1, kModule) << "keyframe " << kf->id.ToString() << ": " << overlaps->size()
                          << " overlaps in " << ms << " ms";
   Send(planner_.OnOverlaps(*overlaps, [this](common::KeyframeId id) { return PoseOf(id); }));
+  PublishStats();
+}
+
+void OverlapModule::PublishStats() {
   std::vector<double> sorted = match_ms_;
   std::sort(sorted.begin(), sorted.end());
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.keyframes = match_ms_.size();
-  stats_.match_ms_median = sorted[sorted.size() / 2];
-  stats_.match_ms_p95 = sorted[std::min(sorted.size() - 1, sorted.size() * 95 / 100)];
-  stats_.match_ms_max = sorted.back();
+  if (!sorted.empty()) {
+    stats_.match_ms_median = sorted[sorted.size() / 2];
+    stats_.match_ms_p95 = sorted[std::min(sorted.size() - 1, sorted.size() * 95 / 100)];
+    stats_.match_ms_max = sorted.back();
+  }
+  const FusionGraph& graph = planner_.graph();
+  stats_.edges.clear();
+  for (const auto& [a, b] : graph.Edges())
+    stats_.edges.push_back({a, b, graph.Weight(a, b), graph.Joined(a, b)});
   stats_.loop_closures = planner_.loops_issued();
   stats_.merges = planner_.merges_issued();
 }

@@ -31,6 +31,12 @@ struct OverlapModuleStats {
   uint64_t keyframes = 0;
   double match_ms_median = 0, match_ms_p95 = 0, match_ms_max = 0;
   int loop_closures = 0, merges = 0;
+  struct Edge {
+    uint32_t a = 0, b = 0;  // a < b
+    int weight = 0;         // c_ab
+    bool joined = false;    // same merged group
+  };
+  std::vector<Edge> edges;  // the fusion graph's edges
 };
 
 class OverlapModule : public KeyframeSink {
@@ -67,6 +73,7 @@ class OverlapModule : public KeyframeSink {
   void Run();
   void HandleKeyframe(const common::KeyframePtr& kf);
   void Send(const std::vector<OutgoingCommand>& commands);
+  void PublishStats();
   std::optional<common::Sim3d> PoseOf(common::KeyframeId id) const;
 
   OverlapModuleOptions options_;

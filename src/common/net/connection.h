@@ -83,6 +83,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const std::string& remote() const { return remote_; }
   uint32_t peer_node() const { return peer_node_.load(); }
   const std::shared_ptr<SendQueue>& queue() const { return queue_; }
+  const LinkStats& stats() const { return *stats_; }
 
  private:
   void DoRead();

@@ -278,6 +278,17 @@ std::vector<PeerInfo> Server::Peers() const {
   return out;
 }
 
+std::vector<PeerTraffic> Server::Traffic() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<PeerTraffic> out;
+  for (const auto& [id, peer] : peers_) {
+    const LinkStats& s = peer.connection->stats();
+    out.push_back({id, peer.info.session, s.bytes_received.load(), s.messages_received.load(),
+                   s.bytes_sent.load(), s.messages_sent.load()});
+  }
+  return out;
+}
+
 void Server::Stop() {
   if (!io_) return;
   std::vector<Connection::Ptr> all;

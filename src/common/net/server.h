@@ -44,6 +44,14 @@ struct PeerInfo {
   uint64_t session = 0;        // distinct for every accepted connection
 };
 
+// Counters of one handshaken connection (they restart with every new session).
+struct PeerTraffic {
+  uint32_t node_id = 0;
+  uint64_t session = 0;
+  uint64_t bytes_received = 0, messages_received = 0;
+  uint64_t bytes_sent = 0, messages_sent = 0;
+};
+
 struct ServerCallbacks {
   std::function<void(const PeerInfo&)> on_connected;
   // Data messages and Acks of a handshaken peer.
@@ -72,6 +80,7 @@ class Server {
   // Closes the node's connection (e.g. overload: the peer resends its backlog).
   void Disconnect(uint32_t node, const std::string& why);
   std::vector<PeerInfo> Peers() const;
+  std::vector<PeerTraffic> Traffic() const;
   // Closes every connection and joins the io threads. Idempotent.
   void Stop();
 

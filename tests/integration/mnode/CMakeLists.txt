@@ -3,3 +3,5 @@ dslam_test(mnode_app_test LABEL integration SOURCES mnode_app_test.cc
 dslam_test(mnode_process_test LABEL integration SOURCES mnode_process_test.cc
   DEPS dslam_net_testing TIMEOUT 120)
 add_dependencies(mnode_process_test mnode)
+dslam_test(mnode_status_test LABEL integration SOURCES mnode_status_test.cc
+  DEPS dslam_mnode dslam_net_testing dslam_wire_testing TIMEOUT 120)

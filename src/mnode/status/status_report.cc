@@ -1,0 +1,158 @@
+#include "mnode/status/status_report.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "common/core/logging.h"
+#include "mnode/commands/event_log.h"
+
+namespace dslam::mnode {
+namespace {
+constexpr const char* kModule = "status";
+
+std::string Bytes(uint64_t b) {
+  char buf[32];
+  if (b >= (1u << 20))
+    std::snprintf(buf, sizeof(buf), "%.1f MB", static_cast<double>(b) / (1 << 20));
+  else if (b >= 1024)
+    std::snprintf(buf, sizeof(buf), "%.1f kB", static_cast<double>(b) / 1024);
+  else
+    std::snprintf(buf, sizeof(buf), "%llu B", static_cast<unsigned long long>(b));
+  return buf;
+}
+}  // namespace
+
+std::string StatusJson(const MnodeStatus& s) {
+  std::string nodes = "[";
+  for (const NodeStatus& n : s.nodes) {
+    if (nodes.size() > 1) nodes += ", ";
+    nodes += JsonObject()
+                 .Add("node", n.node)
+                 .AddRaw("connected", n.connected ? "true" : "false")
+                 .Add("keyframes", static_cast<int64_t>(n.keyframes))
+                 .Add("bytes_received", static_cast<int64_t>(n.bytes_received))
+                 .Add("messages_received", static_cast<int64_t>(n.messages_received))
+                 .str();
+  }
+  nodes += "]";
+  std::string edges = "[";
+  for (const FusionEdgeStatus& e : s.edges) {
+    if (edges.size() > 1) edges += ", ";
+    edges += JsonObject()
+                 .Add("a", e.a)
+                 .Add("b", e.b)
+                 .Add("weight", e.weight)
+                 .AddRaw("merged", e.merged ? "true" : "false")
+                 .str();
+  }
+  edges += "]";
+  return JsonObject()
+             .Add("uptime_s", s.uptime_s)
+             .Add("listen", s.listen)
+             .Add("merge_threshold", s.merge_threshold)
+             .Add("keyframes_matched", static_cast<int64_t>(s.keyframes_matched))
+             .Add("merges_issued", s.merges_issued)
+             .Add("loop_closures_issued", s.loop_closures_issued)
+             .AddRaw("nodes", nodes)
+             .AddRaw("fusion_edges", edges)
+             .str() +
+         "\n";
+}
+
+std::string StatusText(const MnodeStatus& s) {
+  std::ostringstream out;
+  char head[160];
+  std::snprintf(head, sizeof(head),
+                "mnode %s  up %.0f s  | %llu keyframes matched | merges %d | loop closures %d\n",
+                s.listen.c_str(), s.uptime_s, static_cast<unsigned long long>(s.keyframes_matched),
+                s.merges_issued, s.loop_closures_issued);
+  out << head;
+  if (s.nodes.empty()) out << "  no enode yet\n";
+  for (const NodeStatus& n : s.nodes) {
+    char line[160];
+    std::snprintf(line, sizeof(line), "  enode %-5u %-8s %6llu keyframes  %10s received\n", n.node,
+                  n.connected ? "online" : "offline", static_cast<unsigned long long>(n.keyframes),
+                  Bytes(n.bytes_received).c_str());
+    out << line;
+  }
+  if (!s.edges.empty()) {
+    out << "  fusion graph (merge at c > " << s.merge_threshold << "):";
+    for (const FusionEdgeStatus& e : s.edges)
+      out << "  " << e.a << "-" << e.b << " c=" << e.weight << (e.merged ? " merged" : "");
+    out << "\n";
+  }
+  return out.str();
+}
+
+common::Status WriteStatusFile(const MnodeStatus& status, const std::string& path) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) return common::Status::Error("cannot write " + tmp);
+    out << StatusJson(status);
+    out.flush();
+    if (!out) return common::Status::Error("cannot write " + tmp);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return common::Status::Error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  return common::Status::Ok();
+}
+
+common::Status StatusReporter::Start(StatusReporterOptions options, Collect collect) {
+  CHECK(!thread_.joinable()) << "StatusReporter started twice";
+  if (options.period_s <= 0) return common::Status::Error("status period must be > 0");
+  options_ = std::move(options);
+  collect_ = std::move(collect);
+  if (!options_.file.empty())
+    DSLAM_RETURN_IF_ERROR(WriteStatusFile(collect_(), options_.file).WithContext("--status-file"));
+  if (options_.file.empty() && !options_.terminal) return common::Status::Ok();
+  stop_ = false;
+  thread_ = std::thread([this] { Run(); });
+  return common::Status::Ok();
+}
+
+void StatusReporter::Stop() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void StatusReporter::Report() {
+  const MnodeStatus status = collect_();
+  if (!options_.file.empty()) {
+    const common::Status written = WriteStatusFile(status, options_.file);
+    if (!written.ok() && write_failures_++ == 0)
+      DSLAM_LOG(WARNING, kModule) << written.message() << " (further failures not logged)";
+  }
+  if (options_.terminal) {
+    const std::string text = StatusText(status);
+    std::string frame;
+    // Back over the previous status and clear it, then draw the new one.
+    for (int i = 0; i < lines_drawn_; ++i) frame += "\x1b[1A\x1b[2K";
+    frame += text;
+    lines_drawn_ = 0;
+    for (char c : text) lines_drawn_ += c == '\n';
+    std::cout << frame << std::flush;
+  }
+}
+
+void StatusReporter::Run() {
+  const auto period = std::chrono::duration<double>(options_.period_s);
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stop_) {
+    cv_.wait_for(lock, period, [this] { return stop_; });
+    lock.unlock();
+    Report();
+    lock.lock();
+  }
+}
+
+}  // namespace dslam::mnode

@@ -1,0 +1,85 @@
+// The mnode's live status (docs/viewer.md, "mnode status"): what is connected, how many
+// keyframes each enode sent, the fusion graph's edges with their weights c_ij, the commands
+// issued and the traffic per node. As compact text for a terminal and as JSON for scripts
+// (--status-file, rewritten every second by StatusReporter: temp file + rename, so a reader
+// never sees half a file).
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/core/status.h"
+
+namespace dslam::mnode {
+
+struct NodeStatus {
+  uint32_t node = 0;
+  bool connected = false;
+  uint64_t keyframes = 0;       // stored for this node
+  uint64_t bytes_received = 0;  // over every connection of this node since the start
+  uint64_t messages_received = 0;
+};
+
+struct FusionEdgeStatus {
+  uint32_t a = 0, b = 0;  // a < b
+  int weight = 0;         // c_ab: matched features summed over keyframe pairs
+  bool merged = false;    // a merge between the two maps was ordered
+};
+
+struct MnodeStatus {
+  double uptime_s = 0;
+  std::string listen;
+  int merge_threshold = 0;
+  uint64_t keyframes_matched = 0;
+  int merges_issued = 0;
+  int loop_closures_issued = 0;
+  std::vector<NodeStatus> nodes;       // by node id
+  std::vector<FusionEdgeStatus> edges;  // by (a, b)
+};
+
+std::string StatusJson(const MnodeStatus& status);
+// A few lines, at most ~100 columns, for a terminal.
+std::string StatusText(const MnodeStatus& status);
+// Writes `path`.tmp and renames it over `path`.
+common::Status WriteStatusFile(const MnodeStatus& status, const std::string& path);
+
+struct StatusReporterOptions {
+  std::string file;        // "" = no JSON file
+  bool terminal = false;   // redraw StatusText on stdout (meant for a tty)
+  double period_s = 1.0;
+};
+
+// Its own thread: every period, takes a status from `collect` and shows/writes it; once
+// more when stopped, so the file ends with the final state.
+class StatusReporter {
+ public:
+  using Collect = std::function<MnodeStatus()>;
+  StatusReporter() = default;
+  ~StatusReporter() { Stop(); }
+  StatusReporter(const StatusReporter&) = delete;
+  StatusReporter& operator=(const StatusReporter&) = delete;
+
+  // Checks that the file can be written (first write happens here).
+  common::Status Start(StatusReporterOptions options, Collect collect);
+  void Stop();
+
+ private:
+  void Report();
+  void Run();
+
+  StatusReporterOptions options_;
+  Collect collect_;
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;     // guarded by mutex_
+  int lines_drawn_ = 0;   // reporter thread only: terminal lines to overwrite
+  int write_failures_ = 0;
+};
+
+}  // namespace dslam::mnode
