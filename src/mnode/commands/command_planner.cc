@@ -91,6 +91,16 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     }
     times_a += "]";
     times_b += "]";
+    // The keyframe pairs behind the merge (dslam-inspect --merge draws them).
+    std::string pairs = "[";
+    for (const auto& o : d->overlaps)
+      pairs += (pairs.size() > 1 ? ", " : "") + JsonObject()
+                                                    .Add("a", o.a.ToString())
+                                                    .Add("b", o.b.ToString())
+                                                    .Add("matches", o.matches)
+                                                    .Add("inliers", o.inliers)
+                                                    .str();
+    pairs += "]";
     if (log_)
       log_->Write("merge", JsonObject()
                                .Add("node_a", d->node_a)
@@ -101,7 +111,8 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
                                .Add("receiver", d->receiver)
                                .Add("map_a_from_map_b", d->map_a_from_map_b)
                                .AddRaw("timestamps_a", times_a)
-                               .AddRaw("timestamps_b", times_b));
+                               .AddRaw("timestamps_b", times_b)
+                               .AddRaw("pairs", pairs));
   }
   return out;
 }
