@@ -3,7 +3,8 @@
 # Installs what is missing, builds, renders two overlapping sequences (S01-A-P20, S01-B-0),
 # starts one mnode and two enodes as separate processes on 127.0.0.1 (each placing a cube),
 # prints when the merge happened, the merged maps' relative-transform error and each node's
-# ATE, and leaves everything (trajectories, maps, AR frames, plots, logs) in OUT
+# ATE, and leaves everything (trajectories, maps, AR frames, plots, map snapshots before and
+# after the merge, inspect images of the merge pair, logs) in OUT
 # (default: out/main-job). DSLAM_MAIN_SECONDS sets the sequence length (default 10).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +14,7 @@ seconds=${DSLAM_MAIN_SECONDS:-10}
 
 bash scripts/install-deps.sh
 [ -f build/CMakeCache.txt ] || cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$(nproc)" --target enode mnode dslam-render dslam-eval dslam-experiment
+cmake --build build -j"$(nproc)" --target enode mnode dslam-render dslam-eval dslam-inspect dslam-experiment
 bin=$root/build/bin
 
 rm -rf "$out"

@@ -8,6 +8,7 @@
 #include "enode/app_collab.h"
 #include "enode/pipeline/backend_stages.h"
 #include "enode/pipeline/outputs.h"
+#include "enode/viewer/map_visuals.h"
 
 namespace dslam::enode {
 
@@ -85,6 +86,20 @@ int RunApp(const AppOptions& options) {
     }
     collab.ar_script = std::move(*script);
   }
+  MapVisuals visuals;
+  {
+    MapVisualsOptions v;
+    v.node_id = collab.node_id;
+    v.dump_keyframes_dir = options.dump_keyframes;
+    v.snapshots_dir = options.map_snapshots;
+    v.viewer = options.viewer;
+    v.current_camera = [&recorder] { return recorder.CurrentCamera(); };
+    if (const common::Status s = visuals.Start(v); !s.ok()) {
+      DSLAM_LOG(ERROR, "app") << s.message();
+      return kExitError;
+    }
+    if (visuals.active()) collab.on_map_update = [&visuals](const MapUpdate& u) { visuals.OnMapUpdate(u); };
+  }
   CollabHub hub(collab, [&constrained](const common::PoseGraphEdge& edge) {
     FinishedKeyframe loop;
     loop.extra_edges.push_back(edge);
@@ -104,7 +119,10 @@ int RunApp(const AppOptions& options) {
   ConstraintSearchStage constraints(feature_options, &keyframes, &constrained);
   OptimisationStage optimisation(
       mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained, &recorder,
-      [&hub](std::shared_ptr<const common::Keyframe> kf) { hub.OnOwnKeyframe(std::move(kf)); },
+      [&hub, &visuals](std::shared_ptr<const common::Keyframe> kf) {
+        visuals.OnOwnKeyframe(kf);
+        hub.OnOwnKeyframe(std::move(kf));
+      },
       [&hub](const common::PoseGraph& graph) { hub.OnOwnGraph(graph); });
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -157,6 +175,8 @@ int RunApp(const AppOptions& options) {
         snapshot, hub, {options.format, options.dataset, options.first, options.last}, *camera, ar_dir);
     if (!s.ok()) DSLAM_LOG(ERROR, "app") << "AR frames: " << s.message();
   }
+  if (const common::Status s = visuals.Finish(hub.FinalMap()); !s.ok())
+    DSLAM_LOG(ERROR, "app") << s.message();
   if (!input_status.ok()) {
     DSLAM_LOG(ERROR, "app") << "reading the dataset failed: " << input_status.message();
     return kExitError;

@@ -32,6 +32,11 @@ struct AppOptions {
   std::string ar_script;
   std::string ar_out;
   bool ar = false;
+  // Seeing the map (docs/viewer.md): keyframe files for dslam-inspect, PNG map views at
+  // merges and at the end, the live 3D window.
+  std::string dump_keyframes;
+  std::string map_snapshots;
+  bool viewer = false;
   // Keyframe features (what the mnode matches): enough that a quarter of a view shared
   // with another node yields a verified overlap.
   int max_features = 600;

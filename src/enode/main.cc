@@ -44,6 +44,17 @@ int main(int argc, char** argv) {
   flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");
   flags.AddSwitch("ar", &o.ar, "write headless AR frames to OUT/ar");
+  flags.Add("dump-keyframes", &o.dump_keyframes,
+            "save every finished keyframe (image, inverse depth, variance, features) to this "
+            "folder as <node>_<counter>.dkf, for dslam-inspect");
+  flags.Add("map-snapshots", &o.map_snapshots,
+            "write PNG views of the map (from above and in perspective; own map blue, peers' "
+            "other colours) to this folder when a merge is ordered, when the peer's map is "
+            "joined, and at the end");
+  flags.AddSwitch("viewer", &o.viewer,
+                  "live 3D map window (OpenCV viz; needs a display): points and keyframes "
+                  "coloured by node, current camera; keys g edges, k keyframes, m points, o "
+                  "peers; stays open after the run until closed");
   flags.Add("max-features", &o.max_features, "SIFT features per keyframe (at confident depth)");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,

@@ -19,6 +19,7 @@
 #include "common/eval/trajectory_eval.h"
 #include "common/eval/trajectory_plot.h"
 #include "experiment/collab_run.h"
+#include "experiment/process.h"
 
 namespace fs = std::filesystem;
 
@@ -119,14 +120,49 @@ int RunMergeExperiment(const Options& o) {
   return 0;
 }
 
+// The merge in pictures: each node's map snapshots around the merge, and dslam-inspect's
+// images of the keyframe pair behind it.
+void ShowMergePictures(const Options& o, const CollabRunResult& run) {
+  std::printf("map snapshots (own map blue, the peer's orange; from above and in perspective):\n");
+  for (const std::string& out : {run.out_a, run.out_b})
+    for (const char* name : {"merge1_before", "merge1_after", "final"})
+      for (const char* view : {"_top.png", "_perspective.png"}) {
+        const std::string path = out + "/snapshots/" + name + view;
+        if (fs::exists(path)) std::printf("  %s\n", path.c_str());
+      }
+  const std::string inspect_dir = o.out + "/inspect";
+  auto pid = Spawn({o.bin + "/dslam-inspect", "--merge", o.out + "/mnode/events.jsonl", "--keyframes",
+                    run.out_a + "/keyframes-dkf," + run.out_b + "/keyframes-dkf", "--out", inspect_dir},
+                   o.out + "/inspect.log");
+  if (!pid.ok() || WaitFor(*pid) != 0) {
+    std::printf("dslam-inspect found no picture of the merge pair (see %s/inspect.log)\n", o.out.c_str());
+  } else {
+    std::printf("the keyframe pair behind the merge (dslam-inspect, %s/inspect.log):\n", o.out.c_str());
+    for (const auto& e : fs::directory_iterator(inspect_dir))
+      std::printf("  %s\n", e.path().string().c_str());
+  }
+  std::printf(
+      "with `enode --viewer` a 3D window shows this map live: the semi-dense points and keyframe\n"
+      "frustums of the node's own map in blue, each merged peer's in its own colour (orange, green,\n"
+      "...), the current camera in white; mouse to orbit/zoom, g toggles the pose-graph edges\n"
+      "(docs/viewer.md)\n");
+}
+
 // The main job: one collaborative run, explained as it goes.
 int RunDemo(const Options& o) {
   const auto [a, b] = SplitPair(o.pair);
   CollabRunOptions r = RunOptions(o, a, b, o.seed, o.out);
   r.enode_extra_args = {"--ar"};
-  if (!o.ar_script_dir.empty())
-    r.per_node_args = {{"--ar-script", o.ar_script_dir + "/node1.ar"},
-                       {"--ar-script", o.ar_script_dir + "/node2.ar"}};
+  r.per_node_args.resize(2);
+  for (int n = 1; n <= 2; ++n) {
+    std::vector<std::string>& args = r.per_node_args[n - 1];
+    const std::string node_out = o.out + "/enode" + std::to_string(n);
+    if (!o.ar_script_dir.empty())
+      args.insert(args.end(), {"--ar-script", o.ar_script_dir + "/node" + std::to_string(n) + ".ar"});
+    // Pictures of the maps (before/after the merge) and the keyframes for dslam-inspect.
+    args.insert(args.end(), {"--map-snapshots", node_out + "/snapshots", "--dump-keyframes",
+                             node_out + "/keyframes-dkf"});
+  }
   std::cout << "rendering " << a << " and " << b << " (" << o.seconds << " s each), then mnode + 2 enodes on 127.0.0.1 ..." << std::endl;
   auto run = RunCollaborative(r);
   if (!run.ok()) {
@@ -158,6 +194,7 @@ int RunDemo(const Options& o) {
     auto ate = common::ComputeAte(common::Associate(*gt, *est, 0.01), common::Alignment::kSim3);
     if (ate.ok()) (void)common::PlotTrajectories(ate->pairs, "frames ATE " + std::to_string(ate->stats.rmse) + " m", out + "/trajectory.png");
   }
+  if (score->merged) ShowMergePictures(o, *run);
   std::printf("outputs: %s (AR frames in enode1/ar and enode2/ar, plots enode*/trajectory.png)\n", o.out.c_str());
   return run->exit_a == 0 && run->exit_b == 0 && score->merged ? 0 : 1;
 }

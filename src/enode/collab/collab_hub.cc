@@ -109,12 +109,14 @@ void CollabHub::Handle(Item& item) {
       own_graph_.vertices.push_back({kf.id, kf.map_from_kf});
     state_.OnOwnKeyframe(kf);
     PlaceScripted(kf);
+    NotifyMap(MapUpdate::Reason::kOwnKeyframe);
     return;
   }
   if (auto* graph = std::get_if<OwnGraph>(&item)) {
     own_graph_ = graph->graph;
     state_.OnOptimised(own_graph_);
     if (state_.merges() > 0) OptimiseJoined();
+    NotifyMap(MapUpdate::Reason::kOptimised);
     return;
   }
   const CollabEvent& event = std::get<CollabEvent>(item);
@@ -132,6 +134,49 @@ void CollabHub::Handle(Item& item) {
   if (was_map) ++maps_received_;
   NotifyLinger();
   if (r.reoptimise && state_.merges() > 0) OptimiseJoined();
+  if (std::holds_alternative<common::MergeCommand>(event))
+    NotifyMap(MapUpdate::Reason::kMergeCommand);
+  else if (was_map)
+    NotifyMap(MapUpdate::Reason::kPeerMap);
+  else if (std::holds_alternative<PeerMessage>(event))
+    NotifyMap(MapUpdate::Reason::kPeerData);
+}
+
+MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
+  MapUpdate u;
+  u.reason = reason;
+  u.node = options_.node_id;
+  u.merges = merges_.load();
+  u.peer_maps = maps_received_.load();
+  std::map<common::KeyframeId, common::Sim3d> poses;
+  for (const auto& v : own_graph_.vertices) poses[v.id] = v.map_from_kf;
+  for (const auto& [id, kf] : own_keyframes_) {
+    auto it = poses.find(id);
+    u.keyframes.push_back({kf, it != poses.end() ? it->second : kf->map_from_kf, options_.node_id});
+  }
+  const JoinedMap& joined = state_.joined();
+  for (const common::KeyframePtr& kf : joined.PeerKeyframes())
+    if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, kf->id.node});
+  u.edges = state_.merges() > 0 ? joined.JoinGraph(own_graph_).edges : own_graph_.edges;
+  return u;
+}
+
+void CollabHub::NotifyMap(MapUpdate::Reason reason) {
+  if (options_.on_map_update) options_.on_map_update(MakeMapUpdate(reason));
+}
+
+MapUpdate CollabHub::FinalMap() const { return MakeMapUpdate(MapUpdate::Reason::kFinal); }
+
+const char* MapUpdateReasonName(MapUpdate::Reason reason) {
+  switch (reason) {
+    case MapUpdate::Reason::kOwnKeyframe: return "own keyframe";
+    case MapUpdate::Reason::kOptimised: return "optimised";
+    case MapUpdate::Reason::kMergeCommand: return "merge command";
+    case MapUpdate::Reason::kPeerMap: return "peer map";
+    case MapUpdate::Reason::kPeerData: return "peer data";
+    case MapUpdate::Reason::kFinal: return "final";
+  }
+  return "?";
 }
 
 void CollabHub::PlaceScripted(const common::Keyframe& kf) {

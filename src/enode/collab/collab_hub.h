@@ -20,6 +20,7 @@
 #include "enode/ar/ar_script.h"
 #include "enode/collab/collab_link.h"
 #include "enode/collab/collab_state.h"
+#include "enode/collab/map_update.h"
 
 namespace dslam::enode {
 
@@ -28,6 +29,9 @@ struct CollabHubOptions {
   CollabLinkOptions link;              // link.mnode empty = standalone (no network at all)
   std::vector<ArCommand> ar_script;    // objects to place (times relative to the first frame)
   double linger_s = 0;                 // after the replay: wait this long for merges to finish
+  // Called on the hub thread after every change of the map (viewer, snapshots); must not
+  // block for long.
+  MapListener on_map_update;
 };
 
 class CollabHub {
@@ -52,6 +56,8 @@ class CollabHub {
   std::vector<common::VirtualObject> Objects() const;
   CollabStats link_stats() const;
   int merges() const;
+  // After Finish(): the whole map as the last update showed it (reason kFinal).
+  MapUpdate FinalMap() const;
 
  private:
   struct OwnKeyframe {
@@ -67,6 +73,8 @@ class CollabHub {
   void OptimiseJoined();
   void NotifyLinger();
   common::MapTransfer Snapshot() const;
+  MapUpdate MakeMapUpdate(MapUpdate::Reason reason) const;
+  void NotifyMap(MapUpdate::Reason reason);
 
   CollabHubOptions options_;
   LoopEdgeSink loop_edges_;

@@ -5,6 +5,7 @@
 
 #include <map>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include "common/geometry/rigid3.h"
@@ -52,10 +53,20 @@ class RunRecorder {
     data_.world_from_kf[id] = pose;
   }
   RunSnapshot Snapshot() const { std::lock_guard<std::mutex> l(mutex_); return data_; }
+  // The latest tracked camera (tracking thread writes, the viewer polls).
+  void SetCurrentCamera(const common::Sim3d& world_from_cam) {
+    std::lock_guard<std::mutex> l(mutex_);
+    current_camera_ = world_from_cam;
+  }
+  std::optional<common::Sim3d> CurrentCamera() const {
+    std::lock_guard<std::mutex> l(mutex_);
+    return current_camera_;
+  }
 
  private:
   mutable std::mutex mutex_;
   RunSnapshot data_;  // guarded by mutex_
+  std::optional<common::Sim3d> current_camera_;  // guarded by mutex_
 };
 
 }  // namespace dslam::enode

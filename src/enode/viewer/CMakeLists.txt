@@ -1,0 +1,22 @@
+# Seeing the map: scenes and software snapshots (no display), the viz window (only this
+# library links opencv_viz; without libopencv-viz-dev --viewer reports that), and the object
+# the app wires in (keyframe dumps, snapshots, viewer).
+dslam_library(dslam_map_scene SOURCES map_scene.cc map_snapshot.cc
+  DEPS dslam_map dslam_camera opencv_core opencv_imgproc opencv_imgcodecs)
+
+find_package(OpenCV 4 QUIET COMPONENTS viz)
+dslam_library(dslam_map_viewer SOURCES map_viewer.cc x11_errors.cc DEPS dslam_map_scene dslam_core)
+if(OpenCV_viz_FOUND OR TARGET opencv_viz)
+  target_link_libraries(dslam_map_viewer PRIVATE opencv_viz)
+  target_compile_definitions(dslam_map_viewer PRIVATE DSLAM_HAVE_VIZ)
+  find_package(X11)
+  if(X11_FOUND)
+    target_link_libraries(dslam_map_viewer PRIVATE X11::X11)
+    target_compile_definitions(dslam_map_viewer PRIVATE DSLAM_HAVE_X11)
+  endif()
+else()
+  message(STATUS "OpenCV viz not found: enode --viewer is disabled (apt install libopencv-viz-dev)")
+endif()
+
+dslam_library(dslam_map_visuals SOURCES map_visuals.cc
+  DEPS dslam_map_viewer dslam_map_scene dslam_wire dslam_concurrency dslam_core)
