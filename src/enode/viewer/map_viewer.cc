@@ -157,7 +157,7 @@ void MapViewer::Run(std::promise<common::Status>* started) {
   SceneWidgets widgets(&window);
   std::shared_ptr<const MapUpdate> shown;
   uint64_t shown_version = 0;
-  bool placed = false;
+  size_t placed_owners = 0;  // the view is placed again when a merge brings another map
   std::optional<common::Sim3d> camera_shown;
   double scene_radius = 1.0;
   auto last_build = std::chrono::steady_clock::now() - std::chrono::seconds(1);
@@ -178,12 +178,12 @@ void MapViewer::Run(std::promise<common::Status>* started) {
       const MapScene scene = builder.Build(*latest, std::nullopt);
       widgets.Show(scene, layers);
       scene_radius = PerspectiveViewPoint(scene).radius;
-      if (!placed && !scene.points.empty()) {
+      if (scene.owners.size() > placed_owners && !scene.points.empty()) {
         const ViewPoint v = PerspectiveViewPoint(scene);
         window.setViewerPose(cv::viz::makeCameraPose(cv::Vec3d(v.eye.x(), v.eye.y(), v.eye.z()),
                                                      cv::Vec3d(v.focus.x(), v.focus.y(), v.focus.z()),
                                                      cv::Vec3d(v.up.x(), v.up.y(), v.up.z())));
-        placed = true;
+        placed_owners = scene.owners.size();
       }
       shown = latest;
       shown_version = version;
