@@ -2,3 +2,4 @@
 add_subdirectory(eval)
 add_subdirectory(experiment)
 add_subdirectory(render)
+add_subdirectory(wirestats)

@@ -115,4 +115,26 @@ Result<Envelope> Decode(std::string_view bytes) {
   return out;
 }
 
+Result<KeyframeWireSize> MeasureKeyframe(uint32_t sender, const Keyframe& keyframe,
+                                         const CodecOptions& options) {
+  proto::Envelope out;
+  out.set_protocol_version(kProtocolVersion);
+  out.set_sender(sender);
+  DSLAM_RETURN_IF_ERROR(ToProto(keyframe, options.depth, out.mutable_keyframe()));
+  const proto::Keyframe& k = out.keyframe();
+  KeyframeWireSize size;
+  size.total = out.ByteSizeLong();
+  size.image = k.image_png().size() + k.image_jpeg().size();
+  size.depth_mask = k.depth().mask().size();
+  size.depth_inv_depth = k.depth().inv_depth().size();
+  size.depth_variance = k.depth().variance().size();
+  for (const proto::KeyframeFeature& f : k.features()) {
+    size.features += f.ByteSizeLong();
+    size.descriptors += f.descriptor_bytes().size();
+  }
+  size.features += k.packed_features().ByteSizeLong();
+  size.descriptors += k.packed_features().descriptors().size();
+  return size;
+}
+
 }  // namespace dslam::common

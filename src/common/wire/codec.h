@@ -19,4 +19,15 @@ struct CodecOptions {
 Result<std::string> Encode(const Envelope& envelope, const CodecOptions& options = {});
 Result<Envelope> Decode(std::string_view bytes);
 
+// Where the bytes of one keyframe envelope go (tools/wirestats, docs/protocol.md).
+struct KeyframeWireSize {
+  size_t total = 0;  // the serialized Envelope
+  size_t image = 0;
+  size_t depth_mask = 0, depth_inv_depth = 0, depth_variance = 0;
+  size_t features = 0;     // the feature list, descriptors included
+  size_t descriptors = 0;  // descriptor payload bytes alone
+};
+Result<KeyframeWireSize> MeasureKeyframe(uint32_t sender, const Keyframe& keyframe,
+                                         const CodecOptions& options = {});
+
 }  // namespace dslam::common

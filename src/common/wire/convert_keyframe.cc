@@ -1,4 +1,5 @@
-// ToProto/FromProto of Keyframe: PNG image, compressed semi-dense depth, features.
+// ToProto/FromProto of Keyframe: JPEG/PNG image, compressed semi-dense depth, packed
+// features (repeated KeyframeFeature is still read).
 #include <cmath>
 #include <cstring>
 
@@ -53,7 +54,7 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     auto depth = CompressDepth(in.inv_depth, in.variance, options);
     if (!depth.ok()) return depth.status().WithContext("keyframe " + in.id.ToString());
     proto::SemiDenseDepth* d = out->mutable_depth();
-    d->set_encoding(proto::SemiDenseDepth::ENCODING_LOG_DELTA_ZLIB);
+    d->set_encoding(static_cast<proto::SemiDenseDepth::Encoding>(depth->encoding));
     d->set_valid_count(depth->valid_count);
     d->set_mask(std::move(depth->mask));
     d->set_inv_depth_min(depth->inv_depth_min);
@@ -63,6 +64,7 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     d->set_variance_min(depth->variance_min);
     d->set_variance_max(depth->variance_max);
     d->set_variance_bits(depth->variance_bits);
+    d->set_variance_block(depth->variance_block);
     d->set_variance(std::move(depth->variance));
   }
 
@@ -74,34 +76,25 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     return Status::Error("keyframe " + in.id.ToString() +
                          ": descriptors do not match features/descriptor type");
   }
-  out->mutable_features()->Reserve(static_cast<int>(in.features.size()));
-  for (size_t i = 0; i < in.features.size(); ++i) {
-    const Feature& f = in.features[i];
-    proto::KeyframeFeature* p = out->add_features();
-    p->set_px_x(f.px.x());
-    p->set_px_y(f.px.y());
-    p->set_point_x(f.point_in_kf.x());
-    p->set_point_y(f.point_in_kf.y());
-    p->set_point_z(f.point_in_kf.z());
-    p->set_size(f.size);
-    p->set_angle(f.angle);
-    p->set_response(f.response);
-    p->set_octave(f.octave);
-    if (layout.bytes > 0) {
-      const cv::Mat row = in.descriptors.row(static_cast<int>(i));
-      std::string bytes(static_cast<size_t>(layout.bytes), '\0');
-      if (layout.cv_type == CV_32FC1) {
-        if (!cv::checkRange(row, true))
-          return Status::Error("keyframe " + in.id.ToString() + ": descriptor not finite");
-        const float* v = row.ptr<float>();
-        for (int k = 0; k < layout.cols; ++k)
-          bytes[k] = static_cast<char>(cv::saturate_cast<uchar>(v[k]));
-      } else {
-        std::memcpy(bytes.data(), row.ptr<char>(), layout.bytes);
-      }
-      p->set_descriptor_bytes(std::move(bytes));
+  std::string bytes(in.features.size() * static_cast<size_t>(layout.bytes), '\0');
+  for (size_t i = 0; i < in.features.size() && layout.bytes > 0; ++i) {
+    const cv::Mat row = in.descriptors.row(static_cast<int>(i));
+    char* dst = &bytes[i * layout.bytes];
+    if (layout.cv_type == CV_32FC1) {
+      if (!cv::checkRange(row, true))
+        return Status::Error("keyframe " + in.id.ToString() + ": descriptor not finite");
+      const float* v = row.ptr<float>();
+      for (int k = 0; k < layout.cols; ++k) dst[k] = static_cast<char>(cv::saturate_cast<uchar>(v[k]));
+    } else {
+      std::memcpy(dst, row.ptr<char>(), layout.bytes);
     }
   }
+  auto packed = CompressFeatures(in.features, bytes);
+  if (!packed.ok()) return packed.status().WithContext("keyframe " + in.id.ToString());
+  proto::PackedFeatures* p = out->mutable_packed_features();
+  p->set_count(packed->count);
+  p->set_geometry(std::move(packed->geometry));
+  p->set_descriptors(std::move(packed->descriptors));
   return Status::Ok();
 }
 
@@ -123,9 +116,8 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
 
   if (in.has_depth()) {
     const proto::SemiDenseDepth& d = in.depth();
-    if (d.encoding() != proto::SemiDenseDepth::ENCODING_LOG_DELTA_ZLIB)
-      return Status::Error(where + ": unknown depth encoding " + std::to_string(d.encoding()));
     CompressedDepth c;
+    c.encoding = static_cast<DepthEncoding>(d.encoding());
     c.valid_count = d.valid_count();
     c.mask = d.mask();
     c.inv_depth_min = d.inv_depth_min();
@@ -135,6 +127,7 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
     c.variance_min = d.variance_min();
     c.variance_max = d.variance_max();
     c.variance_bits = d.variance_bits();
+    c.variance_block = d.variance_block();
     c.variance = d.variance();
     DSLAM_RETURN_IF_ERROR(DecompressDepth(c, kf.image.cols, kf.image.rows, &kf.inv_depth,
                                           &kf.variance)
@@ -145,6 +138,33 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
     return Status::Error(where + ": unknown descriptor type");
   kf.descriptor_type = static_cast<DescriptorType>(in.descriptor_type());
   const DescriptorLayout layout = LayoutOf(kf.descriptor_type);
+  if (in.has_packed_features()) {
+    if (in.features_size() > 0)
+      return Status::Error(where + ": both packed and repeated features");
+    CompressedFeatures c;
+    c.count = in.packed_features().count();
+    c.geometry = in.packed_features().geometry();
+    c.descriptors = in.packed_features().descriptors();
+    std::string bytes;
+    DSLAM_RETURN_IF_ERROR(
+        DecompressFeatures(c, kMaxFeaturesPerKeyframe, layout.bytes, &kf.features, &bytes)
+            .WithContext(where));
+    if (layout.bytes > 0) {
+      const int n = static_cast<int>(kf.features.size());
+      kf.descriptors.create(n, layout.cols, layout.cv_type);
+      for (int i = 0; i < n; ++i) {
+        const auto* row = reinterpret_cast<const uint8_t*>(&bytes[static_cast<size_t>(i) * layout.bytes]);
+        if (layout.cv_type == CV_32FC1) {
+          float* v = kf.descriptors.ptr<float>(i);
+          for (int k = 0; k < layout.cols; ++k) v[k] = row[k];
+        } else {
+          std::memcpy(kf.descriptors.ptr<char>(i), row, layout.bytes);
+        }
+      }
+    }
+    *out = std::move(kf);
+    return Status::Ok();
+  }
   const size_t n = static_cast<size_t>(in.features_size());
   if (n > kMaxFeaturesPerKeyframe) return Status::Error(where + ": too many features");
   kf.features.resize(n);

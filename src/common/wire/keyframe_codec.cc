@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -235,6 +236,108 @@ Result<cv::Mat> DecodePng(const std::string& png) {
   return image;
 }
 
+namespace {
+
+// Float32 values, little-endian, byte planes (all first bytes, then all second bytes, ...):
+// neighbouring values share their high bytes, which zlib then finds.
+std::string ShuffleFloats(const std::vector<float>& values) {
+  std::string out(values.size() * 4, '\0');
+  for (size_t i = 0; i < values.size(); ++i) {
+    uint32_t bits;
+    std::memcpy(&bits, &values[i], 4);
+    for (int b = 0; b < 4; ++b) out[b * values.size() + i] = static_cast<char>(bits >> (8 * b));
+  }
+  return out;
+}
+
+Status UnshuffleFloats(const std::string& raw, size_t n, std::vector<float>* values,
+                       const char* what) {
+  if (raw.size() != n * 4) return Status::Error(std::string(what) + ": wrong number of values");
+  values->resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t bits = 0;
+    for (int b = 0; b < 4; ++b)
+      bits |= uint32_t{static_cast<uint8_t>(raw[b * n + i])} << (8 * b);
+    std::memcpy(&(*values)[i], &bits, 4);
+  }
+  return Status::Ok();
+}
+
+bool MaskBit(const std::string& mask, size_t i) { return mask[i / 8] & (1 << (i % 8)); }
+
+}  // namespace
+
+Result<CompressedFeatures> CompressFeatures(const std::vector<Feature>& features,
+                                            const std::string& descriptor_bytes) {
+  const size_t n = features.size();
+  if (n > 0 && descriptor_bytes.size() % n != 0)
+    return Status::Error("descriptor bytes are not a whole number per feature");
+  std::vector<float> columns;
+  columns.reserve(n * 9);
+  auto column = [&](auto get) {
+    for (const Feature& f : features) columns.push_back(get(f));
+  };
+  column([](const Feature& f) { return f.px.x(); });
+  column([](const Feature& f) { return f.px.y(); });
+  column([](const Feature& f) { return f.point_in_kf.x(); });
+  column([](const Feature& f) { return f.point_in_kf.y(); });
+  column([](const Feature& f) { return f.point_in_kf.z(); });
+  column([](const Feature& f) { return f.size; });
+  column([](const Feature& f) { return f.angle; });
+  column([](const Feature& f) { return f.response; });
+  for (const Feature& f : features) {  // int32 bits in a float slot, shuffled alike
+    float bits;
+    const int32_t octave = f.octave;
+    std::memcpy(&bits, &octave, 4);
+    columns.push_back(bits);
+  }
+  const size_t per = n > 0 ? descriptor_bytes.size() / n : 0;
+  std::string transposed(descriptor_bytes.size(), '\0');
+  for (size_t i = 0; i < n; ++i)
+    for (size_t c = 0; c < per; ++c) transposed[c * n + i] = descriptor_bytes[i * per + c];
+  auto geometry = Deflate(ShuffleFloats(columns));
+  auto descriptors = Deflate(transposed);
+  if (!geometry.ok() || !descriptors.ok()) return Status::Error("feature compression failed");
+  CompressedFeatures out;
+  out.count = static_cast<uint32_t>(n);
+  out.geometry = std::move(geometry).value();
+  out.descriptors = std::move(descriptors).value();
+  return out;
+}
+
+Status DecompressFeatures(const CompressedFeatures& in, size_t max_count, int bytes_per_descriptor,
+                          std::vector<Feature>* features, std::string* descriptor_bytes) {
+  const size_t n = in.count;
+  if (n > max_count) return Status::Error("too many features");
+  if (bytes_per_descriptor < 0) return Status::Error("bad descriptor size");
+  auto geometry = Inflate(in.geometry, n * 9 * 4, "feature geometry");
+  if (!geometry.ok()) return geometry.status();
+  std::vector<float> columns;
+  DSLAM_RETURN_IF_ERROR(UnshuffleFloats(*geometry, n * 9, &columns, "feature geometry"));
+  for (size_t i = 0; i < n * 8; ++i)
+    if (!std::isfinite(columns[i])) return Status::Error("feature with a non-finite value");
+  features->assign(n, Feature());
+  for (size_t i = 0; i < n; ++i) {
+    Feature& f = (*features)[i];
+    f.px = {columns[i], columns[n + i]};
+    f.point_in_kf = {columns[2 * n + i], columns[3 * n + i], columns[4 * n + i]};
+    f.size = columns[5 * n + i];
+    f.angle = columns[6 * n + i];
+    f.response = columns[7 * n + i];
+    int32_t octave;
+    std::memcpy(&octave, &columns[8 * n + i], 4);
+    f.octave = octave;
+  }
+  const size_t per = static_cast<size_t>(bytes_per_descriptor);
+  auto transposed = Inflate(in.descriptors, n * per, "descriptors");
+  if (!transposed.ok()) return transposed.status();
+  if (transposed->size() != n * per) return Status::Error("descriptors: wrong size");
+  descriptor_bytes->assign(n * per, '\0');
+  for (size_t i = 0; i < n; ++i)
+    for (size_t c = 0; c < per; ++c) (*descriptor_bytes)[i * per + c] = (*transposed)[c * n + i];
+  return Status::Ok();
+}
+
 Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& variance,
                                       const DepthCodecOptions& options) {
   if (inv_depth.type() != CV_32FC1 || variance.type() != CV_32FC1 ||
@@ -245,11 +348,12 @@ Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& v
       options.variance_bits > 16) {
     return Status::Error("depth codec bits must be in 1..16 (variance 2..16)");
   }
+  if (options.variance_block < 1 || options.variance_block > 64)
+    return Status::Error("depth codec variance_block must be in 1..64");
   const int w = inv_depth.cols, h = inv_depth.rows;
   std::string mask((static_cast<size_t>(w) * h + 7) / 8, '\0');
   std::vector<float> depths, variances;
   float d_min = std::numeric_limits<float>::max(), d_max = 0.f;
-  float v_min = std::numeric_limits<float>::max(), v_max = 0.f;
   for (int y = 0; y < h; ++y) {
     const float* d_row = inv_depth.ptr<float>(y);
     const float* v_row = variance.ptr<float>(y);
@@ -264,42 +368,66 @@ Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& v
       variances.push_back(v);
       d_min = std::min(d_min, d);
       d_max = std::max(d_max, d);
-      if (v > 0.f) {
-        v_min = std::min(v_min, v);
-        v_max = std::max(v_max, v);
-      }
     }
   }
   CompressedDepth out;
+  out.encoding =
+      options.lossless_depth ? DepthEncoding::kRawZlib : DepthEncoding::kRelativeSigmaBlock;
   out.valid_count = static_cast<uint32_t>(depths.size());
+  if (depths.empty()) return out;
+  auto mask_z = Deflate(mask);
+  if (!mask_z.ok()) return Status::Error("depth compression failed");
+  out.mask = std::move(mask_z).value();
+  if (options.lossless_depth) {
+    auto d_z = Deflate(ShuffleFloats(depths));
+    auto v_z = Deflate(ShuffleFloats(variances));
+    if (!d_z.ok() || !v_z.ok()) return Status::Error("depth compression failed");
+    out.inv_depth = std::move(d_z).value();
+    out.variance = std::move(v_z).value();
+    return out;
+  }
   out.inv_depth_bits = options.inv_depth_bits;
   out.variance_bits = options.variance_bits;
-  if (depths.empty()) return out;
-  if (v_max == 0.f) v_min = v_max = 1.f;  // every variance is an exact zero
+  out.variance_block = options.variance_block;
   out.inv_depth_min = d_min;
   out.inv_depth_max = d_max;
-  out.variance_min = v_min;
-  out.variance_max = v_max;
 
+  // Largest relative sigma per block; 0 where every pixel of the block has V == 0.
+  const int b = options.variance_block;
+  const int bw = (w + b - 1) / b, bh = (h + b - 1) / b;
+  std::vector<float> block_r(static_cast<size_t>(bw) * bh, -1.f);
+  std::vector<int32_t> d_codes(static_cast<size_t>(w) * h, -1);
   const uint32_t d_steps = (1u << options.inv_depth_bits) - 1;
-  const uint32_t v_steps = (1u << options.variance_bits) - 2;  // code 0 = exact zero
   const double d_log_min = std::log(double{d_min}), d_range = std::log(double{d_max}) - d_log_min;
-  const double v_log_min = std::log(double{v_min}), v_range = std::log(double{v_max}) - v_log_min;
-  std::vector<int32_t> d_codes(static_cast<size_t>(w) * h, -1), v_codes(d_codes.size(), -1);
   size_t k = 0;
   for (size_t i = 0; i < d_codes.size(); ++i) {
-    if (!(mask[i / 8] & (1 << (i % 8)))) continue;
+    if (!MaskBit(mask, i)) continue;
     d_codes[i] = static_cast<int32_t>(LogCode(depths[k], d_log_min, d_range, d_steps));
-    v_codes[i] = variances[k] > 0.f
-                     ? static_cast<int32_t>(1 + LogCode(variances[k], v_log_min, v_range, v_steps))
-                     : 0;
+    const size_t blk = (i / w / b) * bw + (i % w) / b;
+    const float r = std::sqrt(variances[k]) / depths[k];
+    block_r[blk] = std::max(block_r[blk], std::isfinite(r) ? r : 0.f);
     ++k;
   }
-  auto mask_z = Deflate(mask);
+  float r_min = std::numeric_limits<float>::max(), r_max = 0.f;
+  for (float r : block_r)
+    if (r > 0.f) r_min = std::min(r_min, r), r_max = std::max(r_max, r);
+  if (r_max == 0.f) r_min = r_max = 1.f;  // every variance is an exact zero
+  out.variance_min = r_min;
+  out.variance_max = r_max;
+  const uint32_t v_steps = (1u << options.variance_bits) - 2;  // code 0 = exact zero
+  const double r_log_min = std::log(double{r_min}), r_range = std::log(double{r_max}) - r_log_min;
+  std::vector<int32_t> v_codes(block_r.size(), -1);
+  for (size_t i = 0; i < block_r.size(); ++i) {
+    if (block_r[i] < 0.f) continue;
+    // Rounded up: the decoded sigma bounds the block's largest from above.
+    const double t = r_range > 0 ? (std::log(double{block_r[i]}) - r_log_min) / r_range : 0.0;
+    v_codes[i] = block_r[i] > 0.f ? static_cast<int32_t>(
+                                        1 + std::ceil(std::clamp(t, 0.0, 1.0) * v_steps - 1e-9))
+                                  : 0;
+  }
   auto d_z = Deflate(ResidualCode(d_codes, w, h));
-  auto v_z = Deflate(ResidualCode(v_codes, w, h));
-  if (!mask_z.ok() || !d_z.ok() || !v_z.ok()) return Status::Error("depth compression failed");
-  out.mask = std::move(mask_z).value();
+  auto v_z = Deflate(ResidualCode(v_codes, bw, bh));
+  if (!d_z.ok() || !v_z.ok()) return Status::Error("depth compression failed");
   out.inv_depth = std::move(d_z).value();
   out.variance = std::move(v_z).value();
   return out;
@@ -314,36 +442,72 @@ Status DecompressDepth(const CompressedDepth& in, int width, int height, cv::Mat
   const size_t pixels = static_cast<size_t>(width) * height;
   if (in.valid_count == 0) return Status::Ok();
   if (in.valid_count > pixels) return Status::Error("depth valid_count larger than the image");
-  if (in.inv_depth_bits < 1 || in.inv_depth_bits > 16 || in.variance_bits < 2 ||
-      in.variance_bits > 16) {
-    return Status::Error("depth code bits outside 1..16");
-  }
-  if (!FiniteRange(in.inv_depth_min, in.inv_depth_max) ||
-      !FiniteRange(in.variance_min, in.variance_max)) {
-    return Status::Error("depth value range is not finite, positive and ordered");
-  }
   auto mask = Inflate(in.mask, (pixels + 7) / 8, "depth mask");
   if (!mask.ok()) return mask.status();
   if (mask->size() != (pixels + 7) / 8) return Status::Error("depth mask has the wrong size");
-  const size_t max_code_bytes = static_cast<size_t>(in.valid_count) * 3;
-  auto d_raw = Inflate(in.inv_depth, max_code_bytes, "inv_depth codes");
-  if (!d_raw.ok()) return d_raw.status();
-  auto v_raw = Inflate(in.variance, max_code_bytes, "variance codes");
-  if (!v_raw.ok()) return v_raw.status();
-  const uint32_t d_steps = (1u << in.inv_depth_bits) - 1;
-  const uint32_t v_steps = (1u << in.variance_bits) - 2;
   std::vector<int32_t> d_codes(pixels, -1);
   size_t k = 0;
   for (size_t i = 0; i < pixels; ++i) {
-    if (!((*mask)[i / 8] & (1 << (i % 8)))) continue;
+    if (!MaskBit(*mask, i)) continue;
     d_codes[i] = 0;
     ++k;
   }
   if (k != in.valid_count) return Status::Error("depth mask does not have valid_count pixels");
-  std::vector<int32_t> v_codes = d_codes;
+
+  if (in.encoding == DepthEncoding::kRawZlib) {
+    const size_t bytes = static_cast<size_t>(in.valid_count) * 4;
+    auto d_raw = Inflate(in.inv_depth, bytes, "inv_depth values");
+    if (!d_raw.ok()) return d_raw.status();
+    auto v_raw = Inflate(in.variance, bytes, "variance values");
+    if (!v_raw.ok()) return v_raw.status();
+    std::vector<float> d, v;
+    DSLAM_RETURN_IF_ERROR(UnshuffleFloats(*d_raw, in.valid_count, &d, "inv_depth"));
+    DSLAM_RETURN_IF_ERROR(UnshuffleFloats(*v_raw, in.valid_count, &v, "variance"));
+    k = 0;
+    for (size_t i = 0; i < pixels; ++i) {
+      if (d_codes[i] < 0) continue;
+      if (!(d[k] > 0.f) || !std::isfinite(d[k]) || !std::isfinite(v[k]) || v[k] < 0.f)
+        return Status::Error("depth: non-finite or non-positive value");
+      inv_depth->at<float>(static_cast<int>(i / width), static_cast<int>(i % width)) = d[k];
+      variance->at<float>(static_cast<int>(i / width), static_cast<int>(i % width)) = v[k];
+      ++k;
+    }
+    return Status::Ok();
+  }
+  if (in.encoding != DepthEncoding::kLogDeltaZlib &&
+      in.encoding != DepthEncoding::kRelativeSigmaBlock)
+    return Status::Error("unknown depth encoding " +
+                         std::to_string(static_cast<uint32_t>(in.encoding)));
+  const bool blocks = in.encoding == DepthEncoding::kRelativeSigmaBlock;
+  if (in.inv_depth_bits < 1 || in.inv_depth_bits > 16 || in.variance_bits < 2 ||
+      in.variance_bits > 16) {
+    return Status::Error("depth code bits outside 1..16");
+  }
+  if (blocks && (in.variance_block < 1 || in.variance_block > 64))
+    return Status::Error("depth variance block outside 1..64");
+  if (!FiniteRange(in.inv_depth_min, in.inv_depth_max) ||
+      !FiniteRange(in.variance_min, in.variance_max)) {
+    return Status::Error("depth value range is not finite, positive and ordered");
+  }
+  const int b = blocks ? static_cast<int>(in.variance_block) : 1;
+  const int bw = (width + b - 1) / b, bh = (height + b - 1) / b;
+  std::vector<int32_t> v_codes(static_cast<size_t>(bw) * bh, -1);
+  size_t v_count = 0;
+  for (size_t i = 0; i < pixels; ++i) {
+    if (d_codes[i] < 0) continue;
+    int32_t& c = v_codes[(i / width / b) * bw + (i % width) / b];
+    if (c < 0) ++v_count;
+    c = 0;
+  }
+  const size_t max_code_bytes = static_cast<size_t>(in.valid_count) * 3;
+  auto d_raw = Inflate(in.inv_depth, max_code_bytes, "inv_depth codes");
+  if (!d_raw.ok()) return d_raw.status();
+  auto v_raw = Inflate(in.variance, v_count * 3, "variance codes");
+  if (!v_raw.ok()) return v_raw.status();
+  const uint32_t d_steps = (1u << in.inv_depth_bits) - 1;
+  const uint32_t v_steps = (1u << in.variance_bits) - 2;
   DSLAM_RETURN_IF_ERROR(ResidualDecode(*d_raw, width, height, d_steps, &d_codes, "inv_depth"));
-  DSLAM_RETURN_IF_ERROR(
-      ResidualDecode(*v_raw, width, height, v_steps + 1, &v_codes, "variance"));
+  DSLAM_RETURN_IF_ERROR(ResidualDecode(*v_raw, bw, bh, v_steps + 1, &v_codes, "variance"));
 
   const double d_log_min = std::log(double{in.inv_depth_min});
   const double d_range = std::log(double{in.inv_depth_max}) - d_log_min;
@@ -352,13 +516,12 @@ Status DecompressDepth(const CompressedDepth& in, int width, int height, cv::Mat
   for (size_t i = 0; i < pixels; ++i) {
     if (d_codes[i] < 0) continue;
     const int y = static_cast<int>(i / width), x = static_cast<int>(i % width);
-    inv_depth->at<float>(y, x) = static_cast<float>(
-        LogValue(static_cast<uint32_t>(d_codes[i]), d_log_min, d_range, d_steps));
-    const int32_t vc = v_codes[i];
-    variance->at<float>(y, x) =
-        vc == 0 ? 0.f
-                : static_cast<float>(LogValue(static_cast<uint32_t>(vc - 1), v_log_min, v_range,
-                                              v_steps));
+    const double d = LogValue(static_cast<uint32_t>(d_codes[i]), d_log_min, d_range, d_steps);
+    inv_depth->at<float>(y, x) = static_cast<float>(d);
+    const int32_t vc = v_codes[(i / width / b) * bw + (i % width) / b];
+    if (vc == 0) continue;
+    const double v = LogValue(static_cast<uint32_t>(vc - 1), v_log_min, v_range, v_steps);
+    variance->at<float>(y, x) = static_cast<float>(blocks ? (v * d) * (v * d) : v);
   }
   return Status::Ok();
 }

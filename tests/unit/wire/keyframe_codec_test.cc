@@ -45,12 +45,23 @@ TEST(KeyframeCodec, QuantisationErrorWithinBoundForManyRanges) {
       DepthCodecOptions options;
       options.inv_depth_bits = bits;
       options.variance_bits = bits;
+      options.variance_block = 1;  // per pixel: every value within its own bound
       auto c = CompressDepth(d, v, options);
       ASSERT_TRUE(c.ok());
       cv::Mat d2, v2;
       ASSERT_TRUE(DecompressDepth(*c, d.cols, d.rows, &d2, &v2).ok());
       const double d_bound = LogQuantisationRelativeError(0.1, 0.1 * range, 1 << bits);
-      const double v_bound = LogQuantisationRelativeError(1e-4, 1e-4 * range, (1 << bits) - 1);
+      // Variance travels as r = sqrt(V) / D, rounded up by at most one step over r's range.
+      double r_min = 1e300, r_max = 0;
+      for (int y = 0; y < d.rows; ++y)
+        for (int x = 0; x < d.cols; ++x)
+          if (v.at<float>(y, x) > 0) {
+            const double r = std::sqrt(v.at<float>(y, x)) / d.at<float>(y, x);
+            r_min = std::min(r_min, r), r_max = std::max(r_max, r);
+          }
+      const double r_step = std::expm1(std::log(r_max / r_min) / ((1 << bits) - 2));
+      const double v_low = (1 - d_bound) * (1 - d_bound) * (1 - 1e-5);
+      const double v_high = (1 + r_step) * (1 + r_step) * (1 + d_bound) * (1 + d_bound) * (1 + 1e-5);
       for (int y = 0; y < d.rows; ++y)
         for (int x = 0; x < d.cols; ++x) {
           const float a = d.at<float>(y, x), b = d2.at<float>(y, x);
@@ -63,11 +74,94 @@ TEST(KeyframeCodec, QuantisationErrorWithinBoundForManyRanges) {
           if (va == 0.f) {
             ASSERT_EQ(vb, 0.f);  // exact zeros survive
           } else {
-            ASSERT_LE(std::abs(vb - va) / va, v_bound * 1.001 + 1e-6) << bits << " " << range;
+            ASSERT_GE(vb / va, v_low) << bits << " " << range;
+            ASSERT_LE(vb / va, v_high) << bits << " " << range;
           }
         }
     }
   }
+}
+
+// The default (lossy) codec on a 640x480 keyframe: inverse depth within the log bound
+// (0.2 % here), variance never below what was sent and at most the block's largest
+// relative sigma (rounded up one step) at the pixel's depth.
+TEST(KeyframeCodec, DefaultDepthRoundTripErrorIsBounded) {
+  const Keyframe kf = testing::MakeTestKeyframe(1, 1);
+  const DepthCodecOptions options;
+  auto c = CompressDepth(kf.inv_depth, kf.variance, options);
+  ASSERT_TRUE(c.ok()) << c.message();
+  cv::Mat d2, v2;
+  ASSERT_TRUE(DecompressDepth(*c, kf.inv_depth.cols, kf.inv_depth.rows, &d2, &v2).ok());
+  const double d_bound =
+      LogQuantisationRelativeError(c->inv_depth_min, c->inv_depth_max, 1 << options.inv_depth_bits);
+  ASSERT_LT(d_bound, 0.005);
+  const int b = options.variance_block;
+  const double r_step = std::expm1(std::log(double{c->variance_max} / c->variance_min) /
+                                   ((1 << options.variance_bits) - 2));
+  ASSERT_LT(r_step, 0.25);
+  double worst_d = 0, worst_low_v = 1e300;
+  for (int by = 0; by * b < kf.inv_depth.rows; ++by)
+    for (int bx = 0; bx * b < kf.inv_depth.cols; ++bx) {
+      double r_block = 0;
+      for (int y = by * b; y < std::min(by * b + b, kf.inv_depth.rows); ++y)
+        for (int x = bx * b; x < std::min(bx * b + b, kf.inv_depth.cols); ++x)
+          if (kf.inv_depth.at<float>(y, x) > 0)
+            r_block = std::max(r_block, std::sqrt(double{kf.variance.at<float>(y, x)}) /
+                                            kf.inv_depth.at<float>(y, x));
+      for (int y = by * b; y < std::min(by * b + b, kf.inv_depth.rows); ++y)
+        for (int x = bx * b; x < std::min(bx * b + b, kf.inv_depth.cols); ++x) {
+          const double di = kf.inv_depth.at<float>(y, x), vi = kf.variance.at<float>(y, x);
+          const double dd = d2.at<float>(y, x), vd = v2.at<float>(y, x);
+          ASSERT_EQ(di > 0, dd > 0);
+          if (di <= 0) continue;
+          worst_d = std::max(worst_d, std::abs(dd - di) / di);
+          if (vi > 0) worst_low_v = std::min(worst_low_v, vd / vi);
+          const double hi = r_block * (1 + r_step) * dd;
+          ASSERT_LE(vd, hi * hi * (1 + 1e-5)) << x << "," << y;
+        }
+    }
+  EXPECT_LE(worst_d, d_bound * 1.0001 + 1e-7);
+  EXPECT_GT(worst_d, 0.0);
+  EXPECT_GE(worst_low_v, (1 - d_bound) * (1 - d_bound) * (1 - 1e-5));
+}
+
+TEST(KeyframeCodec, LosslessDepthIsExact) {
+  const Keyframe kf = testing::MakeTestKeyframe(1, 1, 160, 120, 0, DescriptorType::kNone);
+  auto c = CompressDepth(kf.inv_depth, kf.variance, DepthCodecOptions::Lossless());
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->encoding, DepthEncoding::kRawZlib);
+  cv::Mat d2, v2;
+  ASSERT_TRUE(DecompressDepth(*c, 160, 120, &d2, &v2).ok());
+  EXPECT_EQ(cv::norm(d2, kf.inv_depth, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(v2, kf.variance, cv::NORM_INF), 0.0);
+  CompressedDepth bad = *c;
+  bad.variance.resize(bad.variance.size() / 2);
+  EXPECT_FALSE(DecompressDepth(bad, 160, 120, &d2, &v2).ok());
+}
+
+TEST(KeyframeCodec, FeaturesRoundTripExactly) {
+  const Keyframe kf = testing::MakeTestKeyframe(1, 1, 160, 120, 40, DescriptorType::kOrb);
+  std::string bytes(kf.descriptors.ptr<char>(), kf.descriptors.total());
+  auto c = CompressFeatures(kf.features, bytes);
+  ASSERT_TRUE(c.ok()) << c.message();
+  std::vector<Feature> features;
+  std::string back;
+  ASSERT_TRUE(DecompressFeatures(*c, 1000, 32, &features, &back).ok());
+  EXPECT_EQ(back, bytes);
+  ASSERT_EQ(features.size(), kf.features.size());
+  for (size_t i = 0; i < features.size(); ++i) {
+    EXPECT_EQ(features[i].px, kf.features[i].px);
+    EXPECT_EQ(features[i].point_in_kf, kf.features[i].point_in_kf);
+    EXPECT_EQ(features[i].size, kf.features[i].size);
+    EXPECT_EQ(features[i].octave, kf.features[i].octave);
+  }
+  EXPECT_FALSE(DecompressFeatures(*c, 10, 32, &features, &back).ok());  // over the cap
+  CompressedFeatures bad = *c;
+  bad.geometry.resize(bad.geometry.size() / 2);
+  EXPECT_FALSE(DecompressFeatures(bad, 1000, 32, &features, &back).ok());
+  bad = *c;
+  bad.count += 1;
+  EXPECT_FALSE(DecompressFeatures(bad, 1000, 32, &features, &back).ok());
 }
 
 TEST(KeyframeCodec, RejectsNonFiniteDepth) {

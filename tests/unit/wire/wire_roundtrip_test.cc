@@ -131,25 +131,39 @@ void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out, bool lossless_
   double d_min, d_max, v_min, v_max;
   cv::minMaxLoc(in.inv_depth, nullptr, &d_max);
   cv::minMaxLoc(in.inv_depth, &d_min, nullptr, nullptr, nullptr, in.inv_depth > 0);
-  cv::minMaxLoc(in.variance, &v_min, &v_max, nullptr, nullptr, in.variance > 0);
   const DepthCodecOptions codec;
   const double d_bound =
       LogQuantisationRelativeError(d_min, d_max, 1 << codec.inv_depth_bits) * 1.0001 + 1e-6;
-  const double v_bound =
-      LogQuantisationRelativeError(v_min, v_max, (1 << codec.variance_bits) - 1) * 1.0001 + 1e-6;
-  double worst_d = 0, worst_v = 0;
+  // Variance: per block the largest relative sigma, rounded up (one code step, over the
+  // blocks' range of r; bounded here by the range over all pixels).
+  const int b = codec.variance_block;
+  cv::Mat r_block = cv::Mat::zeros((in.inv_depth.rows + b - 1) / b, (in.inv_depth.cols + b - 1) / b,
+                                   CV_64FC1);
+  double r_min = 1e300, r_max = 0;
+  for (int y = 0; y < in.inv_depth.rows; ++y)
+    for (int x = 0; x < in.inv_depth.cols; ++x) {
+      const double di = in.inv_depth.at<float>(y, x), vi = in.variance.at<float>(y, x);
+      if (di <= 0 || vi <= 0) continue;
+      const double r = std::sqrt(vi) / di;
+      r_min = std::min(r_min, r), r_max = std::max(r_max, r);
+      r_block.at<double>(y / b, x / b) = std::max(r_block.at<double>(y / b, x / b), r);
+    }
+  const double r_step = std::expm1(std::log(r_max / r_min) / ((1 << codec.variance_bits) - 2));
+  double worst_d = 0;
   for (int y = 0; y < in.inv_depth.rows; ++y) {
     for (int x = 0; x < in.inv_depth.cols; ++x) {
       const float di = in.inv_depth.at<float>(y, x), d = out.inv_depth.at<float>(y, x);
       ASSERT_EQ(di > 0, d > 0) << "support differs at " << x << "," << y;
       if (di <= 0) continue;
       worst_d = std::max(worst_d, double{std::abs(d - di) / di});
-      const float vi = in.variance.at<float>(y, x), v = out.variance.at<float>(y, x);
-      worst_v = std::max(worst_v, double{std::abs(v - vi) / vi});
+      const double vi = in.variance.at<float>(y, x), v = out.variance.at<float>(y, x);
+      // Never more confident than sent, never less than the block's least certain pixel.
+      EXPECT_GE(v, vi * (1 - d_bound) * (1 - d_bound) * 0.9999) << x << "," << y;
+      const double r = r_block.at<double>(y / b, x / b) * (1 + r_step) * d * (1 + 1e-4);
+      EXPECT_LE(v, r * r + 1e-12) << x << "," << y;
     }
   }
   EXPECT_LE(worst_d, d_bound);
-  EXPECT_LE(worst_v, v_bound);
   EXPECT_GT(worst_d, 0.0);  // it really is quantised
   ASSERT_EQ(out.features.size(), in.features.size());
   for (size_t i = 0; i < in.features.size(); ++i) {

@@ -24,6 +24,26 @@ proto::Envelope EnvelopeOf(const Message& m) {
   return e;
 }
 
+// The same keyframe with one KeyframeFeature per feature (the form before PackedFeatures).
+proto::Envelope WithRepeatedFeatures(const Keyframe& kf) {
+  proto::Envelope e = EnvelopeOf(kf);
+  proto::Keyframe* k = e.mutable_keyframe();
+  k->clear_packed_features();
+  for (size_t i = 0; i < kf.features.size(); ++i) {
+    const Feature& f = kf.features[i];
+    proto::KeyframeFeature* p = k->add_features();
+    p->set_px_x(f.px.x());
+    p->set_px_y(f.px.y());
+    p->set_point_x(f.point_in_kf.x());
+    p->set_point_y(f.point_in_kf.y());
+    p->set_point_z(f.point_in_kf.z());
+    p->set_octave(f.octave);
+    const cv::Mat row = kf.descriptors.row(static_cast<int>(i));
+    p->set_descriptor_bytes(std::string(row.ptr<char>(), row.total() * row.elemSize()));
+  }
+  return e;
+}
+
 void ExpectError(const proto::Envelope& e, const std::string& substring) {
   auto decoded = Decode(Serialize(e));
   ASSERT_FALSE(decoded.ok()) << "expected an error containing '" << substring << "'";
@@ -86,12 +106,26 @@ TEST(WireValidation, KeyframeSizesAndDescriptors) {
   e = EnvelopeOf(kf);
   e.mutable_keyframe()->mutable_camera()->set_width(65);
   ExpectError(e, "image size differs");
-  e = EnvelopeOf(kf);
+  e = WithRepeatedFeatures(kf);
+  ASSERT_TRUE(Decode(Serialize(e)).ok());  // the older form is still read
   e.mutable_keyframe()->mutable_features(3)->mutable_descriptor_bytes()->pop_back();
   ExpectError(e, "descriptor has 31 bytes, expected 32");
-  e = EnvelopeOf(kf);
+  e = WithRepeatedFeatures(kf);
   e.mutable_keyframe()->mutable_features(2)->set_point_z(NAN);
   ExpectError(e, "non-finite");
+  e = WithRepeatedFeatures(kf);
+  *e.mutable_keyframe()->mutable_packed_features() = EnvelopeOf(kf).keyframe().packed_features();
+  ExpectError(e, "both packed and repeated");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_packed_features()->set_count(11);
+  ExpectError(e, "keyframe 2:1");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_packed_features()->mutable_descriptors()->pop_back();
+  ExpectError(e, "descriptors");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->mutable_depth()->set_encoding(
+      static_cast<proto::SemiDenseDepth::Encoding>(9));
+  ExpectError(e, "unknown depth encoding 9");
   e = EnvelopeOf(kf);
   e.mutable_keyframe()->mutable_depth()->set_valid_count(
       e.keyframe().depth().valid_count() + 1);
