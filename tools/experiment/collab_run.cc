@@ -86,14 +86,23 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   const std::string tag = "seed" + std::to_string(o.seed) + "-" + std::to_string(static_cast<int>(o.seconds)) + "s";
   const std::string data_a = o.data_dir + "/" + o.sequence_a + "-" + tag;
   const std::string data_b = o.data_dir + "/" + o.sequence_b + "-" + tag;
+  const std::string data_c = o.sequence_c.empty() ? "" : o.data_dir + "/" + o.sequence_c + "-" + tag;
   DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_a, data_a));
   DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_b, data_b));
+  if (!data_c.empty()) DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_c, data_c));
 
   CollabRunResult r;
   r.gt_a = data_a + "/groundtruth.txt";
   r.gt_b = data_b + "/groundtruth.txt";
   r.out_a = o.out_dir + "/enode1";
   r.out_b = o.out_dir + "/enode2";
+  std::vector<std::pair<std::string, std::string>> nodes = {{data_a, r.out_a}, {data_b, r.out_b}};
+  if (!data_c.empty()) {
+    r.gt_c = data_c + "/groundtruth.txt";
+    r.out_c = o.out_dir + "/enode3";
+    nodes.emplace_back(data_c, r.out_c);
+  }
+  r.events = o.out_dir + "/mnode/events.jsonl";
   const int port = FreePort();
   const std::string address = "127.0.0.1:" + std::to_string(port);
   auto mnode = Spawn({o.bin_dir + "/mnode", "--listen", address, "--out", o.out_dir + "/mnode"},
@@ -102,7 +111,7 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let it bind
   std::vector<pid_t> enodes;
   int node = 1;
-  for (const auto& [data, out] : {std::pair{data_a, r.out_a}, std::pair{data_b, r.out_b}}) {
+  for (const auto& [data, out] : nodes) {
     std::vector<std::string> argv = {o.bin_dir + "/enode", "--node-id", std::to_string(node),
                                      "--mnode", address, "--dataset", data, "--format", "tum",
                                      "--calib", data + "/camera.yaml", "--out", out};
@@ -120,9 +129,10 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   }
   r.exit_a = WaitFor(enodes[0]);
   r.exit_b = WaitFor(enodes[1]);
+  if (enodes.size() > 2) r.exit_c = WaitFor(enodes[2]);
   kill(*mnode, SIGTERM);
   r.exit_mnode = WaitFor(*mnode);
-  auto merge = ReadMergeEvent(o.out_dir + "/mnode/events.jsonl");
+  auto merge = ReadMergeEvent(r.events);
   if (merge.ok()) r.merge = *merge;
   return r;
 }

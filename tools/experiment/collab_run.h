@@ -19,6 +19,7 @@ struct CollabRunOptions {
   std::string out_dir;          // this run's outputs
   std::string sequence_a = "S01-A-P20";
   std::string sequence_b = "S01-B-0";
+  std::string sequence_c;       // a third enode (node 3) when set
   int seed = 1;                 // scene seed for dslam-render
   double seconds = 10.0;
   std::vector<std::string> enode_extra_args;  // for both enodes
@@ -33,10 +34,11 @@ struct MergeEvent {
 };
 
 struct CollabRunResult {
-  int exit_mnode = 0, exit_a = 0, exit_b = 0;
-  std::optional<MergeEvent> merge;
-  std::string gt_a, gt_b;  // ground-truth files
-  std::string out_a, out_b;  // enode output folders
+  int exit_mnode = 0, exit_a = 0, exit_b = 0, exit_c = 0;
+  std::optional<MergeEvent> merge;  // the first one
+  std::string gt_a, gt_b, gt_c;     // ground-truth files (gt_c/out_c: with a third node)
+  std::string out_a, out_b, out_c;  // enode output folders
+  std::string events;               // the mnode's events.jsonl
 };
 
 common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& options);

@@ -18,6 +18,8 @@
 #include "common/eval/merge_eval.h"
 #include "common/eval/trajectory_eval.h"
 #include "common/eval/trajectory_plot.h"
+#include "enode/ar/ar_script.h"
+#include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
 #include "experiment/process.h"
 
@@ -148,6 +150,31 @@ void ShowMergePictures(const Options& o, const CollabRunResult& run) {
       "(docs/viewer.md)\n");
 }
 
+// Where each node draws the other's cube, against ground truth (the scripts' first place).
+void ShowArAccuracy(const Options& o, const CollabRunResult& run) {
+  for (int placer = 1; placer <= 2; ++placer) {
+    const std::string script = o.ar_script_dir + "/node" + std::to_string(placer) + ".ar";
+    auto commands = enode::ReadArScript(script);
+    if (!commands.ok() || commands->empty()) continue;
+    ArPlacement p;
+    p.own_keyframes = (placer == 1 ? run.out_a : run.out_b) + "/own_keyframes.tum";
+    p.groundtruth = placer == 1 ? run.gt_a : run.gt_b;
+    p.owner = static_cast<uint32_t>(placer);
+    p.time_s = commands->front().time_s;
+    p.u = commands->front().u;
+    p.v = commands->front().v;
+    const std::string viewer_out = placer == 1 ? run.out_b : run.out_a;
+    auto s = ScoreArObject(p, viewer_out + "/ar/objects.csv", placer == 1 ? run.gt_b : run.gt_a, o.seed);
+    if (!s.ok()) {
+      std::printf("AR: node %d's cube in node %d's view: %s\n", placer, 3 - placer, s.message().c_str());
+      continue;
+    }
+    std::printf("AR: node %d's cube drawn by node %d in %d frames, %.2f px from where ground truth "
+                "puts it (median; 90%%: %.2f px, max %.2f px)\n",
+                placer, 3 - placer, s->frames, s->median_px, s->p90_px, s->max_px);
+  }
+}
+
 // The main job: one collaborative run, explained as it goes.
 int RunDemo(const Options& o) {
   const auto [a, b] = SplitPair(o.pair);
@@ -195,6 +222,7 @@ int RunDemo(const Options& o) {
     if (ate.ok()) (void)common::PlotTrajectories(ate->pairs, "frames ATE " + std::to_string(ate->stats.rmse) + " m", out + "/trajectory.png");
   }
   if (score->merged) ShowMergePictures(o, *run);
+  if (score->merged && !o.ar_script_dir.empty()) ShowArAccuracy(o, *run);
   std::printf("outputs: %s (AR frames in enode1/ar and enode2/ar, plots enode*/trajectory.png)\n", o.out.c_str());
   return run->exit_a == 0 && run->exit_b == 0 && score->merged ? 0 : 1;
 }
