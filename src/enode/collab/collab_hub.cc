@@ -2,6 +2,7 @@
 
 #include "common/core/logging.h"
 #include "enode/ar/object_placement.h"
+#include "enode/constraint_search/direct_refinement.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
 
 namespace dslam::enode {
@@ -124,7 +125,10 @@ void CollabHub::Handle(Item& item) {
     // A new edge stays in own_graph_ for duplicate checks and goes to the optimisation thread.
     const size_t before = own_graph_.edges.size();
     state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
-    if (own_graph_.edges.size() > before) loop_edges_(own_graph_.edges.back());
+    if (own_graph_.edges.size() > before) {
+      RefineLoopEdge(&own_graph_.edges.back());
+      loop_edges_(own_graph_.edges.back());
+    }
     return;
   }
   const bool was_map = std::holds_alternative<PeerMessage>(event) &&
@@ -177,6 +181,26 @@ const char* MapUpdateReasonName(MapUpdate::Reason reason) {
     case MapUpdate::Reason::kFinal: return "final";
   }
   return "?";
+}
+
+void CollabHub::RefineLoopEdge(common::PoseGraphEdge* edge) const {
+  const auto a = own_keyframes_.find(edge->from), b = own_keyframes_.find(edge->to);
+  if (a == own_keyframes_.end() || b == own_keyframes_.end()) return;
+  const std::optional<DirectRefinement> d =
+      RefineConstraintDirect(*a->second, *b->second, edge->from_from_to, DirectRefinementOptions());
+  if (!d) {
+    DSLAM_LOG(INFO, kModule) << "loop closure " << edge->from.ToString() << " - " << edge->to.ToString()
+                             << ": direct alignment does not confirm it; kept with its feature weight";
+    return;
+  }
+  // As strong as the enode's own constraints (constraint_search): the alignment's Hessian.
+  const double feature_scale_information = edge->information(6, 6);
+  edge->from_from_to = d->from_from_to;
+  edge->information.setZero();
+  edge->information.topLeftCorner<6, 6>() = d->information;
+  edge->information(6, 6) = d->scale_information > 0 ? d->scale_information : feature_scale_information;
+  DSLAM_LOG(INFO, kModule) << "loop closure " << edge->from.ToString() << " - " << edge->to.ToString()
+                           << " refined by direct alignment (good " << d->good_fraction << ")";
 }
 
 void CollabHub::PlaceScripted(const common::Keyframe& kf) {

@@ -69,6 +69,8 @@ class CollabHub {
   using Item = std::variant<OwnKeyframe, OwnGraph, CollabEvent>;
   void Run();
   void Handle(Item& item);
+  // A loop closure from the mnode between two own keyframes, refined by direct alignment.
+  void RefineLoopEdge(common::PoseGraphEdge* edge) const;
   void PlaceScripted(const common::Keyframe& kf);
   void OptimiseJoined();
   void NotifyLinger();

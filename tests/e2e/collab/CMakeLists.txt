@@ -2,3 +2,5 @@ dslam_test(collab_e2e_test LABEL e2e SOURCES collab_e2e_test.cc DEPS dslam_exper
   TIMEOUT 900)
 dslam_test(three_node_e2e_test LABEL e2e SOURCES three_node_e2e_test.cc DEPS dslam_experiment dslam_eval
   TIMEOUT 1200)
+dslam_test(loop_closure_e2e_test LABEL e2e SOURCES loop_closure_e2e_test.cc DEPS dslam_experiment dslam_eval
+  TIMEOUT 900)

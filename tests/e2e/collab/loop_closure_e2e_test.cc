@@ -1,0 +1,81 @@
+// End to end: one enode (without its own constraint search, so every loop edge comes from
+// the mnode) replays 24 s of S01-A-0, whose path returns over the places of its first
+// seconds. The mnode finds the same-node overlaps and sends loop-closure commands; the
+// enode inserts them (refined by direct alignment) and re-optimises, and its keyframe
+// trajectory ends up more accurate than the same replay's without an mnode.
+#include <filesystem>
+#include <fstream>
+
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include "common/eval/trajectory_eval.h"
+#include "common/io/trajectory_io.h"
+#include "experiment/process.h"
+
+namespace dslam::tools {
+namespace {
+
+const std::string kBin = DSLAM_BINARY_DIR "/bin";
+
+int CountLines(const std::string& path, const std::string& word) {
+  std::ifstream in(path);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
+  return n;
+}
+
+double KeyframeAte(const std::string& gt_path, const std::string& est_path) {
+  auto gt = common::ReadTumTrajectory(gt_path);
+  auto est = common::ReadTumTrajectory(est_path);
+  if (!gt.ok() || !est.ok()) return 1e9;
+  auto ate = common::ComputeAte(common::Associate(*gt, *est, 0.01), common::Alignment::kSim3);
+  return ate.ok() ? ate->stats.rmse : 1e9;
+}
+
+TEST(LoopClosure, MnodeCommandsLowerTheKeyframeAte) {
+  const std::string root = std::filesystem::temp_directory_path() / "dslam_e2e_loop";
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root);
+  const std::string data = root + "/S01-A-0";
+  auto render = Spawn({kBin + "/dslam-render", "--sequence", "S01-A-0", "--seconds", "24", "--out", data},
+                      root + "/render.log");
+  ASSERT_TRUE(render.ok()) << render.message();
+  ASSERT_EQ(WaitFor(*render), 0);
+  const std::vector<std::string> replay = {"--dataset", data, "--format", "tum", "--calib",
+                                           data + "/camera.yaml", "--no-constraints"};
+
+  // Alone, with the keyframe rate a node joined to an mnode uses.
+  std::vector<std::string> alone = {kBin + "/enode", "--out", root + "/alone", "--keyframe-interval", "1"};
+  alone.insert(alone.end(), replay.begin(), replay.end());
+  auto a = Spawn(alone, root + "/alone.log");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(WaitFor(*a), 0);
+
+  const std::string address = "127.0.0.1:" + std::to_string(FreePort());
+  auto mnode = Spawn({kBin + "/mnode", "--listen", address, "--out", root + "/mnode", "--no-status"},
+                     root + "/mnode.log");
+  ASSERT_TRUE(mnode.ok());
+  std::vector<std::string> joined = {kBin + "/enode", "--node-id", "1", "--mnode", address,
+                                     "--out", root + "/joined", "--linger", "5"};
+  joined.insert(joined.end(), replay.begin(), replay.end());
+  auto j = Spawn(joined, root + "/joined.log");
+  ASSERT_TRUE(j.ok());
+  EXPECT_EQ(WaitFor(*j), 0);
+  Terminate(*mnode);
+
+  EXPECT_GE(CountLines(root + "/mnode/events.jsonl", "loop"), 1) << "no loop closure ordered";
+  EXPECT_GE(CountLines(root + "/joined.log", "refined by direct alignment"), 1)
+      << "no loop closure reached the enode's pose graph";
+  const double ate_alone = KeyframeAte(data + "/groundtruth.txt", root + "/alone/keyframes.tum");
+  const double ate_joined = KeyframeAte(data + "/groundtruth.txt", root + "/joined/keyframes.tum");
+  RecordProperty("keyframe_ate_alone_m", std::to_string(ate_alone));
+  RecordProperty("keyframe_ate_with_loop_closures_m", std::to_string(ate_joined));
+  EXPECT_LT(ate_joined, 0.9 * ate_alone) << "with the mnode's loop closures " << ate_joined
+                                         << " m, alone " << ate_alone << " m";
+}
+
+}  // namespace
+}  // namespace dslam::tools
