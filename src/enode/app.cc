@@ -1,12 +1,15 @@
 #include "enode/app.h"
 
 #include <chrono>
+#include <optional>
 #include <thread>
 
 #include "common/camera/calibration_io.h"
 #include "common/core/logging.h"
+#include "common/wire/messages.h"
 #include "enode/app_collab.h"
 #include "enode/pipeline/backend_stages.h"
+#include "enode/pipeline/map_store.h"
 #include "enode/pipeline/outputs.h"
 #include "enode/viewer/map_visuals.h"
 
@@ -18,6 +21,14 @@ common::Status AppOptions::Check() const {
   if (calib.empty()) return common::Status::Error("--calib is required");
   if (out.empty()) return common::Status::Error("--out is required");
   if (node_id < 0) return common::Status::Error("--node-id must be >= 0");
+  if ((!save_map.empty() || !load_map.empty()) &&
+      !common::IsValidNodeId(static_cast<uint32_t>(node_id)))
+    return common::Status::Error("--save-map and --load-map need --node-id in 1.." +
+                                 std::to_string(common::kMaxNodeId) +
+                                 " (map files hold node-qualified keyframe ids)");
+  if (!load_map.empty() && !relocalise)
+    return common::Status::Error("--load-map continues the map by relocalisation: drop --no-relocalise");
+  if (load_relocalise_frames < 1) return common::Status::Error("--load-relocalise-frames must be >= 1");
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   return common::Status::Ok();
@@ -57,6 +68,17 @@ int RunApp(const AppOptions& options) {
                          << " frames, " << (options.deterministic ? "deterministic" : "asynchronous")
                          << " mapping";
 
+  std::optional<common::SavedMap> loaded;
+  if (!options.load_map.empty()) {
+    common::Result<common::SavedMap> map =
+        LoadMap(options.load_map, static_cast<uint32_t>(options.node_id), slam_camera);
+    if (!map.ok()) {
+      DSLAM_LOG(ERROR, "app") << "cannot load the map: " << map.message();
+      return kExitError;
+    }
+    loaded = std::move(*map);
+  }
+
   // Queues joining the threads.
   common::BoundedQueue<FramePtr> frames(8);
   common::BoundedQueue<MappingRequest> mapping_in(options.deterministic ? 2 : 4);
@@ -69,6 +91,8 @@ int RunApp(const AppOptions& options) {
   tracking_options.deterministic = options.deterministic;
   MappingStageOptions mapping_options = options.mapping;
   mapping_options.node_id = static_cast<uint32_t>(options.node_id);
+  mapping_options.first_local_id = loaded ? NextLocalId(*loaded) : 0;
+  tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;
   input_options.realtime = options.realtime;
 
@@ -137,6 +161,29 @@ int RunApp(const AppOptions& options) {
       },
       [&hub](const common::PoseGraph& graph) { hub.OnOwnGraph(graph); });
 
+  if (loaded) {
+    // The loaded keyframes are this node's map: in the pose graph, the outputs, the
+    // relocalisation index and (with --mnode) the mnode's database, which drops duplicates.
+    optimisation.Restore(loaded->pose_graph);
+    int indexed = 0;
+    for (common::Keyframe& kf : loaded->keyframes) {
+      auto ptr = std::make_shared<const common::Keyframe>(std::move(kf));
+      if (const common::Status s = map_index.Restore(ptr); s.ok()) {
+        ++indexed;
+      } else {
+        DSLAM_LOG(WARNING, "app") << "loaded keyframe not usable for relocalisation: " << s.message();
+      }
+      recorder.AddKeyframe(ptr);
+      visuals.OnOwnKeyframe(ptr);
+      hub.OnOwnKeyframe(std::move(ptr));
+    }
+    hub.OnOwnGraph(optimisation.graph());
+    DSLAM_LOG(INFO, "app") << "loaded map " << options.load_map << ": " << loaded->keyframes.size()
+                           << " keyframes (" << indexed << " indexed for relocalisation), "
+                           << optimisation.graph().edges.size() << " pose-graph edges; new keyframes from "
+                           << common::KeyframeId{mapping_options.node_id, mapping_options.first_local_id}.ToString();
+  }
+
   const auto t0 = std::chrono::steady_clock::now();
   common::Status input_status;
   std::thread input_thread([&] { input_status = input.Run(); });
@@ -175,6 +222,7 @@ int RunApp(const AppOptions& options) {
   summary.constraints = constraints.constraints();
   summary.loop_closures = constraints.loop_closures();
   summary.write_keyframes = options.write_keyframes;
+  summary.loaded_keyframes = loaded ? static_cast<int>(loaded->keyframes.size()) : 0;
   if (const common::Status s = WriteRunOutputs(snapshot, summary, options.out); !s.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
     return kExitError;
@@ -182,6 +230,14 @@ int RunApp(const AppOptions& options) {
   if (const common::Status s = WriteMergedKeyframes(snapshot, hub, options.out); !s.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
     return kExitError;
+  }
+  if (!options.save_map.empty()) {
+    if (const common::Status s = SaveMap(snapshot, optimisation.graph(),
+                                         static_cast<uint32_t>(options.node_id), options.save_map);
+        !s.ok()) {
+      DSLAM_LOG(ERROR, "app") << "cannot save the map: " << s.message();
+      return kExitError;
+    }
   }
   const std::string ar_dir = !options.ar_out.empty() ? options.ar_out : (options.ar ? options.out + "/ar" : "");
   if (!ar_dir.empty()) {

@@ -44,6 +44,12 @@ struct AppOptions {
   // against the keyframes after a tracking loss.
   bool constraints = true;
   bool relocalise = true;
+  // The node's own map on disk (docs/enode.md, "Saving and loading the map"): written at
+  // the end of the run / read at the start, then the first `load_relocalise_frames` frames
+  // are relocalised into it before a new map would be started. Both need a node id >= 1.
+  std::string save_map;
+  std::string load_map;
+  int load_relocalise_frames = 30;
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

@@ -60,6 +60,15 @@ int main(int argc, char** argv) {
   flags.AddSwitch("no-constraints", &no_constraints,
                   "no neighbour / loop-closure edges from constraint search (odometry only)");
   flags.AddSwitch("no-relocalise", &no_relocalise, "no relocalisation after tracking loss");
+  flags.Add("save-map", &o.save_map,
+            "at the end, save this node's map (keyframes with images, exact depth, features, "
+            "optimised poses; the pose graph) to this file (needs --node-id >= 1)");
+  flags.Add("load-map", &o.load_map,
+            "at the start, load a map saved with --save-map by the same node and camera, and "
+            "continue it: frames are relocalised into it before a new map is started");
+  flags.Add("load-relocalise-frames", &o.load_relocalise_frames,
+            "with --load-map: frames tried against the loaded map before two-view "
+            "initialisation starts a new one");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
             "finest pyramid level used by tracking (0 = full resolution)");

@@ -37,6 +37,16 @@ Result<std::vector<FoundConstraint>> MapIndex::AddAndConstrain(common::KeyframeP
   return found;
 }
 
+common::Status MapIndex::Restore(common::KeyframePtr keyframe) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (keyframe->features.empty() || keyframe->descriptor_type != search_.options().database.type)
+    return common::Status::Error("keyframe " + keyframe->id.ToString() +
+                                 " has no features of the database's descriptor type");
+  DSLAM_RETURN_IF_ERROR(search_.AddKeyframe(*keyframe));
+  map_.push_back(std::move(keyframe));
+  return common::Status::Ok();
+}
+
 Result<Relocalisation> MapIndex::Relocalise(const cv::Mat& image, const common::PinholeCamera& camera,
                                             common::KeyframePtr* keyframe) const {
   std::lock_guard<std::mutex> lock(mutex_);

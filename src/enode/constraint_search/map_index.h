@@ -25,6 +25,11 @@ class MapIndex {
   common::Result<std::vector<FoundConstraint>> AddAndConstrain(common::KeyframePtr keyframe,
                                                                bool search);
 
+  // Before the threads start: a keyframe of a loaded map (with its features), indexed
+  // without a constraint search and not counted in processed(). Fails when it has no
+  // features of the database's type.
+  common::Status Restore(common::KeyframePtr keyframe);
+
   // Tracking thread: relocalises a frame against the indexed keyframes. On success,
   // `*keyframe` is the keyframe it was localised against.
   common::Result<Relocalisation> Relocalise(const cv::Mat& image, const common::PinholeCamera& camera,

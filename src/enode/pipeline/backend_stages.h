@@ -61,8 +61,15 @@ class OptimisationStage {
         on_optimised_(std::move(on_optimised)) {
     graph_.node = node_id;
   }
+  // Before Run: starts from a loaded graph (vertices, edges, revision) instead of an empty
+  // one; its node must be this node's.
+  void Restore(common::PoseGraph graph) {
+    graph.node = graph_.node;
+    graph_ = std::move(graph);
+  }
   // Until `in` is closed.
   void Run();
+  // After Run (or before it): the graph, with the optimised poses.
   const common::PoseGraph& graph() const { return graph_; }
 
  private:

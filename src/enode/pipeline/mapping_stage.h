@@ -21,6 +21,8 @@ namespace dslam::enode {
 struct MappingStageOptions {
   DepthMapOptions depth;
   uint32_t node_id = 0;
+  // Local id of the first keyframe made (after a loaded map: one past its last).
+  uint32_t first_local_id = 0;
   // Two-view seeds: relative standard deviation of the triangulated inverse depth.
   float seed_relative_sigma = 0.2f;
   // Points per pyramid level handed to tracking (0 = all).
@@ -41,7 +43,8 @@ class MappingStage {
   MappingStage(const common::PinholeCamera& camera, MappingStageOptions options,
                common::BoundedQueue<MappingRequest>* in, common::BoundedQueue<MappingUpdate>* updates,
                common::BoundedQueue<FinishedKeyframe>* out)
-      : camera_(camera), options_(options), in_(in), updates_(updates), out_(out) {}
+      : camera_(camera), options_(options), in_(in), updates_(updates), out_(out),
+        next_local_id_(options.first_local_id) {}
 
   // Runs until the request queue is closed; finishes the last keyframe, closes `out`.
   void Run();
@@ -71,7 +74,7 @@ class MappingStage {
 
   // Mapping-thread state.
   std::optional<ActiveKeyframe> current_;
-  uint32_t next_local_id_ = 0;
+  uint32_t next_local_id_;
 };
 
 }  // namespace dslam::enode

@@ -114,6 +114,7 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"tracking_p95_ms\": " << Percentile(snapshot.tracking_ms, 0.95) << ",\n"
      << "  \"tracking_lost\": " << snapshot.tracking_lost << ",\n"
      << "  \"relocalisations\": " << snapshot.relocalisations << ",\n"
+     << "  \"loaded_keyframes\": " << summary.loaded_keyframes << ",\n"
      << "  \"constraints\": " << summary.constraints << ",\n"
      << "  \"loop_closures\": " << summary.loop_closures << ",\n"
      << "  \"initialised\": " << (snapshot.initialised ? "true" : "false") << ",\n"

@@ -24,6 +24,8 @@ struct RunSummary {
   // Constraint search: extra pose-graph edges (neighbours + loop closures), loop closures.
   int constraints = 0;
   int loop_closures = 0;
+  // Keyframes of a map loaded at the start (--load-map).
+  int loaded_keyframes = 0;
 };
 
 // Camera-to-world trajectory of the tracked frames, with the final keyframe poses.

@@ -40,6 +40,22 @@ void TrackingStage::Run() {
 }
 
 void TrackingStage::HandleUninitialised(const FramePtr& frame) {
+  if (index_ && start_relocalise_tried_ < options_.start_relocalise_frames) {
+    ++start_relocalise_tried_;
+    if (TryRelocalise(frame)) {
+      DSLAM_LOG(INFO, "tracking") << "continuing the loaded map from frame " << frame->index;
+      recorder_->SetInitialised(true, "relocalised into the loaded map at frame " +
+                                          std::to_string(frame->index));
+      return;
+    }
+    if (start_relocalise_tried_ == options_.start_relocalise_frames)
+      DSLAM_LOG(WARNING, "tracking")
+          << "none of the first " << start_relocalise_tried_
+          << " frames relocalised into the loaded map; starting a new map by two-view "
+             "initialisation (linked to the loaded one only by a later relocalisation or loop "
+             "closure)";
+    return;
+  }
   init_buffer_.push_back(frame);
   std::optional<TwoViewResult> tv = initializer_.AddFrame(frame->index, frame->image);
   while (!init_buffer_.empty() && init_buffer_.front()->index < initializer_.reference_id())

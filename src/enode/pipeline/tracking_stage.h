@@ -45,6 +45,10 @@ struct TrackingStageOptions {
   // Deterministic mode: how long to wait for constraint search to index the finished
   // keyframes before relocalising (so the result does not depend on thread timing).
   double relocalise_wait_s = 10.0;
+  // A map was loaded (--load-map) into the MapIndex: before two-view initialisation, the
+  // first this many frames are relocalised against it; the first that succeeds continues
+  // the loaded map. 0: start a new map by two-view initialisation directly.
+  int start_relocalise_frames = 0;
 };
 
 class TrackingStage {
@@ -92,6 +96,7 @@ class TrackingStage {
   int lost_run_ = 0;             // consecutive lost frames
   int suspect_run_ = 0;          // consecutive suspect frames
   int keyframes_finished_ = 0;   // keyframes mapping has handed on (reference changes)
+  int start_relocalise_tried_ = 0;  // frames tried against the loaded map before initialising
 };
 
 }  // namespace dslam::enode

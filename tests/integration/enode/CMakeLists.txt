@@ -4,3 +4,5 @@ dslam_test(enode_tracking_gt_depth_test LABEL integration SOURCES tracking_gt_de
   DEPS dslam_enode_tracking dslam_enode_mapping dslam_io dslam_camera)
 dslam_test(enode_relocalisation_test LABEL integration SOURCES relocalisation_test.cc
   DEPS dslam_enode_app dslam_render dslam_io dslam_geometry opencv_imgcodecs TIMEOUT 900)
+dslam_test(enode_map_store_test LABEL integration LABELS fault SOURCES map_store_test.cc
+  DEPS dslam_enode_app dslam_render dslam_wire dslam_io dslam_geometry TIMEOUT 900)
