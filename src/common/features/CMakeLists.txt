@@ -10,6 +10,6 @@ endif()
 
 dslam_library(dslam_features
   SOURCES feature_extraction.cc descriptor_matching.cc ransac_sim3.cc keyframe_match.cc
-          keyframe_database.cc
+          keyframe_database.cc kd_forest.cc
   DEPS dslam_map dslam_geometry dslam_camera opencv_core opencv_features2d)
 target_link_libraries(dslam_features PRIVATE dslam_flann)

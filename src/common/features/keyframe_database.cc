@@ -6,6 +6,8 @@
 
 #include <flann/flann.hpp>
 
+#include "common/features/kd_forest.h"
+
 namespace dslam::common {
 namespace {
 
@@ -58,14 +60,46 @@ class FlannTable {
   std::unique_ptr<flann::Index<Distance>> index_;
 };
 
-using SiftTable = FlannTable<flann::L2<float>>;
+// SIFT: our own randomised kd-forest (deterministic, allocation-free queries).
+class SiftTable {
+ public:
+  using DistanceType = float;  // squared L2, as FLANN's L2
+
+  explicit SiftTable(const KdForestOptions& options) : forest_(128, options) {}
+
+  void Add(const cv::Mat& block) {
+    CHECK(block.isContinuous());
+    forest_.Add(block.ptr<float>(), static_cast<size_t>(block.rows));
+  }
+
+  size_t size() const { return forest_.size(); }
+
+  // k nearest neighbours of every query row; missing entries have index SIZE_MAX.
+  void Search(const cv::Mat& queries, int k, int checks, std::vector<size_t>* indices,
+              std::vector<DistanceType>* distances) const {
+    indices->assign(static_cast<size_t>(queries.rows) * k, std::numeric_limits<size_t>::max());
+    distances->assign(indices->size(), std::numeric_limits<DistanceType>::max());
+    if (forest_.size() == 0 || queries.rows == 0) return;
+    KdForestScratch scratch;
+    std::vector<uint32_t> idx(k);
+    for (int q = 0; q < queries.rows; ++q) {
+      const int n = forest_.Search(queries.ptr<float>(q), k, checks, &scratch, idx.data(),
+                                   distances->data() + static_cast<size_t>(q) * k);
+      for (int j = 0; j < n; ++j) (*indices)[static_cast<size_t>(q) * k + j] = idx[j];
+    }
+  }
+
+ private:
+  KdForest forest_;
+};
+
 using OrbTable = FlannTable<flann::Hamming<unsigned char>>;
 
 }  // namespace
 
 struct KeyframeDatabase::Impl {
   KeyframeDatabaseOptions options;
-  std::vector<cv::Mat> blocks;   // descriptors per keyframe slot (owned, continuous)
+  std::vector<cv::Mat> blocks;   // ORB: descriptor blocks FLANN indexes (owned, continuous)
   std::vector<KeyframeId> ids;   // keyframe per slot
   std::unordered_map<KeyframeId, size_t> slot_of;
   std::vector<uint32_t> owner;   // slot of every indexed row
@@ -84,8 +118,9 @@ struct KeyframeDatabase::Impl {
 Status KeyframeDatabaseOptions::Check() const {
   if (type != DescriptorType::kSift && type != DescriptorType::kOrb)
     return Status::Error("keyframe database: type must be SIFT or ORB");
-  if (kdtree_trees < 1 || (checks < 1 && checks != -1))
-    return Status::Error("keyframe database: need kdtree_trees >= 1 and checks >= 1 (or -1)");
+  if (kdtree_trees < 1 || leaf_size < 1 || (checks < 1 && checks != -1))
+    return Status::Error(
+        "keyframe database: need kdtree_trees >= 1, leaf_size >= 1 and checks >= 1 (or -1)");
   if (lsh_tables < 1 || lsh_key_bits < 1 || lsh_key_bits > 32 || lsh_probe_level < 0)
     return Status::Error("keyframe database: bad LSH settings");
   if (knn < 2) return Status::Error("keyframe database: knn must be >= 2 for the ratio test");
@@ -102,13 +137,17 @@ KeyframeDatabase::KeyframeDatabase(const KeyframeDatabaseOptions& options)
   CHECK(s.ok()) << s.message();
   impl_->options = options;
   const auto rebuild = static_cast<float>(options.rebuild_threshold);
-  if (options.type == DescriptorType::kSift)
-    impl_->sift =
-        std::make_unique<SiftTable>(flann::KDTreeIndexParams(options.kdtree_trees), rebuild);
-  else
+  if (options.type == DescriptorType::kSift) {
+    KdForestOptions forest;
+    forest.trees = options.kdtree_trees;
+    forest.leaf_size = options.leaf_size;
+    forest.rebuild_threshold = options.rebuild_threshold;
+    impl_->sift = std::make_unique<SiftTable>(forest);
+  } else {
     impl_->orb = std::make_unique<OrbTable>(
         flann::LshIndexParams(options.lsh_tables, options.lsh_key_bits, options.lsh_probe_level),
         rebuild);
+  }
 }
 
 KeyframeDatabase::~KeyframeDatabase() = default;
@@ -126,15 +165,16 @@ Status KeyframeDatabase::Add(KeyframeId id, const cv::Mat& descriptors) {
   const size_t slot = d.ids.size();
   d.ids.push_back(id);
   d.slot_of[id] = slot;
-  d.blocks.push_back(descriptors.clone());  // owned and continuous
-  const cv::Mat& block = d.blocks.back();
-  for (int r = 0; r < block.rows; ++r) {
+  for (int r = 0; r < descriptors.rows; ++r) {
     d.owner.push_back(static_cast<uint32_t>(slot));
     d.row.push_back(static_cast<uint32_t>(r));
   }
-  if (block.rows > 0) {
-    if (d.sift) d.sift->Add(block);
-    if (d.orb) d.orb->Add(block);
+  if (descriptors.rows > 0) {
+    if (d.sift) d.sift->Add(descriptors.isContinuous() ? descriptors : descriptors.clone());
+    if (d.orb) {
+      d.blocks.push_back(descriptors.clone());  // owned and continuous, FLANN points into it
+      d.orb->Add(d.blocks.back());
+    }
   }
   return Status::Ok();
 }

@@ -1,11 +1,12 @@
 // A growing database of keyframe descriptors for many keyframes (one per enode in the
-// mnode; the keyframes of the local map in the enode's constraint search), searched with
-// FLANN: randomised kd-trees for SIFT (L2), LSH for ORB (Hamming). Keyframes are added
-// incrementally (FLANN addPoints, rebuilding when the index has doubled). A query returns,
-// per database keyframe, the matches that pass a per-keyframe ratio test.
+// mnode; the keyframes of the local map in the enode's constraint search): SIFT (L2) in our
+// own randomised kd-forest (kd_forest.h: descriptors as bytes, deterministic), ORB
+// (Hamming) in FLANN's LSH index. Keyframes are added incrementally (rebuilding when the
+// index has doubled). A query returns, per database keyframe, the matches that pass a
+// per-keyframe ratio test.
 //
 // Threads: Add() needs exclusive access; concurrent Query() calls on a database that is not
-// being modified are safe (FLANN searches are const). FLANN types stay in the .cc.
+// being modified are safe (searches are const). FLANN types stay in the .cc.
 #pragma once
 
 #include <cstddef>
@@ -22,8 +23,11 @@ namespace dslam::common {
 
 struct KeyframeDatabaseOptions {
   DescriptorType type = DescriptorType::kSift;
-  // SIFT: randomised kd-trees and the number of leaves visited per query (approximate).
-  int kdtree_trees = 1;
+  // SIFT: randomised kd-forest (kd_forest.h): trees, points per leaf and the number of
+  // distance computations per query descriptor (approximate; -1 = exact linear scan). The
+  // first leaf of every tree is always checked, so small budgets cost about the same.
+  int kdtree_trees = 4;
+  int leaf_size = 12;
   int checks = 16;
   // ORB: LSH tables, key bits and multi-probe level.
   int lsh_tables = 8;
@@ -34,7 +38,7 @@ struct KeyframeDatabaseOptions {
   // overall, a lower bound for it), so a place seen by several keyframes still matches.
   int knn = 6;
   double ratio = 0.8;
-  // FLANN rebuilds an index once it has grown by this factor since the last build.
+  // An index is rebuilt once it has grown by this factor since the last build.
   double rebuild_threshold = 2.0;
 
   Status Check() const;

@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <set>
+#include <tuple>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -27,8 +29,19 @@ using test::RandomSiftDescriptors;
 
 struct Fixture {
   std::vector<std::unique_ptr<KeyframeDatabase>> databases;
+  std::unique_ptr<KeyframeDatabase> exact;  // the first database, searched exhaustively
   cv::Mat query;
 };
+
+using MatchSet = std::set<std::tuple<KeyframeId, int, int>>;  // (keyframe, query, train)
+MatchSet AllMatches(const KeyframeDatabase& db, const cv::Mat& query) {
+  MatchSet out;
+  const Result<std::vector<KeyframeMatches>> r = db.Query(query, 1);
+  CHECK(r.ok());
+  for (const KeyframeMatches& km : *r)
+    for (const FeatureMatch& m : km.matches) out.emplace(km.id, m.query, m.train);
+  return out;
+}
 
 // Built once per database count and kept (building 16 x 62500 descriptors takes a while).
 const Fixture& GetFixture(int num_databases, int checks) {
@@ -39,13 +52,18 @@ const Fixture& GetFixture(int num_databases, int checks) {
   std::mt19937 rng(7);
   KeyframeDatabaseOptions options;
   options.checks = checks;
+  KeyframeDatabaseOptions exact_options = options;
+  exact_options.checks = -1;
+  slot->exact = std::make_unique<KeyframeDatabase>(exact_options);
   cv::Mat planted;
   for (int n = 0; n < num_databases; ++n) {
     slot->databases.push_back(std::make_unique<KeyframeDatabase>(options));
     for (int k = 0; k < kKeyframesPerDatabase; ++k) {
       const cv::Mat d = RandomSiftDescriptors(kFeaturesPerKeyframe, &rng);
       if (n == 0 && k == 123) planted = d.rowRange(0, 100).clone();
-      CHECK(slot->databases.back()->Add(KeyframeId{static_cast<uint32_t>(n), static_cast<uint32_t>(k)}, d).ok());
+      const KeyframeId id{static_cast<uint32_t>(n), static_cast<uint32_t>(k)};
+      CHECK(slot->databases.back()->Add(id, d).ok());
+      if (n == 0) CHECK(slot->exact->Add(id, d).ok());
     }
   }
   std::normal_distribution<float> noise(0.f, 12.f);
@@ -71,11 +89,23 @@ void BM_MatchKeyframeAgainstDatabases(benchmark::State& state) {
   }
   // Recall of the planted keyframe (should be exactly 1 keyframe found with >= 10 matches).
   state.counters["keyframes_found"] = static_cast<double>(found);
+  // Planted rows matched to their source row, out of 100; and the first database's
+  // ratio-test matches (any keyframe) that the exhaustive search also finds.
+  const MatchSet approx = AllMatches(*f.databases[0], f.query);
+  const MatchSet exact = AllMatches(*f.exact, f.query);
+  int planted = 0, common = 0;
+  for (const auto& m : approx) {
+    planted += std::get<0>(m) == KeyframeId{0, 123} && std::get<1>(m) == std::get<2>(m) &&
+               std::get<1>(m) < 100;
+    common += exact.count(m) > 0;
+  }
+  state.counters["planted_recall"] = planted / 100.0;
+  state.counters["match_recall"] = exact.empty() ? 1.0 : static_cast<double>(common) / exact.size();
   state.counters["descriptors"] =
       static_cast<double>(num_databases) * kKeyframesPerDatabase * kFeaturesPerKeyframe;
 }
 BENCHMARK(BM_MatchKeyframeAgainstDatabases)
-    ->ArgsProduct({{4, 8, 16}, {16, 32}})
+    ->ArgsProduct({{4, 8, 16}, {16, 32, 64}})
     ->ArgNames({"databases", "checks"})
     ->Unit(benchmark::kMillisecond)
     ->Repetitions(5)

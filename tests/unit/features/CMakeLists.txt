@@ -7,5 +7,5 @@ dslam_target_options(dslam_test_textured_scene)
 
 dslam_test(dslam_features_test LABEL unit
   SOURCES feature_extraction_test.cc ransac_sim3_test.cc keyframe_database_test.cc
-          keyframe_match_test.cc
+          keyframe_match_test.cc kd_forest_test.cc
   DEPS dslam_features dslam_test_textured_scene)

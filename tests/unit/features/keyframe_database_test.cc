@@ -22,8 +22,7 @@ cv::Mat Perturb(const cv::Mat& d, float sigma, std::mt19937* rng) {
 
 TEST(KeyframeDatabase, FindsTheRightKeyframeAmongManyIncrementally) {
   std::mt19937 rng(11);
-  // Debian's FLANN shuffles its kd-trees with std::random_device, so approximate recall
-  // varies from run to run; 64 leaf checks keep it well above the bound below.
+  // Approximate search: 64 checks keep the recall well above the bound below.
   KeyframeDatabaseOptions options;
   options.checks = 64;
   KeyframeDatabase db(options);
