@@ -109,11 +109,13 @@ void Connection::DoRead() {
 void Connection::OnRead(const boost::system::error_code& ec, size_t bytes) {
   if (closed_) return;
   if (ec) {
+    // A peer that closes with data still unread by it resets the connection instead of
+    // ending it: the frame is cut short either way.
+    const std::string cut = decoder_.mid_frame() ? " mid-frame" : "";
     if (ec == boost::asio::error::eof) {
-      DoClose(decoder_.mid_frame() ? Status::Error("peer closed the connection mid-frame")
-                                   : Status::Error("peer closed the connection"));
+      DoClose(Status::Error("peer closed the connection" + cut));
     } else {
-      DoClose(Status::Error("read failed: " + ec.message()));
+      DoClose(Status::Error("read failed" + cut + ": " + ec.message()));
     }
     return;
   }
