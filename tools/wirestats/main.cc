@@ -2,7 +2,9 @@
 // codec costs in accuracy, on real keyframes.
 //   dslam-wire-stats --state-dir DIR [--originals NODE=DIR,...] [--jpeg-quality Q]
 //                    [--inv-depth-bits B] [--variance-bits B]
-//                    [--variance-block N] [--lossless]
+//                    [--variance-block N] [--image-downscale F] [--depth-downscale F]
+//                    [--max-features N] [--descriptor-bits B]
+//                    [--round-geometry 0|1] [--lossless]
 // DIR is an mnode --state-dir (DIR/keyframes/<node>/*.kf: keyframes as they arrived).
 // With --originals, a node's keyframe image, inverse depth and variance are replaced by the
 // enode's own (enode --write-keyframes: DIR/keyframes/<local>_{image.png,inv_depth.tiff,
@@ -12,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
@@ -31,6 +34,8 @@ struct Options {
   std::string state_dir, originals;
   double confidence_t = 0.01;
   int jpeg_quality = -1, inv_depth_bits = -1, variance_bits = -1, variance_block = -1;
+  int image_downscale = -1, depth_downscale = -1, max_features = -1,
+      descriptor_bits = -1, round_geometry = -1;
   bool lossless = false;
 };
 
@@ -83,6 +88,11 @@ int Run(const Options& o) {
   if (o.inv_depth_bits > 0) codec.depth.inv_depth_bits = o.inv_depth_bits;
   if (o.variance_bits > 0) codec.depth.variance_bits = o.variance_bits;
   if (o.variance_block > 0) codec.depth.variance_block = o.variance_block;
+  if (o.image_downscale > 0) codec.depth.image_downscale = o.image_downscale;
+  if (o.depth_downscale > 0) codec.depth.depth_downscale = o.depth_downscale;
+  if (o.max_features >= 0) codec.depth.max_features = o.max_features;
+  if (o.descriptor_bits > 0) codec.depth.descriptor_bits = o.descriptor_bits;
+  if (o.round_geometry >= 0) codec.depth.round_feature_geometry = o.round_geometry != 0;
   if (o.lossless) codec.depth = common::DepthCodecOptions::Lossless();
 
   std::vector<double> total, image, mask, inv_depth, variance, features, descriptors, pixels,
@@ -118,11 +128,19 @@ int Run(const Options& o) {
     auto back = bytes.ok() ? common::Decode(*bytes) : common::Result<common::Envelope>(bytes.status());
     if (!back.ok()) return std::cerr << back.message() << "\n", 1;
     const auto& got = std::get<common::Keyframe>(back->payload);
+    // A decoded sample stands for its depth_downscale^2 block: compared with the block's
+    // most certain original pixel (what the weighted mean is anchored to).
+    const int f = std::max(1, codec.depth.lossless_depth ? 1 : codec.depth.depth_downscale);
     double dmax = 0, dsum = 0, vmax = 0, smax = 0;
     int n = 0;
-    for (int y = 0; y < kf.inv_depth.rows; ++y)
-      for (int x = 0; x < kf.inv_depth.cols; ++x) {
-        const float d0 = kf.inv_depth.at<float>(y, x), v0 = kf.variance.at<float>(y, x);
+    for (int y = 0; y < kf.inv_depth.rows; y += f)
+      for (int x = 0; x < kf.inv_depth.cols; x += f) {
+        float d0 = 0, v0 = std::numeric_limits<float>::infinity();
+        for (int yy = y; yy < std::min(y + f, kf.inv_depth.rows); ++yy)
+          for (int xx = x; xx < std::min(x + f, kf.inv_depth.cols); ++xx) {
+            const float d = kf.inv_depth.at<float>(yy, xx), v = kf.variance.at<float>(yy, xx);
+            if (d > 0 && v < v0) d0 = d, v0 = v;
+          }
         if (!(d0 > 0)) continue;
         const float d1 = got.inv_depth.at<float>(y, x), v1 = got.variance.at<float>(y, x);
         const double dr = std::abs(d1 - d0) / d0;
@@ -168,6 +186,11 @@ int main(int argc, char** argv) {
   flags.Add("inv-depth-bits", &o.inv_depth_bits, "override the inverse depth bits");
   flags.Add("variance-bits", &o.variance_bits, "override the variance bits");
   flags.Add("variance-block", &o.variance_block, "override the variance block side");
+  flags.Add("image-downscale", &o.image_downscale, "override the image downscale (1 or 2)");
+  flags.Add("depth-downscale", &o.depth_downscale, "override the depth downscale (1 or 2)");
+  flags.Add("max-features", &o.max_features, "override the features per keyframe (0 = all)");
+  flags.Add("descriptor-bits", &o.descriptor_bits, "override the SIFT descriptor bits (2..8)");
+  flags.Add("round-geometry", &o.round_geometry, "override feature geometry rounding (0 or 1)");
   flags.AddSwitch("lossless", &o.lossless, "lossless codec options");
   const auto s = flags.Parse(argc, argv);
   if (!s.ok()) return std::cerr << s.message() << "\n", 1;

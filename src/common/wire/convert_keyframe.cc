@@ -1,7 +1,11 @@
 // ToProto/FromProto of Keyframe: JPEG/PNG image, compressed semi-dense depth, packed
 // features (repeated KeyframeFeature is still read).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numeric>
+
+#include <opencv2/imgproc.hpp>
 
 #include "common/wire/proto_convert.h"
 
@@ -31,6 +35,20 @@ bool AllFinite(std::initializer_list<float> values) {
   return true;
 }
 
+// Indices of the `max` strongest features (all when max <= 0), in their original order.
+std::vector<size_t> StrongestFeatures(const std::vector<Feature>& features, int max) {
+  std::vector<size_t> keep(features.size());
+  std::iota(keep.begin(), keep.end(), size_t{0});
+  if (max <= 0 || features.size() <= static_cast<size_t>(max)) return keep;
+  std::stable_sort(keep.begin(), keep.end(), [&](size_t a, size_t b) {
+    return features[a].response > features[b].response;
+  });
+  keep.resize(static_cast<size_t>(max));
+  std::sort(keep.begin(), keep.end());
+  return keep;
+}
+
+
 }  // namespace
 
 Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyframe* out) {
@@ -38,12 +56,20 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
   out->set_timestamp_s(in.timestamp_s);
   ToProto(in.map_from_kf, out->mutable_map_from_kf());
   ToProto(in.camera, out->mutable_camera());
+  if (options.image_downscale < 1 || options.image_downscale > 2)
+    return Status::Error("image_downscale must be 1 or 2");
+  cv::Mat image = in.image;
+  if (options.image_downscale == 2 && !in.image.empty()) {
+    cv::resize(in.image, image, cv::Size((in.image.cols + 1) / 2, (in.image.rows + 1) / 2), 0, 0,
+               cv::INTER_AREA);
+    out->set_image_downscale(2);
+  }
   if (options.jpeg_quality > 0) {
-    auto jpeg = EncodeJpeg(in.image, options.jpeg_quality);
+    auto jpeg = EncodeJpeg(image, options.jpeg_quality);
     if (!jpeg.ok()) return jpeg.status().WithContext("keyframe " + in.id.ToString());
     out->set_image_jpeg(std::move(jpeg).value());
   } else {
-    auto png = EncodePng(in.image, options.png_compression);
+    auto png = EncodePng(image, options.png_compression);
     if (!png.ok()) return png.status().WithContext("keyframe " + in.id.ToString());
     out->set_image_png(std::move(png).value());
   }
@@ -66,6 +92,7 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     d->set_variance_bits(depth->variance_bits);
     d->set_variance_block(depth->variance_block);
     d->set_variance(std::move(depth->variance));
+    if (depth->downscale > 1) d->set_downscale(depth->downscale);
   }
 
   const DescriptorLayout layout = LayoutOf(in.descriptor_type);
@@ -76,22 +103,53 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
     return Status::Error("keyframe " + in.id.ToString() +
                          ": descriptors do not match features/descriptor type");
   }
-  std::string bytes(in.features.size() * static_cast<size_t>(layout.bytes), '\0');
-  for (size_t i = 0; i < in.features.size() && layout.bytes > 0; ++i) {
-    const cv::Mat row = in.descriptors.row(static_cast<int>(i));
-    char* dst = &bytes[i * layout.bytes];
-    if (layout.cv_type == CV_32FC1) {
+  if (options.descriptor_bits < 2 || options.descriptor_bits > 8)
+    return Status::Error("descriptor_bits must be in 2..8");
+  const std::vector<size_t> keep = StrongestFeatures(in.features, options.max_features);
+  std::vector<Feature> features;
+  features.reserve(keep.size());
+  for (size_t i : keep) features.push_back(in.features[i]);
+  if (options.round_feature_geometry) RoundFeatureGeometry(&features);
+  // SIFT on fewer bits: q = round(L sqrt(v / max)), L = 2^bits - 1, over the keyframe's
+  // largest component.
+  const bool sqrt_codes = layout.cv_type == CV_32FC1 && options.descriptor_bits < 8;
+  const float levels = static_cast<float>((1 << options.descriptor_bits) - 1);
+  float descriptor_max = 0.f;
+  if (layout.cv_type == CV_32FC1) {
+    for (size_t i : keep) {
+      const cv::Mat row = in.descriptors.row(static_cast<int>(i));
       if (!cv::checkRange(row, true))
         return Status::Error("keyframe " + in.id.ToString() + ": descriptor not finite");
+      double lo = 0, hi = 0;
+      cv::minMaxLoc(row, &lo, &hi);
+      descriptor_max = std::max(descriptor_max, std::min(255.f, static_cast<float>(hi)));
+    }
+    descriptor_max = std::max(descriptor_max, 1.f);
+  }
+  std::string bytes(keep.size() * static_cast<size_t>(layout.bytes), '\0');
+  for (size_t j = 0; j < keep.size() && layout.bytes > 0; ++j) {
+    const cv::Mat row = in.descriptors.row(static_cast<int>(keep[j]));
+    char* dst = &bytes[j * layout.bytes];
+    if (sqrt_codes) {
+      const float* v = row.ptr<float>();
+      for (int k = 0; k < layout.cols; ++k) {
+        const float t = std::clamp(v[k] / descriptor_max, 0.f, 1.f);
+        dst[k] = static_cast<char>(std::lround(levels * std::sqrt(t)));
+      }
+    } else if (layout.cv_type == CV_32FC1) {
       const float* v = row.ptr<float>();
       for (int k = 0; k < layout.cols; ++k) dst[k] = static_cast<char>(cv::saturate_cast<uchar>(v[k]));
     } else {
       std::memcpy(dst, row.ptr<char>(), layout.bytes);
     }
   }
-  auto packed = CompressFeatures(in.features, bytes);
+  auto packed = CompressFeatures(features, bytes);
   if (!packed.ok()) return packed.status().WithContext("keyframe " + in.id.ToString());
   proto::PackedFeatures* p = out->mutable_packed_features();
+  if (sqrt_codes) {
+    p->set_descriptor_bits(static_cast<uint32_t>(options.descriptor_bits));
+    p->set_descriptor_max(descriptor_max);
+  }
   p->set_count(packed->count);
   p->set_geometry(std::move(packed->geometry));
   p->set_descriptors(std::move(packed->descriptors));
@@ -111,8 +169,16 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
   auto image = in.image_jpeg().empty() ? DecodePng(in.image_png()) : DecodeJpeg(in.image_jpeg());
   if (!image.ok()) return image.status().WithContext(where);
   kf.image = std::move(image).value();
-  if (kf.image.cols != kf.camera.width || kf.image.rows != kf.camera.height)
-    return Status::Error(where + ": image size differs from the camera size");
+  if (in.image_downscale() > 2) return Status::Error(where + ": image_downscale must be 0, 1 or 2");
+  const int scale = std::max(1, static_cast<int>(in.image_downscale()));
+  if (kf.image.cols != (kf.camera.width + scale - 1) / scale ||
+      kf.image.rows != (kf.camera.height + scale - 1) / scale)
+    return Status::Error(where + ": image size differs from the camera size / image_downscale");
+  if (scale > 1) {
+    cv::Mat full;
+    cv::resize(kf.image, full, cv::Size(kf.camera.width, kf.camera.height), 0, 0, cv::INTER_LINEAR);
+    kf.image = full;
+  }
 
   if (in.has_depth()) {
     const proto::SemiDenseDepth& d = in.depth();
@@ -129,6 +195,7 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
     c.variance_bits = d.variance_bits();
     c.variance_block = d.variance_block();
     c.variance = d.variance();
+    c.downscale = d.downscale();
     DSLAM_RETURN_IF_ERROR(DecompressDepth(c, kf.image.cols, kf.image.rows, &kf.inv_depth,
                                           &kf.variance)
                               .WithContext(where));
@@ -149,12 +216,27 @@ Status FromProto(const proto::Keyframe& in, Keyframe* out) {
     DSLAM_RETURN_IF_ERROR(
         DecompressFeatures(c, kMaxFeaturesPerKeyframe, layout.bytes, &kf.features, &bytes)
             .WithContext(where));
+    const uint32_t bits = in.packed_features().descriptor_bits();
+    const float descriptor_max = in.packed_features().descriptor_max();
+    const bool sqrt_codes = bits != 0 && bits != 8;
+    if (sqrt_codes && !(bits >= 2 && bits < 8 && layout.cv_type == CV_32FC1))
+      return Status::Error(where + ": descriptor_bits " + std::to_string(bits) + " not valid here");
+    const float levels = sqrt_codes ? static_cast<float>((1u << bits) - 1) : 0.f;
+    if (sqrt_codes && !(std::isfinite(descriptor_max) && descriptor_max > 0.f && descriptor_max <= 255.f))
+      return Status::Error(where + ": descriptor_max outside (0, 255]");
     if (layout.bytes > 0) {
       const int n = static_cast<int>(kf.features.size());
       kf.descriptors.create(n, layout.cols, layout.cv_type);
       for (int i = 0; i < n; ++i) {
         const auto* row = reinterpret_cast<const uint8_t*>(&bytes[static_cast<size_t>(i) * layout.bytes]);
-        if (layout.cv_type == CV_32FC1) {
+        if (sqrt_codes) {
+          float* v = kf.descriptors.ptr<float>(i);
+          for (int k = 0; k < layout.cols; ++k) {
+            if (row[k] > levels) return Status::Error(where + ": descriptor code above 2^bits - 1");
+            const float t = row[k] / levels;
+            v[k] = descriptor_max * t * t;
+          }
+        } else if (layout.cv_type == CV_32FC1) {
           float* v = kf.descriptors.ptr<float>(i);
           for (int k = 0; k < layout.cols; ++k) v[k] = row[k];
         } else {

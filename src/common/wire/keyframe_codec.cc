@@ -10,6 +10,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/core/logging.h"
+
 namespace dslam::common {
 namespace {
 
@@ -265,7 +267,61 @@ Status UnshuffleFloats(const std::string& raw, size_t n, std::vector<float>* val
 
 bool MaskBit(const std::string& mask, size_t i) { return mask[i / 8] & (1 << (i % 8)); }
 
+// Rounds to `bits` significant bits (of float's 24).
+float RoundMantissa(float v, int bits) {
+  if (!std::isfinite(v) || v == 0.f) return v;
+  int e = 0;
+  const float m = std::frexp(v, &e);  // v = m * 2^e, 0.5 <= |m| < 1
+  return std::ldexp(std::round(std::ldexp(m, bits)), e - bits);
+}
+
 }  // namespace
+
+void DownscaleDepth(const cv::Mat& inv_depth, const cv::Mat& variance, int factor,
+                    cv::Mat* inv_depth_out, cv::Mat* variance_out) {
+  CHECK(factor >= 1 && inv_depth.type() == CV_32FC1 && variance.type() == CV_32FC1 &&
+        inv_depth.size() == variance.size());
+  const int w = (inv_depth.cols + factor - 1) / factor, h = (inv_depth.rows + factor - 1) / factor;
+  *inv_depth_out = cv::Mat::zeros(h, w, CV_32FC1);
+  *variance_out = cv::Mat::zeros(h, w, CV_32FC1);
+  for (int by = 0; by < h; ++by)
+    for (int bx = 0; bx < w; ++bx) {
+      const int y1 = std::min(inv_depth.rows, (by + 1) * factor);
+      const int x1 = std::min(inv_depth.cols, (bx + 1) * factor);
+      // The most certain pixel, then the mean of the pixels within 2 sigma of it.
+      float best_d = 0.f, best_v = std::numeric_limits<float>::infinity();
+      for (int y = by * factor; y < y1; ++y)
+        for (int x = bx * factor; x < x1; ++x) {
+          const float d = inv_depth.at<float>(y, x), v = variance.at<float>(y, x);
+          if (d > 0.f && v < best_v) best_d = d, best_v = v;
+        }
+      if (!(best_d > 0.f)) continue;
+      double sum_w = 0, sum_wd = 0;
+      for (int y = by * factor; y < y1; ++y)
+        for (int x = bx * factor; x < x1; ++x) {
+          const float d = inv_depth.at<float>(y, x), v = variance.at<float>(y, x);
+          if (!(d > 0.f)) continue;
+          const double diff = double{d} - best_d;
+          if (diff * diff > 4.0 * (double{v} + best_v) && d != best_d) continue;
+          const double weight = 1.0 / std::max(double{v}, 1e-12);
+          sum_w += weight;
+          sum_wd += weight * d;
+        }
+      inv_depth_out->at<float>(by, bx) = static_cast<float>(sum_wd / sum_w);
+      // Neighbouring estimates share most of their evidence: no credit for averaging.
+      variance_out->at<float>(by, bx) = best_v;
+    }
+}
+
+void RoundFeatureGeometry(std::vector<Feature>* features) {
+  for (Feature& f : *features) {
+    f.px = {std::round(f.px.x() * 64.f) / 64.f, std::round(f.px.y() * 64.f) / 64.f};
+    for (int k = 0; k < 3; ++k) f.point_in_kf[k] = RoundMantissa(f.point_in_kf[k], 16);
+    f.size = RoundMantissa(f.size, 11);
+    f.angle = RoundMantissa(f.angle, 11);
+    f.response = RoundMantissa(f.response, 11);
+  }
+}
 
 Result<CompressedFeatures> CompressFeatures(const std::vector<Feature>& features,
                                             const std::string& descriptor_bytes) {
@@ -350,6 +406,23 @@ Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& v
   }
   if (options.variance_block < 1 || options.variance_block > 64)
     return Status::Error("depth codec variance_block must be in 1..64");
+  if (options.depth_downscale < 1 || options.depth_downscale > 8)
+    return Status::Error("depth codec depth_downscale must be in 1..8");
+  if (options.depth_downscale > 1 && !options.lossless_depth) {
+    for (int y = 0; y < inv_depth.rows; ++y)
+      for (int x = 0; x < inv_depth.cols; ++x) {
+        const float d = inv_depth.at<float>(y, x), v = variance.at<float>(y, x);
+        if (d > 0.f && (!std::isfinite(d) || !std::isfinite(v) || v < 0.f))
+          return Status::Error("non-finite or negative depth/variance at a semi-dense pixel");
+      }
+    cv::Mat d_small, v_small;
+    DownscaleDepth(inv_depth, variance, options.depth_downscale, &d_small, &v_small);
+    DepthCodecOptions full = options;
+    full.depth_downscale = 1;
+    auto out = CompressDepth(d_small, v_small, full);
+    if (out.ok()) out->downscale = static_cast<uint32_t>(options.depth_downscale);
+    return out;
+  }
   const int w = inv_depth.cols, h = inv_depth.rows;
   std::string mask((static_cast<size_t>(w) * h + 7) / 8, '\0');
   std::vector<float> depths, variances;
@@ -437,6 +510,23 @@ Status DecompressDepth(const CompressedDepth& in, int width, int height, cv::Mat
                        cv::Mat* variance) {
   if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide)
     return Status::Error("depth size outside 1.." + std::to_string(kMaxImageSide));
+  if (in.downscale > 8) return Status::Error("depth downscale outside 0..8");
+  if (in.downscale > 1) {
+    const int f = static_cast<int>(in.downscale);
+    const int w = (width + f - 1) / f, h = (height + f - 1) / f;
+    CompressedDepth small = in;
+    small.downscale = 1;
+    cv::Mat d_small, v_small;
+    DSLAM_RETURN_IF_ERROR(DecompressDepth(small, w, h, &d_small, &v_small));
+    *inv_depth = cv::Mat::zeros(height, width, CV_32FC1);
+    *variance = cv::Mat::zeros(height, width, CV_32FC1);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        inv_depth->at<float>(y * f, x * f) = d_small.at<float>(y, x);
+        variance->at<float>(y * f, x * f) = v_small.at<float>(y, x);
+      }
+    return Status::Ok();
+  }
   *inv_depth = cv::Mat::zeros(height, width, CV_32FC1);
   *variance = cv::Mat::zeros(height, width, CV_32FC1);
   const size_t pixels = static_cast<size_t>(width) * height;

@@ -26,6 +26,11 @@ Status WriteKeyframeFile(const Keyframe& keyframe, const std::string& path) {
   options.depth.jpeg_quality = 0;  // PNG
   options.depth.inv_depth_bits = 16;
   options.depth.variance_bits = 16;
+  options.depth.image_downscale = 1;  // full resolution, every feature, exact descriptors
+  options.depth.depth_downscale = 1;
+  options.depth.max_features = 0;
+  options.depth.descriptor_bits = 8;
+  options.depth.round_feature_geometry = false;
   Envelope envelope;
   envelope.sender = keyframe.id.node;
   envelope.payload = keyframe;

@@ -14,7 +14,9 @@ TEST(KeyframeCodec, SemiDenseDepthOf640x480IsWellUnder40KB) {
   const Keyframe kf = testing::MakeTestKeyframe(1, 1);
   const double fraction = testing::SemiDenseFraction(kf);
   ASSERT_NEAR(fraction, 0.15, 0.01);
-  auto depth = CompressDepth(kf.inv_depth, kf.variance, DepthCodecOptions());
+  DepthCodecOptions full_res;
+  full_res.depth_downscale = 1;
+  auto depth = CompressDepth(kf.inv_depth, kf.variance, full_res);
   ASSERT_TRUE(depth.ok()) << depth.message();
   const size_t depth_bytes = depth->mask.size() + depth->inv_depth.size() + depth->variance.size();
   // Raw: 46k pixels x 2 floats = 368 KB.
@@ -43,6 +45,7 @@ TEST(KeyframeCodec, QuantisationErrorWithinBoundForManyRanges) {
           v.at<float>(y, x) = (k % 13 == 0) ? 0.f : 1e-4f * std::pow(range, (k % 101) / 100.f);
         }
       DepthCodecOptions options;
+      options.depth_downscale = 1;
       options.inv_depth_bits = bits;
       options.variance_bits = bits;
       options.variance_block = 1;  // per pixel: every value within its own bound
@@ -85,9 +88,11 @@ TEST(KeyframeCodec, QuantisationErrorWithinBoundForManyRanges) {
 // The default (lossy) codec on a 640x480 keyframe: inverse depth within the log bound
 // (0.2 % here), variance never below what was sent and at most the block's largest
 // relative sigma (rounded up one step) at the pixel's depth.
-TEST(KeyframeCodec, DefaultDepthRoundTripErrorIsBounded) {
+TEST(KeyframeCodec, FullResolutionDepthRoundTripErrorIsBounded) {
   const Keyframe kf = testing::MakeTestKeyframe(1, 1);
-  const DepthCodecOptions options;
+  DepthCodecOptions options;
+  options.depth_downscale = 1;
+
   auto c = CompressDepth(kf.inv_depth, kf.variance, options);
   ASSERT_TRUE(c.ok()) << c.message();
   cv::Mat d2, v2;
@@ -123,6 +128,68 @@ TEST(KeyframeCodec, DefaultDepthRoundTripErrorIsBounded) {
   EXPECT_LE(worst_d, d_bound * 1.0001 + 1e-7);
   EXPECT_GT(worst_d, 0.0);
   EXPECT_GE(worst_low_v, (1 - d_bound) * (1 - d_bound) * (1 - 1e-5));
+}
+
+// The default wire codec decimates depth 2x2: one sample per block with depth, at the
+// block's top-left pixel; its inverse depth within the block's consistent pixels' range
+// (plus the log bound), its variance that of the block's most certain pixel (within the
+// codec's bounds); nothing else decoded.
+TEST(KeyframeCodec, DecimatedDepthRoundTripIsBounded) {
+  const Keyframe kf = testing::MakeTestKeyframe(1, 1);
+  const DepthCodecOptions options;
+  ASSERT_EQ(options.depth_downscale, 2);
+  auto c = CompressDepth(kf.inv_depth, kf.variance, options);
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->downscale, 2u);
+  cv::Mat d2, v2;
+  ASSERT_TRUE(DecompressDepth(*c, kf.inv_depth.cols, kf.inv_depth.rows, &d2, &v2).ok());
+  const double d_bound =
+      LogQuantisationRelativeError(c->inv_depth_min, c->inv_depth_max, 1 << options.inv_depth_bits);
+  int blocks = 0;
+  for (int y = 0; y < kf.inv_depth.rows; ++y)
+    for (int x = 0; x < kf.inv_depth.cols; ++x) {
+      const float dd = d2.at<float>(y, x), vd = v2.at<float>(y, x);
+      if (x % 2 || y % 2) {
+        ASSERT_EQ(dd, 0.f) << x << "," << y;
+        continue;
+      }
+      double lo = 1e300, hi = 0, best_v = 1e300;
+      for (int yy = y; yy < y + 2; ++yy)
+        for (int xx = x; xx < x + 2; ++xx) {
+          const float d = kf.inv_depth.at<float>(yy, xx);
+          if (!(d > 0)) continue;
+          lo = std::min(lo, double{d}), hi = std::max(hi, double{d});
+          best_v = std::min(best_v, double{kf.variance.at<float>(yy, xx)});
+        }
+      ASSERT_EQ(dd > 0, hi > 0) << x << "," << y;
+      if (!(dd > 0)) continue;
+      ++blocks;
+      ASSERT_GE(dd, lo * (1 - d_bound) * (1 - 1e-6)) << x << "," << y;
+      ASSERT_LE(dd, hi * (1 + d_bound) * (1 + 1e-6)) << x << "," << y;
+      // Rounded up per 4x4 block of samples: never more confident than the best pixel.
+      ASSERT_GE(vd, best_v * (1 - d_bound) * (1 - d_bound) * (1 - 1e-5)) << x << "," << y;
+    }
+  EXPECT_GT(blocks, 0);
+  DepthCodecOptions full_res = options;
+  full_res.depth_downscale = 1;
+  auto full = CompressDepth(kf.inv_depth, kf.variance, full_res);
+  ASSERT_TRUE(full.ok());
+  const size_t bytes = c->mask.size() + c->inv_depth.size() + c->variance.size();
+  const size_t full_bytes = full->mask.size() + full->inv_depth.size() + full->variance.size();
+  EXPECT_LT(bytes, full_bytes / 2) << bytes << " vs " << full_bytes;
+}
+
+// A block whose pixels disagree (an occlusion edge) is not averaged across the edge.
+TEST(KeyframeCodec, DecimationKeepsTheMostCertainSideOfAnEdge) {
+  cv::Mat d = cv::Mat::zeros(2, 2, CV_32FC1), v = cv::Mat::zeros(2, 2, CV_32FC1);
+  d.at<float>(0, 0) = 1.0f, v.at<float>(0, 0) = 1e-4f;   // near, certain
+  d.at<float>(0, 1) = 1.01f, v.at<float>(0, 1) = 4e-4f;  // consistent
+  d.at<float>(1, 0) = 0.3f, v.at<float>(1, 0) = 2e-4f;   // background: 35 sigma away
+  cv::Mat ds, vs;
+  DownscaleDepth(d, v, 2, &ds, &vs);
+  ASSERT_EQ(ds.size(), cv::Size(1, 1));
+  EXPECT_NEAR(ds.at<float>(0, 0), (1.0 / 1e-4 + 1.01 / 4e-4) / (1 / 1e-4 + 1 / 4e-4), 1e-6);
+  EXPECT_EQ(vs.at<float>(0, 0), 1e-4f);
 }
 
 TEST(KeyframeCodec, LosslessDepthIsExact) {

@@ -1,6 +1,7 @@
 // Every message survives Encode -> Decode; lossy parts stay within their stated bounds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/wire/codec.h"
@@ -21,6 +22,17 @@ T RoundTrip(const T& message, uint32_t sender = 4, const CodecOptions& options =
   EXPECT_EQ(out->sender, sender);
   EXPECT_TRUE(std::holds_alternative<T>(out->payload)) << MessageName(out->payload);
   return std::get<T>(out->payload);
+}
+
+// Full resolution, every feature, whole-byte descriptors: the lossy depth/image codec alone.
+CodecOptions FullResolution() {
+  CodecOptions o;
+  o.depth.image_downscale = 1;
+  o.depth.depth_downscale = 1;
+  o.depth.max_features = 0;
+  o.depth.descriptor_bits = 8;
+  o.depth.round_feature_geometry = false;
+  return o;
 }
 
 void ExpectSim3Eq(const Sim3d& a, const Sim3d& b) {
@@ -183,7 +195,7 @@ void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out, bool lossless_
 
 TEST(WireRoundTrip, KeyframeLosslessImageWhenAsked) {
   const Keyframe in = testing::MakeTestKeyframe(2, 9);
-  CodecOptions png;
+  CodecOptions png = FullResolution();
   png.depth.jpeg_quality = 0;
   ExpectKeyframeClose(in, RoundTrip(in, 2, png), /*lossless_image=*/true);
 }
@@ -195,18 +207,56 @@ TEST(WireRoundTrip, WholeSiftComponentsAreExact) {
   cv::randu(in.descriptors, 0, 256);
   for (float* v = in.descriptors.ptr<float>(); v != in.descriptors.ptr<float>() + in.descriptors.total(); ++v)
     *v = std::floor(*v);
-  const Keyframe out = RoundTrip(in, 2);
+  const Keyframe out = RoundTrip(in, 2, FullResolution());
   EXPECT_EQ(cv::norm(out.descriptors, in.descriptors, cv::NORM_INF), 0.0);
 }
 
 TEST(WireRoundTrip, KeyframeOrb) {
   const Keyframe in = testing::MakeTestKeyframe(2, 9);
-  ExpectKeyframeClose(in, RoundTrip(in, 2));
+  ExpectKeyframeClose(in, RoundTrip(in, 2, FullResolution()));
 }
 
 TEST(WireRoundTrip, KeyframeSift) {
   const Keyframe in = testing::MakeTestKeyframe(2, 10, 320, 240, 50, DescriptorType::kSift);
-  ExpectKeyframeClose(in, RoundTrip(in, 2));
+  ExpectKeyframeClose(in, RoundTrip(in, 2, FullResolution()));
+}
+
+// The default (compact) wire form: half-resolution image upsampled to the camera size, the
+// 300 strongest features with positions within 1/128 px and points within 2^-16 relative,
+// SIFT components within 1/14 on the square-root scale (sqrt(v / max), 3 bits), depth
+// decimated.
+TEST(WireRoundTrip, KeyframeCompactDefaults) {
+  Keyframe in = testing::MakeTestKeyframe(2, 12, 640, 480, 600, DescriptorType::kSift);
+  const Keyframe out = RoundTrip(in, 2);
+  ASSERT_EQ(out.image.size(), in.image.size());
+  EXPECT_GT(cv::PSNR(out.image, in.image), 25.0);
+  ASSERT_EQ(out.inv_depth.size(), in.inv_depth.size());
+  EXPECT_NEAR(cv::countNonZero(out.inv_depth > 0), cv::countNonZero(in.inv_depth > 0) / 4.0,
+              cv::countNonZero(in.inv_depth > 0) / 6.0);
+  ASSERT_EQ(out.features.size(), 300u);
+  std::vector<float> responses;
+  for (const Feature& f : in.features) responses.push_back(f.response);
+  std::sort(responses.rbegin(), responses.rend());
+  double max_component = 0;
+  cv::minMaxLoc(in.descriptors, nullptr, &max_component);
+  size_t j = 0;
+  for (size_t i = 0; i < in.features.size(); ++i) {
+    if (in.features[i].response < responses[299]) continue;  // not among the strongest
+    ASSERT_LT(j, out.features.size());
+    const Feature& a = in.features[i];
+    const Feature& b = out.features[j];
+    EXPECT_LE((a.px - b.px).cwiseAbs().maxCoeff(), 1.0 / 128 + 1e-4);
+    EXPECT_LE((a.point_in_kf - b.point_in_kf).norm(), a.point_in_kf.norm() * 3e-5);
+    EXPECT_NEAR(b.response, a.response, std::abs(a.response) * 1e-3);
+    for (int k = 0; k < 128; ++k) {
+      const double va = in.descriptors.at<float>(static_cast<int>(i), k);
+      const double vb = out.descriptors.at<float>(static_cast<int>(j), k);
+      ASSERT_LE(std::abs(std::sqrt(va / max_component) - std::sqrt(vb / max_component)),
+                1.0 / 14 + 1e-5);
+    }
+    ++j;
+  }
+  EXPECT_EQ(j, 300u);
 }
 
 TEST(WireRoundTrip, KeyframeWithoutDepthOrFeatures) {
@@ -216,7 +266,7 @@ TEST(WireRoundTrip, KeyframeWithoutDepthOrFeatures) {
   const Keyframe out = RoundTrip(in, 2);
   EXPECT_TRUE(out.inv_depth.empty());
   EXPECT_TRUE(out.features.empty());
-  EXPECT_GT(cv::PSNR(out.image, in.image), 30.0);  // JPEG
+  EXPECT_GT(cv::PSNR(out.image, in.image), 24.0);  // half-resolution JPEG, upsampled
 }
 
 TEST(WireRoundTrip, MapTransfer) {
@@ -229,7 +279,9 @@ TEST(WireRoundTrip, MapTransfer) {
   const MapTransfer out = RoundTrip(in, 2);
   EXPECT_EQ(out.node, 2u);
   ASSERT_EQ(out.keyframes.size(), 2u);
-  ExpectKeyframeClose(in.keyframes[1], out.keyframes[1]);
+  EXPECT_EQ(out.keyframes[1].features.size(), in.keyframes[1].features.size());
+  ASSERT_EQ(out.keyframes[1].image.size(), in.keyframes[1].image.size());
+  EXPECT_EQ(out.keyframes[1].descriptors.size(), in.keyframes[1].descriptors.size());
   EXPECT_EQ(out.pose_graph.vertices.size(), 2u);
   ASSERT_EQ(out.objects.size(), 1u);
   EXPECT_EQ(out.objects[0].id, in.objects[0].id);
