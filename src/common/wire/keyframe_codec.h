@@ -47,8 +47,8 @@ struct DepthCodecOptions {
   // Keyframe images travel as JPEG of this quality (1..100); 0 sends lossless PNG. The
   // mnode matches descriptors, not pixels: the image is for inspection and display (at
   // 640x480 of the rendered scenes: q80 58 KB, q50 35 KB, q30 25 KB; at 320x240 q50 9.4 KB,
-  // q30 6.6 KB).
-  int jpeg_quality = 30;
+  // q30 6.6 KB, q25 5.8 KB, q20 4.9 KB).
+  int jpeg_quality = 25;
   // The image travels reduced by this factor (1 or 2, INTER_AREA) and is upsampled
   // (bilinear) to the camera size on decode: receivers show it and colour points with it.
   int image_downscale = 2;

@@ -24,9 +24,11 @@ T RoundTrip(const T& message, uint32_t sender = 4, const CodecOptions& options =
   return std::get<T>(out->payload);
 }
 
-// Full resolution, every feature, whole-byte descriptors: the lossy depth/image codec alone.
+// Full resolution, every feature, whole-byte descriptors, JPEG q50: the lossy depth codec
+// alone.
 CodecOptions FullResolution() {
   CodecOptions o;
+  o.depth.jpeg_quality = 50;
   o.depth.image_downscale = 1;
   o.depth.depth_downscale = 1;
   o.depth.max_features = 0;
