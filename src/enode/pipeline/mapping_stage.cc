@@ -91,32 +91,42 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
     Publish(std::nullopt);
     return;
   }
-  // New keyframe at the tracked frame: propagate the depth, normalise the scale.
-  std::unique_ptr<DepthMap> depth = current_->depth->Propagate(tf.frame_from_kf, tf.frame->pyramid);
-  const float mean = depth->MeanInvDepth();
-  depth->ScaleInvDepth(1.f / mean);
-  // x_frame = f * x_new with f = 1 / mean (depths grow by the factor mean).
-  const Sim3d frame_from_new(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), 1.0 / mean);
-  const Sim3d old_from_new = Sim3d(tf.frame_from_kf.Inverse()) * frame_from_new;
-  ActiveKeyframe next;
-  next.id = NextId();
-  next.frame = tf.frame;
-  next.world_from_kf = current_->world_from_kf * old_from_new;
-  next.depth = std::move(depth);
-  common::PoseGraphEdge edge;
-  edge.from = current_->id;
-  edge.to = next.id;
-  edge.from_from_to = old_from_new;
-  edge.information.setZero();
-  edge.information.topLeftCorner<6, 6>() = tf.information;
-  edge.information(6, 6) = options_.edge_scale_information;
-  next.edge_from_previous = edge;
+  // New keyframe at the tracked frame.
+  ActiveKeyframe next = StartKeyframe(*current_->depth, current_->id, current_->world_from_kf,
+                                      tf.frame, tf.frame_from_kf, tf.information);
   DSLAM_VLOG(1, "mapping") << "keyframe " << next.id.ToString() << " at frame "
                            << tf.frame->index << ", " << next.depth->NumValid()
                            << " propagated depth pixels";
   FinishCurrent();
   current_ = std::move(next);
   Publish(std::nullopt);
+}
+
+MappingStage::ActiveKeyframe MappingStage::StartKeyframe(
+    const DepthMap& depth, common::KeyframeId from, const Sim3d& world_from_from,
+    const FramePtr& frame, const Rigid3d& frame_from_kf,
+    const Eigen::Matrix<double, 6, 6>& information) {
+  // Propagate the depth, normalise the scale: x_frame = f * x_new with f = 1 / mean (depths
+  // grow by the factor mean).
+  std::unique_ptr<DepthMap> next_depth = depth.Propagate(frame_from_kf, frame->pyramid);
+  const float mean = next_depth->MeanInvDepth();
+  next_depth->ScaleInvDepth(1.f / mean);
+  const Sim3d frame_from_new(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), 1.0 / mean);
+  const Sim3d old_from_new = Sim3d(frame_from_kf.Inverse()) * frame_from_new;
+  ActiveKeyframe next;
+  next.id = NextId();
+  next.frame = frame;
+  next.world_from_kf = world_from_from * old_from_new;
+  next.depth = std::move(next_depth);
+  common::PoseGraphEdge edge;
+  edge.from = from;
+  edge.to = next.id;
+  edge.from_from_to = old_from_new;
+  edge.information.setZero();
+  edge.information.topLeftCorner<6, 6>() = information;
+  edge.information(6, 6) = options_.edge_scale_information;
+  next.edge_from_previous = edge;
+  return next;
 }
 
 void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
@@ -155,24 +165,8 @@ void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
   }
   if (current_) FinishCurrent();
   // A new keyframe at the frame, as if it had been made while tracking the old keyframe.
-  std::unique_ptr<DepthMap> next_depth = depth->Propagate(r.frame_from_kf, req.frame->pyramid);
-  const float mean = next_depth->MeanInvDepth();
-  next_depth->ScaleInvDepth(1.f / mean);
-  const Sim3d frame_from_new(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), 1.0 / mean);
-  const Sim3d old_from_new = Sim3d(r.frame_from_kf.Inverse()) * frame_from_new;
-  ActiveKeyframe next;
-  next.id = NextId();
-  next.frame = req.frame;
-  next.world_from_kf = old.map_from_kf * old_from_new;
-  next.depth = std::move(next_depth);
-  common::PoseGraphEdge edge;
-  edge.from = old.id;
-  edge.to = next.id;
-  edge.from_from_to = old_from_new;
-  edge.information.setZero();
-  edge.information.topLeftCorner<6, 6>() = r.information;
-  edge.information(6, 6) = options_.edge_scale_information;
-  next.edge_from_previous = edge;
+  ActiveKeyframe next =
+      StartKeyframe(*depth, old.id, old.map_from_kf, req.frame, r.frame_from_kf, r.information);
   DSLAM_LOG(INFO, "mapping") << "relocalised frame " << req.frame->index << " against "
                              << old.id.ToString() << ": new keyframe " << next.id.ToString()
                              << ", " << next.depth->NumValid() << " depth pixels";

@@ -61,6 +61,12 @@ class MappingStage {
   void HandleInit(const InitRequest& req);
   void HandleTracked(const TrackedFrame& tf);
   void HandleRelocalise(const RelocaliseRequest& req);
+  // A keyframe at `frame` from `depth` (keyframe `from` at world_from_from) propagated by
+  // frame_from_kf, with its odometry edge from `from`.
+  ActiveKeyframe StartKeyframe(const DepthMap& depth, common::KeyframeId from,
+                               const common::Sim3d& world_from_from, const FramePtr& frame,
+                               const common::Rigid3d& frame_from_kf,
+                               const Eigen::Matrix<double, 6, 6>& information);
   void Publish(std::optional<common::Rigid3d> second_from_kf,
                std::optional<bool> relocalised = std::nullopt);
   void FinishCurrent();
