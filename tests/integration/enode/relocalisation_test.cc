@@ -16,7 +16,7 @@
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
-#include "render/dataset_writer.h"
+#include "support/rendered_sequence.h"
 
 namespace dslam::enode {
 namespace {
@@ -26,24 +26,8 @@ namespace fs = std::filesystem;
 const std::string kRoot = std::string(DSLAM_BINARY_DIR) + "/test_out/relocalisation";
 constexpr double kClock = 1000.0;  // S01-A-0's first timestamp
 
-// Renders S01-A-0 once for all tests of this file.
-const std::string& Rendered() {
-  static const std::string dir = [] {
-    const std::string d = kRoot + "/S01-A-0";
-    if (!fs::exists(d + "/groundtruth.txt")) {
-      tools::DatasetOptions o;
-      o.sequence = "S01-A-0";
-      o.out_dir = d;
-      o.seconds = 32.0;
-      o.fps = 15.0;
-      o.progress = false;
-      const auto r = tools::WriteDataset(o);
-      EXPECT_TRUE(r.ok()) << r.message();
-    }
-    return d;
-  }();
-  return dir;
-}
+// S01-A-0, 32 s at 15 fps (shared with the other tests that replay it).
+std::string Rendered() { return testing::RenderedSequence("S01-A-0", 32.0, 15.0); }
 
 // A TUM folder replaying [0, 10) s, `black` black frames, then [24.5, 32) s.
 std::string MakeGapSequence(const std::string& name, int black) {
