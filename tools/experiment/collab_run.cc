@@ -105,8 +105,10 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   r.events = o.out_dir + "/mnode/events.jsonl";
   const int port = FreePort();
   const std::string address = "127.0.0.1:" + std::to_string(port);
-  auto mnode = Spawn({o.bin_dir + "/mnode", "--listen", address, "--out", o.out_dir + "/mnode"},
-                     o.out_dir + "/mnode.log");
+  std::vector<std::string> mnode_argv = {o.bin_dir + "/mnode", "--listen", address, "--out",
+                                         o.out_dir + "/mnode"};
+  mnode_argv.insert(mnode_argv.end(), o.mnode_extra_args.begin(), o.mnode_extra_args.end());
+  auto mnode = Spawn(mnode_argv, o.out_dir + "/mnode.log");
   if (!mnode.ok()) return mnode.status();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let it bind
   std::vector<pid_t> enodes;

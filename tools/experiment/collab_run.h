@@ -23,6 +23,7 @@ struct CollabRunOptions {
   int seed = 1;                 // scene seed for dslam-render
   double seconds = 10.0;
   std::vector<std::string> enode_extra_args;  // for both enodes
+  std::vector<std::string> mnode_extra_args;
   std::vector<std::vector<std::string>> per_node_args;  // [0] for enode 1, [1] for enode 2
 };
 

@@ -40,7 +40,15 @@ struct Options {
   double ok_translation_m = 0.05;
   double ok_rotation_deg = 5.0;
   std::string ar_script_dir;
+  std::string enode_args, mnode_args;  // extra flags for every enode / the mnode
 };
+
+std::vector<std::string> SplitWords(const std::string& s) {
+  std::vector<std::string> words;
+  std::istringstream in(s);
+  for (std::string w; in >> w;) words.push_back(w);
+  return words;
+}
 
 std::pair<std::string, std::string> SplitPair(const std::string& s) {
   const auto comma = s.find(',');
@@ -63,6 +71,8 @@ CollabRunOptions RunOptions(const Options& o, const std::string& a, const std::s
   r.sequence_b = b;
   r.seed = seed;
   r.seconds = o.seconds;
+  r.enode_extra_args = SplitWords(o.enode_args);
+  r.mnode_extra_args = SplitWords(o.mnode_args);
   return r;
 }
 
@@ -179,7 +189,7 @@ void ShowArAccuracy(const Options& o, const CollabRunResult& run) {
 int RunDemo(const Options& o) {
   const auto [a, b] = SplitPair(o.pair);
   CollabRunOptions r = RunOptions(o, a, b, o.seed, o.out);
-  r.enode_extra_args = {"--ar"};
+  r.enode_extra_args.push_back("--ar");
   r.per_node_args.resize(2);
   for (int n = 1; n <= 2; ++n) {
     std::vector<std::string>& args = r.per_node_args[n - 1];
@@ -290,6 +300,8 @@ int main(int argc, char** argv) {
   flags.Add("bin", &o.bin, "folder with enode, mnode and dslam-render");
   flags.Add("seed", &o.seed, "scene seed of the first trial");
   flags.Add("seconds", &o.seconds, "length of each rendered sequence");
+  flags.Add("enode-args", &o.enode_args, "extra flags for every enode, space separated (ablations)");
+  flags.Add("mnode-args", &o.mnode_args, "extra flags for the mnode, space separated");
   if (command == "demo") {
     o.out = "out/main-job";
     flags.Add("pair", &o.pair, "two sequences, comma separated");
