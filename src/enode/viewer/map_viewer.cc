@@ -140,6 +140,11 @@ void OnKey(const cv::viz::KeyboardEvent& event, void* cookie) {
 
 void MapViewer::Run(std::promise<common::Status>* started) {
   InstallXErrorHandler();
+  const XServerHold hold;  // outlives the window (declared first, destroyed last)
+  if (!hold.ok()) {
+    started->set_value(common::Status::Error("map viewer: cannot connect to the X display"));
+    return;
+  }
   cv::viz::Viz3d window(options_.title);
   window.setWindowSize(options_.size);
   window.setBackgroundColor(cv::viz::Color(28, 28, 28), cv::viz::Color(50, 50, 50));
