@@ -15,4 +15,10 @@ namespace dslam::common {
 Result<Sim3d> AlignUmeyama(const std::vector<Eigen::Vector3d>& src,
                            const std::vector<Eigen::Vector3d>& dst, bool estimate_scale);
 
+// The same with a weight per pair: minimises sum w_i |dst_i - T * src_i|^2 (w_i >= 0, e.g.
+// the inverse variance of the pair's error). Equal weights give AlignUmeyama's answer.
+Result<Sim3d> AlignUmeyamaWeighted(const std::vector<Eigen::Vector3d>& src,
+                                   const std::vector<Eigen::Vector3d>& dst,
+                                   const std::vector<double>& weights, bool estimate_scale);
+
 }  // namespace dslam::common

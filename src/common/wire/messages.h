@@ -12,7 +12,7 @@
 namespace dslam::common {
 
 // Bumped only for incompatible wire changes; peers with another version are refused.
-inline constexpr uint32_t kProtocolVersion = 1;
+inline constexpr uint32_t kProtocolVersion = 2;
 // Valid node ids are 1..kMaxNodeId; 0 means "unset".
 inline constexpr uint32_t kMaxNodeId = 65535;
 inline bool IsValidNodeId(uint32_t id) { return id >= 1 && id <= kMaxNodeId; }

@@ -62,6 +62,8 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     k.matches = o.matches;
     k.points_in_a = o.points_in_query;
     k.points_in_b = o.points_in_match;
+    k.sigma_a = o.depth_sigma_query;
+    k.sigma_b = o.depth_sigma_match;
     graph_.AddOverlap(std::move(k));
     DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
                               << ": c = " << graph_.Weight(o.query.node, o.match.node);

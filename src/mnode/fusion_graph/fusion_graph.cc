@@ -12,6 +12,10 @@ using common::Sim3d;
 common::Status FusionGraphOptions::Check() const {
   if (merge_threshold < 0) return common::Status::Error("merge threshold must be >= 0");
   if (!(refit_median_factor > 1)) return common::Status::Error("refit factor must be > 1");
+  if (young_keyframes < 0) return common::Status::Error("young keyframes must be >= 0");
+  if (!(young_fallback_factor >= 1)) return common::Status::Error("young fallback factor must be >= 1");
+  if (!(min_sigma_fraction > 0 && min_sigma_fraction <= 1))
+    return common::Status::Error("min sigma fraction must be in (0, 1]");
   return common::Status::Ok();
 }
 
@@ -51,10 +55,22 @@ void FusionGraph::AddOverlap(KeyframeOverlap overlap) {
     std::swap(overlap.a, overlap.b);
     overlap.a_from_b = overlap.a_from_b.Inverse();
     std::swap(overlap.points_in_a, overlap.points_in_b);
+    std::swap(overlap.sigma_a, overlap.sigma_b);
   }
   const Key key = MakeKey(a, b);
   weight_[key] += overlap.matches;
+  if (!IsYoung(overlap)) mature_weight_[key] += overlap.matches;
   overlaps_[key].push_back(std::move(overlap));
+}
+
+bool FusionGraph::IsYoung(const KeyframeOverlap& o) const {
+  return static_cast<int>(o.a.local) < options_.young_keyframes ||
+         static_cast<int>(o.b.local) < options_.young_keyframes;
+}
+
+int FusionGraph::MatureWeight(uint32_t a, uint32_t b) const {
+  auto it = mature_weight_.find(MakeKey(a, b));
+  return it == mature_weight_.end() ? 0 : it->second;
 }
 
 int FusionGraph::Weight(uint32_t a, uint32_t b) const {
@@ -78,8 +94,10 @@ void FusionGraph::MarkMerged(uint32_t a, uint32_t b) {
 std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<KeyframeOverlap>& overlaps,
                                                        const PoseLookup& poses,
                                                        int* inlier_points) const {
-  // All inlier point pairs in map coordinates: x_in_map_a and x_in_map_b.
+  // All inlier point pairs in map coordinates (x_in_map_a, x_in_map_b) with their depth
+  // standard deviations in each map's units (0 = unknown).
   std::vector<Eigen::Vector3d> in_a, in_b;
+  std::vector<double> sigma_a, sigma_b;
   for (const auto& o : overlaps) {
     const auto pose_a = poses(o.a);
     const auto pose_b = poses(o.b);
@@ -87,29 +105,53 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
     for (size_t k = 0; k < o.points_in_a.size() && k < o.points_in_b.size(); ++k) {
       in_a.push_back(*pose_a * o.points_in_a[k]);
       in_b.push_back(*pose_b * o.points_in_b[k]);
+      sigma_a.push_back(k < o.sigma_a.size() ? pose_a->scale * o.sigma_a[k] : 0.0);
+      sigma_b.push_back(k < o.sigma_b.size() ? pose_b->scale * o.sigma_b[k] : 0.0);
     }
   }
   if (in_a.size() < 3) return std::nullopt;
   auto fit = common::AlignUmeyama(in_b, in_a, true);  // map_a_from_map_b
   if (!fit.ok()) return std::nullopt;
-  // Two rounds of refitting on the points that agree (keyframe poses drift, some overlaps
-  // are worse than others).
   Sim3d estimate = *fit;
-  for (int round = 0; round < 2; ++round) {
+
+  // Unknown deviations take the median of the known ones (all unknown: equal weights); a
+  // floor keeps a few overconfident pixels from carrying the fit.
+  auto fill = [this](std::vector<double>* s) {
+    std::vector<double> known;
+    for (double v : *s)
+      if (v > 0.0) known.push_back(v);
+    if (known.empty()) return;
+    std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
+    const double median = known[known.size() / 2];
+    for (double& v : *s) v = std::max(v > 0.0 ? v : median, options_.min_sigma_fraction * median);
+  };
+  fill(&sigma_a);
+  fill(&sigma_b);
+  auto weight = [&](size_t i) {
+    const double a = sigma_a[i], b = estimate.scale * sigma_b[i];
+    const double var = a * a + b * b;
+    return var > 0.0 ? 1.0 / var : 1.0;
+  };
+
+  // Rounds of refitting, weighted, on the points that agree (keyframe poses drift, some
+  // overlaps are worse than others): a pair is kept while its error is within
+  // refit_median_factor x the median of the errors, each measured in its own sigmas.
+  for (int round = 0; round < 3; ++round) {
     std::vector<double> err(in_a.size());
-    for (size_t i = 0; i < in_a.size(); ++i) {
-      err[i] = (estimate * in_b[i] - in_a[i]).norm();
-    }
+    for (size_t i = 0; i < in_a.size(); ++i)
+      err[i] = (estimate * in_b[i] - in_a[i]).norm() * std::sqrt(weight(i));
     std::vector<double> sorted = err;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double bound = std::max(options_.refit_median_factor * sorted[sorted.size() / 2], 1e-9);
+    const double bound = std::max(options_.refit_median_factor * sorted[sorted.size() / 2], 1e-12);
     std::vector<Eigen::Vector3d> ka, kb;
+    std::vector<double> w;
     for (size_t i = 0; i < in_a.size(); ++i)
       if (err[i] <= bound) {
         ka.push_back(in_a[i]);
         kb.push_back(in_b[i]);
+        w.push_back(weight(i));
       }
-    auto refit = common::AlignUmeyama(kb, ka, true);
+    auto refit = common::AlignUmeyamaWeighted(kb, ka, w, true);
     if (!refit.ok()) break;
     estimate = *refit;
     *inlier_points = static_cast<int>(ka.size());
@@ -119,25 +161,39 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
 }
 
 std::optional<MergeDecision> FusionGraph::NextMerge(const PoseLookup& poses) {
-  std::vector<std::pair<int, Key>> candidates;
-  for (const auto& [key, w] : weight_)
-    if (w > options_.merge_threshold && !merged_.count(key) && !Joined(key.first, key.second))
-      candidates.push_back({w, key});
+  // An edge is decided on its mature weight (overlaps without young keyframes), or on its
+  // whole weight once that exceeds young_fallback_factor x m (maps that overlap only where
+  // one of them started).
+  struct Candidate {
+    int weight;
+    Key key;
+    bool mature_only;
+  };
+  std::vector<Candidate> candidates;
+  for (const auto& [key, w] : weight_) {
+    if (merged_.count(key) || Joined(key.first, key.second)) continue;
+    const int mature = MatureWeight(key.first, key.second);
+    if (mature > options_.merge_threshold)
+      candidates.push_back({mature, key, true});
+    else if (w > options_.young_fallback_factor * options_.merge_threshold)
+      candidates.push_back({w, key, false});
+  }
   // Heaviest first; ties by node ids for determinism.
-  std::sort(candidates.begin(), candidates.end(), [](const auto& x, const auto& y) {
-    return x.first != y.first ? x.first > y.first : x.second < y.second;
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& x, const Candidate& y) {
+    return x.weight != y.weight ? x.weight > y.weight : x.key < y.key;
   });
-  for (const auto& [w, key] : candidates) {
+  for (const Candidate& c : candidates) {
     MergeDecision d;
-    d.node_a = key.first;
-    d.node_b = key.second;
-    d.weight = w;
-    auto transform = EstimateMapTransform(overlaps_[key], poses, &d.inlier_points);
+    d.node_a = c.key.first;
+    d.node_b = c.key.second;
+    d.weight = c.weight;
+    for (const KeyframeOverlap& o : overlaps_[c.key])
+      if (!c.mature_only || !IsYoung(o)) d.overlaps.push_back(o);
+    auto transform = EstimateMapTransform(d.overlaps, poses, &d.inlier_points);
     if (!transform) continue;
     d.map_a_from_map_b = *transform;
-    d.overlaps = overlaps_[key];
-    d.receiver = node_size_[key.first] >= node_size_[key.second] ? key.first : key.second;
-    MarkMerged(key.first, key.second);
+    d.receiver = node_size_[c.key.first] >= node_size_[c.key.second] ? c.key.first : c.key.second;
+    MarkMerged(c.key.first, c.key.second);
     return d;
   }
   return std::nullopt;

@@ -32,6 +32,9 @@ struct KeyframeOverlap {
   int matches = 0;  // matched features (the edge weight contribution)
   std::vector<Eigen::Vector3d> points_in_a;  // inlier 3D points, keyframe a coordinates
   std::vector<Eigen::Vector3d> points_in_b;  // the same points, keyframe b coordinates
+  // Depth standard deviation of each point in its keyframe (0 = unknown). The map
+  // transform weighs every pair by it: early keyframes' depth is less certain.
+  std::vector<double> sigma_a, sigma_b;
 };
 
 struct MergeDecision {
@@ -47,6 +50,16 @@ struct MergeDecision {
 struct FusionGraphOptions {
   int merge_threshold = 120;  // m: merge when c_ij > m
   double refit_median_factor = 2.5;  // robust refit: keep points within this x median error
+  // Depth sigmas below this fraction of the median count as this fraction (weights floor).
+  double min_sigma_fraction = 0.25;
+  // A node's first keyframes (local id below this) carry the least refined depth: their
+  // depth filter started from the two-view initialisation, and their features' depths are
+  // biased by a few percent (S01 pairs: merge error 1.0 cm with them, 0.5 cm without). An
+  // edge is decided on its mature weight (overlaps between later keyframes) and its
+  // transform fitted on those; only when the whole weight exceeds young_fallback_factor (6) x m
+  // are the young overlaps used too. 0: every keyframe counts alike.
+  int young_keyframes = 3;
+  double young_fallback_factor = 6.0;
   common::Status Check() const;
 };
 
@@ -63,7 +76,8 @@ class FusionGraph {
   // Adds an overlap between different nodes (a.node != b.node).
   void AddOverlap(KeyframeOverlap overlap);
 
-  int Weight(uint32_t a, uint32_t b) const;
+  int Weight(uint32_t a, uint32_t b) const;        // c_ij: all matched features
+  int MatureWeight(uint32_t a, uint32_t b) const;  // without overlaps of young keyframes
   bool Joined(uint32_t a, uint32_t b) const;  // same merged group
   std::vector<std::pair<uint32_t, uint32_t>> Edges() const;
 
@@ -83,7 +97,9 @@ class FusionGraph {
                                                     int* inlier_points) const;
 
   FusionGraphOptions options_;
-  std::map<Key, int> weight_;
+  bool IsYoung(const KeyframeOverlap& o) const;
+
+  std::map<Key, int> weight_, mature_weight_;
   std::map<Key, std::vector<KeyframeOverlap>> overlaps_;
   std::map<uint32_t, int> node_size_;
   mutable std::map<uint32_t, uint32_t> parent_;  // union-find over merged groups

@@ -75,6 +75,10 @@ std::vector<DetectedOverlap> OverlapDetector::MatchAgainst(const common::Keyfram
     o.inliers = static_cast<int>(sim3->inlier_pairs.size());
     o.points_in_query = sim3->inlier_points_a;
     o.points_in_match = sim3->inlier_points_b;
+    for (const auto& [qi, mi] : sim3->inlier_pairs) {
+      o.depth_sigma_query.push_back(common::FeatureDepthSigma(query, qi));
+      o.depth_sigma_match.push_back(common::FeatureDepthSigma(*it->second, mi));
+    }
     found.push_back(std::move(o));
   }
   return found;

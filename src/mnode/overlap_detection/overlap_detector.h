@@ -37,6 +37,8 @@ struct DetectedOverlap {
   int matches = 0;
   int inliers = 0;
   std::vector<Eigen::Vector3d> points_in_query, points_in_match;  // inlier pairs
+  // Depth standard deviation of each inlier point (FeatureDepthSigma; 0 = unknown).
+  std::vector<double> depth_sigma_query, depth_sigma_match;
   bool same_node() const { return query.node == match.node; }
 };
 

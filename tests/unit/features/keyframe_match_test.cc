@@ -65,5 +65,28 @@ TEST_F(KeyframeMatchTest, DescriptorMatchingRatioAndMutual) {
                                 DescriptorType::kSift, mo).ok());
 }
 
+TEST_F(KeyframeMatchTest, FeatureDepthSigmaFollowsTheVarianceAtTheFeature) {
+  ASSERT_FALSE(a_.features.empty());
+  const Feature& f = a_.features[0];
+  const int u = static_cast<int>(std::lround(f.px.x())), v = static_cast<int>(std::lround(f.px.y()));
+  const float d = static_cast<float>(1.0 / f.point_in_kf.z());
+  // Only the feature's own pixel has depth: sigma_z = z^2 sqrt(variance).
+  a_.inv_depth.setTo(0.f);
+  a_.variance.setTo(0.f);
+  a_.inv_depth.at<float>(v, u) = d;
+  a_.variance.at<float>(v, u) = 1e-4f;
+  const double z = f.point_in_kf.z();
+  EXPECT_NEAR(FeatureDepthSigma(a_, 0), z * z * 1e-2, 1e-6 * z * z);
+  // A neighbour at another depth does not count while the matching pixel is there.
+  a_.inv_depth.at<float>(v, u + 1) = 2.f * d;
+  a_.variance.at<float>(v, u + 1) = 1.f;
+  EXPECT_NEAR(FeatureDepthSigma(a_, 0), z * z * 1e-2, 1e-6 * z * z);
+  // No depth near the feature, or no such feature: unknown.
+  a_.inv_depth.setTo(0.f);
+  EXPECT_EQ(FeatureDepthSigma(a_, 0), 0.0);
+  EXPECT_EQ(FeatureDepthSigma(a_, -1), 0.0);
+  EXPECT_EQ(FeatureDepthSigma(a_, static_cast<int>(a_.features.size())), 0.0);
+}
+
 }  // namespace
 }  // namespace dslam::common

@@ -55,6 +55,14 @@ struct World {
   }
 };
 
+// Options with threshold m that treat every keyframe alike (the tests' keyframes are 0-4).
+FusionGraphOptions Threshold(int m) {
+  FusionGraphOptions o;
+  o.merge_threshold = m;
+  o.young_keyframes = 0;
+  return o;
+}
+
 World MakeWorld(int nodes) {
   World w;
   std::normal_distribution<double> g(0.0, 1.0);
@@ -69,7 +77,7 @@ World MakeWorld(int nodes) {
 
 TEST(FusionGraph, MergesOnlyAboveThresholdAndRecoversTheMapTransform) {
   World w = MakeWorld(2);
-  FusionGraph g({120});
+  FusionGraph g(Threshold(120));
   g.AddOverlap(w.Overlap({1, 0}, {2, 3}, 30, 60));
   g.AddOverlap(w.Overlap({1, 1}, {2, 4}, 30, 60));
   EXPECT_EQ(g.Weight(1, 2), 120);
@@ -90,7 +98,7 @@ TEST(FusionGraph, MergesOnlyAboveThresholdAndRecoversTheMapTransform) {
 
 TEST(FusionGraph, HeaviestEdgeFirstAndChainsAreNotRemerged) {
   World w = MakeWorld(3);
-  FusionGraph g({100});
+  FusionGraph g(Threshold(100));
   g.AddOverlap(w.Overlap({1, 0}, {2, 0}, 10, 150));  // 1-2: 150
   g.AddOverlap(w.Overlap({2, 1}, {3, 1}, 10, 300));  // 2-3: 300
   g.AddOverlap(w.Overlap({1, 2}, {3, 2}, 10, 200));  // 1-3: 200
@@ -109,7 +117,7 @@ TEST(FusionGraph, HeaviestEdgeFirstAndChainsAreNotRemerged) {
 
 TEST(FusionGraph, LighterMapGoesToTheHeavierNode) {
   World w = MakeWorld(2);
-  FusionGraph g({10});
+  FusionGraph g(Threshold(10));
   g.SetNodeSize(1, 40);
   g.SetNodeSize(2, 90);
   g.AddOverlap(w.Overlap({1, 0}, {2, 0}, 10, 50));
@@ -120,7 +128,7 @@ TEST(FusionGraph, LighterMapGoesToTheHeavierNode) {
 
 TEST(FusionGraph, RobustToAnOverlapWithAWrongPose) {
   World w = MakeWorld(2);
-  FusionGraph g({10});
+  FusionGraph g(Threshold(10));
   for (uint32_t k = 0; k < 4; ++k) g.AddOverlap(w.Overlap({1, k}, {2, k}, 25, 30, 0.002));
   // One overlap whose keyframe pose in the pose graph is badly off.
   auto bad = w.Overlap({1, 4}, {2, 4}, 25, 30);
@@ -137,9 +145,88 @@ TEST(FusionGraph, RobustToAnOverlapWithAWrongPose) {
   EXPECT_LT(d->inlier_points, 125);  // the bad overlap's points were left out
 }
 
+// Early keyframes' depth is less certain (and biased): their points carry larger depth
+// sigmas, and the map transform weighs them down.
+TEST(FusionGraph, UncertainDepthsWeighLessInTheMapTransform) {
+  auto error_of = [](bool with_sigmas) {
+    World w = MakeWorld(2);
+    FusionGraph g(Threshold(10));
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (uint32_t k = 0; k < 4; ++k) {
+      KeyframeOverlap o = w.Overlap({1, k}, {2, k}, 25, 30);
+      // Keyframes 2:0 and 2:1 have depths 6% too large; 2:2 and 2:3 are 0.2% accurate.
+      const double sigma_rel = k < 2 ? 0.06 : 0.002;
+      for (size_t i = 0; i < o.points_in_b.size(); ++i) {
+        Eigen::Vector3d& p = o.points_in_b[i];
+        const double z = p.z();
+        p *= k < 2 ? 1.06 : 1.0 + sigma_rel * n(w.rng);
+        o.sigma_a.push_back(with_sigmas ? 0.002 * o.points_in_a[i].z() : 0.0);
+        o.sigma_b.push_back(with_sigmas ? sigma_rel * z : 0.0);
+      }
+      g.AddOverlap(o);
+    }
+    auto d = g.NextMerge(w.Lookup());
+    EXPECT_TRUE(d.has_value());
+    if (!d) return 1e9;
+    const Sim3d truth = w.world_from_map[1].Inverse() * w.world_from_map[2];
+    const Sim3d err = truth.Inverse() * d->map_a_from_map_b;
+    return std::abs(std::log(err.scale));
+  };
+  const double weighted = error_of(true), unweighted = error_of(false);
+  EXPECT_LT(weighted, 0.01);
+  EXPECT_LT(weighted, 0.5 * unweighted) << "unweighted scale error " << unweighted;
+}
+
+// A node's first keyframes have biased depth: the edge is decided on the overlaps between
+// later keyframes and the transform fitted on those; young overlaps alone merge only past
+// young_fallback_factor times the threshold.
+TEST(FusionGraph, YoungKeyframesAreLeftOutOfTheDecisionAndTheTransform) {
+  World w = MakeWorld(2);
+  for (uint32_t k = 5; k < 8; ++k) {
+    w.AddKeyframe({1, k});
+    w.AddKeyframe({2, k});
+  }
+  FusionGraphOptions options;
+  options.merge_threshold = 100;
+  options.young_keyframes = 3;
+  options.young_fallback_factor = 3.0;
+  FusionGraph g(options);
+  auto biased = [&](KeyframeId a, KeyframeId b) {  // b's depths 5 % too large
+    KeyframeOverlap o = w.Overlap(a, b, 30, 60);
+    for (Eigen::Vector3d& p : o.points_in_b) p *= 1.05;
+    return o;
+  };
+  g.AddOverlap(biased({1, 0}, {2, 1}));
+  g.AddOverlap(biased({1, 1}, {2, 0}));
+  EXPECT_EQ(g.Weight(1, 2), 120);
+  EXPECT_EQ(g.MatureWeight(1, 2), 0);
+  EXPECT_FALSE(g.NextMerge(w.Lookup()).has_value());  // c = 120 > m, but only young pairs
+  g.AddOverlap(w.Overlap({1, 5}, {2, 6}, 25, 60));
+  EXPECT_FALSE(g.NextMerge(w.Lookup()).has_value());  // mature weight 60
+  g.AddOverlap(w.Overlap({1, 6}, {2, 7}, 25, 60));
+  auto d = g.NextMerge(w.Lookup());
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->weight, 120);
+  EXPECT_EQ(d->overlaps.size(), 2u);  // the mature pairs only
+  const Sim3d truth = w.world_from_map[1].Inverse() * w.world_from_map[2];
+  EXPECT_TRUE(d->map_a_from_map_b.ToMatrix().isApprox(truth.ToMatrix(), 1e-6));
+
+  // Only young overlaps: merged from them once the weight passes three times the threshold.
+  World w2 = MakeWorld(2);
+  FusionGraph g2(options);
+  g2.AddOverlap(w2.Overlap({1, 0}, {2, 1}, 30, 250));
+  EXPECT_FALSE(g2.NextMerge(w2.Lookup()).has_value());
+  g2.AddOverlap(w2.Overlap({1, 1}, {2, 2}, 30, 60));
+  auto d2 = g2.NextMerge(w2.Lookup());
+  ASSERT_TRUE(d2.has_value());
+  EXPECT_EQ(d2->overlaps.size(), 2u);
+  const Sim3d truth2 = w2.world_from_map[1].Inverse() * w2.world_from_map[2];
+  EXPECT_TRUE(d2->map_a_from_map_b.ToMatrix().isApprox(truth2.ToMatrix(), 1e-6));
+}
+
 TEST(FusionGraph, SameNodeOverlapsAreNotEdges) {
   World w = MakeWorld(1);
-  FusionGraph g({0});
+  FusionGraph g(Threshold(0));
   g.AddOverlap(w.Overlap({1, 0}, {1, 1}, 10, 50));
   EXPECT_TRUE(g.Edges().empty());
 }

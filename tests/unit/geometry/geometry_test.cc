@@ -104,5 +104,65 @@ TEST(Umeyama, RejectsDegenerateInput) {
   EXPECT_FALSE(AlignUmeyama(same, same, true).ok());
 }
 
+TEST(Umeyama, WeightedEqualWeightsMatchUnweightedOnNoisyPoints) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const Sim3d truth = RandomSim3(rng);
+  std::vector<Eigen::Vector3d> src, dst;
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    src.push_back(x);
+    dst.push_back(truth * x + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+  }
+  for (bool scale : {true, false}) {
+    auto plain = AlignUmeyama(src, dst, scale);
+    auto weighted = AlignUmeyamaWeighted(src, dst, std::vector<double>(src.size(), 2.5), scale);
+    ASSERT_TRUE(plain.ok() && weighted.ok());
+    EXPECT_TRUE(weighted->ToMatrix().isApprox(plain->ToMatrix(), 1e-9));
+  }
+}
+
+TEST(Umeyama, WeightedIgnoresZeroWeightOutliersAndDownweightsNoisyPairs) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  const Sim3d truth = RandomSim3(rng);
+  std::vector<Eigen::Vector3d> src, dst;
+  std::vector<double> w;
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    // Every third pair is 100x noisier; its weight says so (inverse variance).
+    const double sigma = i % 3 == 0 ? 0.1 : 0.001;
+    src.push_back(x);
+    dst.push_back(truth * x + sigma * Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    w.push_back(1.0 / (sigma * sigma));
+  }
+  src.push_back({0, 0, 0});  // a gross outlier with no weight
+  dst.push_back({50, 50, 50});
+  w.push_back(0.0);
+  auto weighted = AlignUmeyamaWeighted(src, dst, w, true);
+  ASSERT_TRUE(weighted.ok()) << weighted.message();
+  src.pop_back();
+  dst.pop_back();
+  auto plain = AlignUmeyama(src, dst, true);
+  ASSERT_TRUE(plain.ok());
+  auto error = [&](const Sim3d& s) {
+    double e = 0;
+    for (const Eigen::Vector3d& x : src) e = std::max(e, (s * x - truth * x).norm());
+    return e;
+  };
+  EXPECT_LT(error(*weighted), 2e-3);
+  EXPECT_LT(error(*weighted), 0.5 * error(*plain));
+}
+
+TEST(Umeyama, WeightedRejectsBadWeights) {
+  std::vector<Eigen::Vector3d> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  EXPECT_FALSE(AlignUmeyamaWeighted(p, p, {1, 1, 0, 0}, true).ok());   // 2 weighted pairs
+  EXPECT_FALSE(AlignUmeyamaWeighted(p, p, {1, 1, 1, -1}, true).ok());  // negative
+  EXPECT_FALSE(AlignUmeyamaWeighted(p, p, {1, 1, 1}, true).ok());      // size
+  EXPECT_TRUE(AlignUmeyamaWeighted(p, p, {1, 1, 1, 0}, true).ok());
+}
+
 }  // namespace
 }  // namespace dslam::common
