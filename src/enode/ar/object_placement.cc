@@ -14,22 +14,33 @@ common::Result<common::VirtualObject> PlaceOnSurface(const common::Keyframe& kf,
                                                      std::optional<double> size_rel) {
   if (kf.inv_depth.empty() || kf.inv_depth.type() != CV_32FC1)
     return common::Status::Error("placement: keyframe has no depth");
-  const common::Sim3d cam_from_kf = cam_from_map * kf.map_from_kf;
+  std::vector<Eigen::Vector3d> points_in_kf;
+  for (int y = 0; y < kf.inv_depth.rows; ++y) {
+    const float* d = kf.inv_depth.ptr<float>(y);
+    for (int x = 0; x < kf.inv_depth.cols; ++x)
+      if (d[x] > 0) points_in_kf.push_back(kf.camera.Unproject(Eigen::Vector2d(x, y)) / d[x]);
+  }
+  return PlaceOnPoints(points_in_kf, kf.id, cam_from_map * kf.map_from_kf, camera, pixel, options,
+                       size_rel);
+}
+
+common::Result<common::VirtualObject> PlaceOnPoints(const std::vector<Eigen::Vector3d>& points_in_kf,
+                                                    common::KeyframeId anchor,
+                                                    const common::Sim3d& cam_from_kf,
+                                                    const common::PinholeCamera& camera,
+                                                    const Eigen::Vector2d& pixel,
+                                                    const PlacementOptions& options,
+                                                    std::optional<double> size_rel) {
   struct Near {
     Eigen::Vector3d in_kf;
     double depth_in_cam;
   };
   std::vector<Near> near;
   const double r2 = options.radius_px * options.radius_px;
-  for (int y = 0; y < kf.inv_depth.rows; ++y) {
-    const float* d = kf.inv_depth.ptr<float>(y);
-    for (int x = 0; x < kf.inv_depth.cols; ++x) {
-      if (!(d[x] > 0)) continue;
-      const Eigen::Vector3d in_kf = kf.camera.Unproject(Eigen::Vector2d(x, y)) / d[x];
-      const Eigen::Vector3d in_cam = cam_from_kf * in_kf;
-      if (in_cam.z() <= 1e-9) continue;
-      if ((camera.Project(in_cam) - pixel).squaredNorm() <= r2) near.push_back({in_kf, in_cam.z()});
-    }
+  for (const Eigen::Vector3d& in_kf : points_in_kf) {
+    const Eigen::Vector3d in_cam = cam_from_kf * in_kf;
+    if (in_cam.z() <= 1e-9) continue;
+    if ((camera.Project(in_cam) - pixel).squaredNorm() <= r2) near.push_back({in_kf, in_cam.z()});
   }
   if (static_cast<int>(near.size()) < options.min_points)
     return common::Status::Error("placement: no mapped surface under the cursor (" +
@@ -71,7 +82,7 @@ common::Result<common::VirtualObject> PlaceOnSurface(const common::Keyframe& kf,
   r.col(1) = normal.cross(x_axis);
   r.col(2) = normal;
   common::VirtualObject object;
-  object.anchor = kf.id;
+  object.anchor = anchor;
   object.anchor_from_object = common::Sim3d(Eigen::Quaterniond(r), anchor_point, 1.0);
   object.size = size_rel.value_or(options.size_rel_depth) * anchor_point.norm();
   return object;

@@ -1,9 +1,11 @@
 // Placing a virtual object on the surface under a pixel: the keyframe's semi-dense points
 // are projected into the current view, those near the pixel give the surface point
 // (median depth) and its normal (plane fit), and the object is anchored to the keyframe.
+// Scripted placement (--ar-script) and the AR window's clicks both end here.
 #pragma once
 
 #include <optional>
+#include <vector>
 
 #include "common/core/status.h"
 #include "common/map/map_types.h"
@@ -25,5 +27,15 @@ common::Result<common::VirtualObject> PlaceOnSurface(const common::Keyframe& key
                                                      const Eigen::Vector2d& pixel,
                                                      const PlacementOptions& options,
                                                      std::optional<double> size_rel = {});
+
+// The same on a keyframe's semi-dense points given in its own coordinates (e.g. the depth
+// tracking holds of a keyframe still being mapped): `cam_from_kf` is the current view.
+common::Result<common::VirtualObject> PlaceOnPoints(const std::vector<Eigen::Vector3d>& points_in_kf,
+                                                    common::KeyframeId anchor,
+                                                    const common::Sim3d& cam_from_kf,
+                                                    const common::PinholeCamera& camera,
+                                                    const Eigen::Vector2d& pixel,
+                                                    const PlacementOptions& options,
+                                                    std::optional<double> size_rel = {});
 
 }  // namespace dslam::enode
