@@ -1,6 +1,7 @@
 # One folder per part of src/ or tools/; each declares its own targets.
 add_subdirectory(ar)
 add_subdirectory(camera)
+add_subdirectory(collab)
 add_subdirectory(commands)
 add_subdirectory(constraint_search)
 add_subdirectory(core)

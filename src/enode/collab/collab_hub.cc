@@ -1,6 +1,10 @@
 #include "enode/collab/collab_hub.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "common/core/logging.h"
+#include "enode/ar/ar_interaction.h"
 #include "enode/ar/object_placement.h"
 #include "enode/constraint_search/direct_refinement.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
@@ -47,6 +51,14 @@ void CollabHub::OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe) 
 }
 
 void CollabHub::OnOwnGraph(const common::PoseGraph& graph) { queue_.Push(OwnGraph{graph}); }
+
+void CollabHub::OnArEdit(ArEdit edit, ArEditReply reply) {
+  // Queued before Start() it waits for the thread; after Finish() the queue is closed.
+  if (!queue_.TryPush(ArEditItem{std::move(edit), reply}))
+    reply({common::Status::Error(queue_.closed() ? "the collaboration thread has stopped"
+                                                 : "the collaboration thread is busy: try again"),
+           std::nullopt});
+}
 
 void CollabHub::NotifyLinger() {
   // Taking the lock orders this with Linger()'s check, so no wake-up is lost.
@@ -120,6 +132,12 @@ void CollabHub::Handle(Item& item) {
     NotifyMap(MapUpdate::Reason::kOptimised);
     return;
   }
+  if (auto* edit = std::get_if<ArEditItem>(&item)) {
+    const ArEditResult result = ApplyArEdit(edit->edit);
+    if (result.status.ok()) NotifyMap(MapUpdate::Reason::kObjects);
+    if (edit->reply) edit->reply(result);
+    return;
+  }
   const CollabEvent& event = std::get<CollabEvent>(item);
   if (std::holds_alternative<common::LoopClosureCommand>(event)) {
     // A new edge stays in own_graph_ for duplicate checks and goes to the optimisation thread.
@@ -162,6 +180,7 @@ MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
   for (const common::KeyframePtr& kf : joined.PeerKeyframes())
     if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, kf->id.node});
   u.edges = state_.merges() > 0 ? joined.JoinGraph(own_graph_).edges : own_graph_.edges;
+  u.objects = AllObjects();
   return u;
 }
 
@@ -178,6 +197,7 @@ const char* MapUpdateReasonName(MapUpdate::Reason reason) {
     case MapUpdate::Reason::kMergeCommand: return "merge command";
     case MapUpdate::Reason::kPeerMap: return "peer map";
     case MapUpdate::Reason::kPeerData: return "peer data";
+    case MapUpdate::Reason::kObjects: return "objects";
     case MapUpdate::Reason::kFinal: return "final";
   }
   return "?";
@@ -222,14 +242,57 @@ void CollabHub::PlaceScripted(const common::Keyframe& kf) {
                                   << ") on keyframe " << kf.id.ToString() << ": " << object.message();
       continue;
     }
-    object->owner = options_.node_id;
-    object->id = (static_cast<uint64_t>(options_.node_id) << 32) | own_objects_.size();
-    object->rgba = options_.node_id % 2 == 1 ? 0xff8020ffu : 0x2080ffffu;
-    own_objects_.push_back(*object);
-    state_.OnOwnObject(*object);
-    DSLAM_LOG(INFO, kModule) << "AR: cube " << object->id << " placed on keyframe " << kf.id.ToString()
+    const common::VirtualObject& placed = AddOwnObject(*object);
+    DSLAM_LOG(INFO, kModule) << "AR: cube " << placed.id << " placed on keyframe " << kf.id.ToString()
                              << " at pixel (" << c.u << ", " << c.v << ")";
   }
+}
+
+const common::VirtualObject& CollabHub::AddOwnObject(common::VirtualObject object) {
+  object.owner = options_.node_id;
+  object.id = (static_cast<uint64_t>(options_.node_id) << 32) | own_objects_.size();
+  object.rgba = options_.node_id % 2 == 1 ? 0xff8020ffu : 0x2080ffffu;
+  own_objects_.push_back(object);
+  state_.OnOwnObject(object);
+  return own_objects_.back();
+}
+
+ArEditResult CollabHub::ApplyArEdit(const ArEdit& edit) {
+  if (edit.kind == ArEdit::Kind::kPlace) {
+    if (!edit.surface.points_in_kf)
+      return {common::Status::Error("AR: no keyframe depth to place on"), std::nullopt};
+    auto object = PlaceOnPoints(*edit.surface.points_in_kf, edit.surface.keyframe,
+                                edit.surface.cam_from_kf, edit.surface.camera, edit.pixel, {},
+                                edit.size_rel);
+    if (!object.ok()) {
+      DSLAM_LOG(INFO, kModule) << "AR window: no cube at (" << edit.pixel.x() << ", " << edit.pixel.y()
+                               << ") on keyframe " << edit.surface.keyframe.ToString() << ": "
+                               << object.message();
+      return {object.status(), std::nullopt};
+    }
+    const common::VirtualObject& placed = AddOwnObject(*object);
+    DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(placed.id) << " placed on keyframe "
+                             << edit.surface.keyframe.ToString() << " at pixel (" << edit.pixel.x()
+                             << ", " << edit.pixel.y() << ")";
+    return {common::Status::Ok(), placed};
+  }
+  auto it = std::find_if(own_objects_.begin(), own_objects_.end(),
+                         [&](const common::VirtualObject& o) { return o.id == edit.object; });
+  if (it == own_objects_.end() || it->removed)
+    return {common::Status::Error("AR: " + ObjectName(edit.object) +
+                                  " is not one of this node's cubes"),
+            std::nullopt};
+  if (edit.kind == ArEdit::Kind::kRemove) {
+    it->removed = true;
+  } else {
+    if (!(edit.factor > 0) || !std::isfinite(edit.factor))
+      return {common::Status::Error("AR: bad size factor"), std::nullopt};
+    it->size *= edit.factor;
+  }
+  state_.OnOwnObject(*it);
+  DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(it->id)
+                           << (it->removed ? " removed" : " resized to " + std::to_string(it->size));
+  return {common::Status::Ok(), *it};
 }
 
 void CollabHub::OptimiseJoined() {
@@ -251,7 +314,9 @@ std::vector<JoinedKeyframePose> CollabHub::PeerKeyframePoses() const {
   return state_.joined().PeerKeyframePoses();
 }
 
-std::vector<common::VirtualObject> CollabHub::Objects() const {
+std::vector<common::VirtualObject> CollabHub::Objects() const { return AllObjects(); }
+
+std::vector<common::VirtualObject> CollabHub::AllObjects() const {
   std::vector<common::VirtualObject> out = own_objects_;
   for (const auto& [id, o] : state_.joined().objects())
     if (o.owner != options_.node_id) out.push_back(o);

@@ -1,7 +1,8 @@
 // The enode's collaboration thread: everything between the local SLAM pipeline and the
 // other nodes. It receives the node's own finished keyframes and optimised pose graphs
 // (from the optimisation thread) and the network's events (CollabLink), streams the map to
-// the mnode and merged peers, places scripted AR objects on keyframes, joins peers' maps on
+// the mnode and merged peers, places AR objects (scripted ones on keyframes, the AR window's
+// on the surface clicked) and sends them to peers, joins peers' maps on
 // merge commands and keeps them current by optimising the joined pose graph with the own
 // keyframes held fixed (the own map is authoritative; peers are fitted to it through the
 // merge correspondences). Loop-closure commands go back to the optimisation thread.
@@ -17,6 +18,7 @@
 #include <variant>
 
 #include "common/concurrency/bounded_queue.h"
+#include "enode/ar/ar_edit.h"
 #include "enode/ar/ar_script.h"
 #include "enode/collab/collab_link.h"
 #include "enode/collab/collab_state.h"
@@ -45,6 +47,9 @@ class CollabHub {
   // From the optimisation thread.
   void OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe);
   void OnOwnGraph(const common::PoseGraph& graph);
+  // From the AR window (any thread; never blocks): place, remove or resize an own object.
+  // `reply` gets the outcome on the hub thread, after the map observers have been told.
+  void OnArEdit(ArEdit edit, ArEditReply reply);
   // After the replay: waits (up to options.linger_s) for merges to complete while the
   // pipeline's optimisation thread still takes loop edges.
   void Linger();
@@ -66,12 +71,22 @@ class CollabHub {
   struct OwnGraph {
     common::PoseGraph graph;
   };
-  using Item = std::variant<OwnKeyframe, OwnGraph, CollabEvent>;
+  struct ArEditItem {
+    ArEdit edit;
+    ArEditReply reply;
+  };
+  using Item = std::variant<OwnKeyframe, OwnGraph, ArEditItem, CollabEvent>;
   void Run();
   void Handle(Item& item);
   // A loop closure from the mnode between two own keyframes, refined by direct alignment.
   void RefineLoopEdge(common::PoseGraphEdge* edge) const;
   void PlaceScripted(const common::Keyframe& kf);
+  ArEditResult ApplyArEdit(const ArEdit& edit);
+  // Gives a newly placed object its id (owner node in the high 32 bits), owner and colour,
+  // keeps it and sends it to peers: one path for scripted and interactive placement.
+  const common::VirtualObject& AddOwnObject(common::VirtualObject object);
+  // Own objects and every peer object known.
+  std::vector<common::VirtualObject> AllObjects() const;
   void OptimiseJoined();
   void NotifyLinger();
   common::MapTransfer Snapshot() const;
