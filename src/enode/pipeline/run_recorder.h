@@ -1,6 +1,6 @@
 // Thread-safe sink for what a run produces: tracked frame poses (written by tracking),
 // finished keyframes and their optimised poses (written by optimisation), timings.
-// Read once at the end by the output writer.
+// Read once at the end by the output writer; the live windows poll the latest tracked view.
 #pragma once
 
 #include <map>
@@ -11,6 +11,7 @@
 #include "common/geometry/rigid3.h"
 #include "common/geometry/sim3.h"
 #include "common/map/map_types.h"
+#include "enode/pipeline/messages.h"
 
 namespace dslam::enode {
 
@@ -19,6 +20,14 @@ struct FrameRecord {
   double timestamp_s = 0.0;
   common::KeyframeId kf;
   common::Rigid3d frame_from_kf;  // in the keyframe's units
+};
+
+// The latest tracked frame as tracking saw it: the image, the keyframe snapshot it was
+// aligned to (possibly a keyframe still being mapped) and the frame's pose relative to it.
+struct TrackedView {
+  FramePtr frame;
+  TrackingReferencePtr reference;
+  common::Rigid3d frame_from_kf;
 };
 
 struct RunSnapshot {
@@ -55,20 +64,29 @@ class RunRecorder {
     data_.world_from_kf[id] = pose;
   }
   RunSnapshot Snapshot() const { std::lock_guard<std::mutex> l(mutex_); return data_; }
-  // The latest tracked camera (tracking thread writes, the viewer polls).
-  void SetCurrentCamera(const common::Sim3d& world_from_cam) {
+  // The latest tracked frame (tracking thread writes; the viewer and the AR window poll).
+  // Cheap: shared pointers only.
+  void SetCurrentView(TrackedView view) {
     std::lock_guard<std::mutex> l(mutex_);
-    current_camera_ = world_from_cam;
+    current_view_ = std::move(view);
   }
+  std::optional<TrackedView> CurrentView() const {
+    std::lock_guard<std::mutex> l(mutex_);
+    return current_view_;
+  }
+  // The latest tracked camera in the map: its keyframe's pose (when it was made) times the
+  // frame's pose relative to it.
   std::optional<common::Sim3d> CurrentCamera() const {
     std::lock_guard<std::mutex> l(mutex_);
-    return current_camera_;
+    if (!current_view_ || !current_view_->reference) return std::nullopt;
+    return current_view_->reference->world_from_kf *
+           common::Sim3d(current_view_->frame_from_kf.Inverse());
   }
 
  private:
   mutable std::mutex mutex_;
   RunSnapshot data_;  // guarded by mutex_
-  std::optional<common::Sim3d> current_camera_;  // guarded by mutex_
+  std::optional<TrackedView> current_view_;  // guarded by mutex_
 };
 
 }  // namespace dslam::enode

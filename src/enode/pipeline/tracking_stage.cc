@@ -207,7 +207,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
   if (trust) last_good_fraction_ = res.good_fraction;
   ++tracked_;
   recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
-  recorder_->SetCurrentCamera(ref_->world_from_kf * common::Sim3d(res.frame_from_kf.Inverse()));
+  recorder_->SetCurrentView({frame, ref_, res.frame_from_kf});
 
   const double dist = res.frame_from_kf.translation.norm() * ref_->mean_inv_depth;
   const double rot_deg = common::RotationAngle(res.frame_from_kf.rotation) * 180.0 / M_PI;

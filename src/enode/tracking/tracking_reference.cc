@@ -19,6 +19,7 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
   // Per-level dense buffers of (sum d/v, sum 1/v, count), merged level by level.
   int w = pyramid.level(0).width, h = pyramid.level(0).height;
   CHECK_EQ(static_cast<size_t>(w) * h, inv_depth.size());
+  ref->full_inv_depth = std::make_shared<const std::vector<float>>(inv_depth);
   std::vector<float> d(inv_depth), v(variance);
   double sum_d = 0.0;
   int count_d = 0;
@@ -84,6 +85,25 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
       }
   }
   return ref;
+}
+
+std::vector<Eigen::Vector3d> ReferencePoints(const TrackingReference& reference) {
+  std::vector<Eigen::Vector3d> out;
+  if (reference.levels.empty()) return out;
+  const ReferenceLevel& l = reference.levels[0];
+  if (const auto& full = reference.full_inv_depth;
+      full && full->size() == static_cast<size_t>(l.width) * l.height) {
+    for (int y = 0; y < l.height; ++y)
+      for (int x = 0; x < l.width; ++x) {
+        const float d = (*full)[static_cast<size_t>(y) * l.width + x];
+        if (d > 0.f) out.emplace_back((x - l.cx) / l.fx / d, (y - l.cy) / l.fy / d, 1.0 / d);
+      }
+    return out;
+  }
+  out.reserve(l.size());
+  for (size_t i = 0; i < l.size(); ++i)
+    out.emplace_back(l.ray_x[i] * l.depth[i], l.ray_y[i] * l.depth[i], l.depth[i]);
+  return out;
 }
 
 }  // namespace dslam::enode

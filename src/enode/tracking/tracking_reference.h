@@ -29,6 +29,9 @@ struct TrackingReference {
   common::Sim3d world_from_kf;
   float mean_inv_depth = 1.f;
   std::vector<ReferenceLevel> levels;
+  // The whole level-0 inverse depth (width x height, 0 = no depth), before levels[0] was
+  // thinned to max_points_per_level: what the AR window draws and places cubes on.
+  std::shared_ptr<const std::vector<float>> full_inv_depth;
 };
 using TrackingReferencePtr = std::shared_ptr<const TrackingReference>;
 
@@ -43,5 +46,9 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const std::vector<float>& inv_depth,
                                             const std::vector<float>& variance,
                                             int max_points_per_level = 0);
+
+// The keyframe's semi-dense points in its own coordinates, from full_inv_depth (every pixel
+// with depth; else the thinned finest level): what the AR window draws and places on.
+std::vector<Eigen::Vector3d> ReferencePoints(const TrackingReference& reference);
 
 }  // namespace dslam::enode
