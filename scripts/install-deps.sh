@@ -9,7 +9,7 @@ packages=(
   libflann-dev liblz4-dev libboost-dev libboost-system-dev
   libprotobuf-dev protobuf-compiler libv4l-dev libssl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libopencv-viz-dev libx11-dev xvfb xauth
+  libopencv-viz-dev libx11-dev libxtst-dev xvfb xauth
 )
 
 missing=()

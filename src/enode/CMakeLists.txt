@@ -6,5 +6,6 @@ endforeach()
 
 # The exploring node, wired in app.cc.
 dslam_library(dslam_enode_app SOURCES app.cc app_collab.cc
-  DEPS dslam_enode_pipeline dslam_enode_collab dslam_ar dslam_map_visuals dslam_camera dslam_io)
+  DEPS dslam_enode_pipeline dslam_enode_collab dslam_ar dslam_map_visuals dslam_ar_window dslam_camera
+  dslam_io)
 dslam_executable(enode SOURCES main.cc DEPS dslam_enode_app dslam_core)

@@ -11,9 +11,48 @@
 #include "enode/pipeline/backend_stages.h"
 #include "enode/pipeline/map_store.h"
 #include "enode/pipeline/outputs.h"
+#include "enode/viewer/ar_window.h"
 #include "enode/viewer/map_visuals.h"
 
 namespace dslam::enode {
+namespace {
+
+// The AR window's view of tracking, called on the window thread only: the latest tracked
+// frame, with its keyframe's points converted once per tracking snapshot.
+class ArFrameSource {
+ public:
+  explicit ArFrameSource(const RunRecorder* recorder) : recorder_(recorder) {}
+  std::optional<ArLiveFrame> operator()() {
+    const std::optional<TrackedView> view = recorder_->CurrentView();
+    if (!view || !view->frame || !view->reference) return std::nullopt;
+    if (view->reference != reference_) {
+      reference_ = view->reference;
+      points_ = std::make_shared<const std::vector<Eigen::Vector3d>>(ReferencePoints(*reference_));
+    }
+    ArLiveFrame f;
+    f.index = view->frame->index;
+    f.timestamp_s = view->frame->timestamp_s;
+    f.grey = view->frame->image;
+    f.keyframe = reference_->id;
+    f.map_from_kf = reference_->world_from_kf;
+    f.frame_from_kf = view->frame_from_kf;
+    f.points_in_kf = points_;
+    return f;
+  }
+
+ private:
+  const RunRecorder* recorder_;
+  TrackingReferencePtr reference_;
+  std::shared_ptr<const std::vector<Eigen::Vector3d>> points_;
+};
+
+// Stops the AR window before the collaboration thread it sends edits to goes away.
+struct StopArWindowOnExit {
+  ArWindow* window;
+  ~StopArWindowOnExit() { window->Stop(); }
+};
+
+}  // namespace
 
 common::Status AppOptions::Check() const {
   if (dataset.empty()) return common::Status::Error("--dataset is required");
@@ -122,13 +161,34 @@ int RunApp(const AppOptions& options) {
       DSLAM_LOG(ERROR, "app") << s.message();
       return kExitError;
     }
-    if (visuals.active()) collab.on_map_update = [&visuals](const MapUpdate& u) { visuals.OnMapUpdate(u); };
   }
+  // The AR window takes the hub's map updates (so it outlives the hub) and sends it the
+  // user's edits (so it is stopped before the hub goes).
+  ArWindow ar_window;
+  const bool show_map = visuals.active(), show_ar = options.ar_window;
+  if (show_map || show_ar)
+    collab.on_map_update = [&visuals, &ar_window, show_map, show_ar](const MapUpdate& u) {
+      if (show_map) visuals.OnMapUpdate(u);
+      if (show_ar) ar_window.Publish(u);
+    };
   CollabHub hub(collab, [&constrained](const common::PoseGraphEdge& edge) {
     FinishedKeyframe loop;
     loop.extra_edges.push_back(edge);
     constrained.Push(std::move(loop));
   });
+  const StopArWindowOnExit stop_ar_window{&ar_window};
+  if (options.ar_window) {
+    ArWindowOptions a;
+    a.title = "dslam enode " + std::to_string(options.node_id) + " AR";
+    a.node_id = collab.node_id;
+    a.camera = slam_camera;
+    a.latest_frame = ArFrameSource(&recorder);
+    a.edit = [&hub](ArEdit edit, ArEditReply reply) { hub.OnArEdit(std::move(edit), std::move(reply)); };
+    if (const common::Status s = ar_window.Start(std::move(a)); !s.ok()) {
+      DSLAM_LOG(ERROR, "app") << s.message();
+      return kExitError;
+    }
+  }
   if (const common::Status s = hub.Start(); !s.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot start the network side: " << s.message();
     return kExitError;
@@ -201,6 +261,12 @@ int RunApp(const AppOptions& options) {
   tracking_thread.join();
   mapping_thread.join();
   constraint_thread.join();
+  if (options.ar_window && !ar_window.closed()) {
+    // Cubes placed now still reach the peers; the outputs are written once it is closed.
+    DSLAM_LOG(INFO, "app") << "replay finished: the AR window stays open on the last frame until "
+                              "you close it (q)";
+    ar_window.WaitClosed();
+  }
   hub.Linger();  // merges and loop closures still reach the optimisation thread
   constrained.Close();
   optimisation_thread.join();

@@ -28,10 +28,12 @@ struct AppOptions {
   std::string listen_host = "127.0.0.1";
   double linger_s = 20.0;
   std::string key_file;  // shared key for the mnode and peer links (see docs/faults.md)
-  // AR: objects placed by script; headless frames to `ar_out` (or OUT/ar with `ar`).
+  // AR: objects placed by script; headless frames to `ar_out` (or OUT/ar with `ar`); the
+  // interactive window (docs/merge.md, AR), which stays open after the replay until closed.
   std::string ar_script;
   std::string ar_out;
   bool ar = false;
+  bool ar_window = false;
   // Seeing the map (docs/viewer.md): keyframe files for dslam-inspect, PNG map views at
   // merges and at the end, the live 3D window.
   std::string dump_keyframes;

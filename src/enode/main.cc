@@ -20,8 +20,9 @@ int main(int argc, char** argv) {
       "after every frame, so the same input gives the same output); --realtime switches to\n"
       "asynchronous mapping (tracking never waits; mapping skips frames when behind) unless\n"
       "--deterministic is also given.\n"
-      "Exit codes: 0 ok, 1 error (bad arguments, dataset, calibration, output), 3 refused to\n"
-      "start: no two frames with enough parallax (e.g. a static camera).");
+      "Exit codes: 0 ok, 1 error (bad arguments, dataset, calibration, output, --viewer or\n"
+      "--ar-window without a display), 3 refused to start: no two frames with enough parallax\n"
+      "(e.g. a static camera).");
   flags.Add("dataset", &o.dataset, "sequence directory (or video file)");
   flags.Add("format", &o.format, "tum | euroc | kitti | folder | video");
   flags.Add("calib", &o.calib,
@@ -44,6 +45,13 @@ int main(int argc, char** argv) {
   flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");
   flags.AddSwitch("ar", &o.ar, "write headless AR frames to OUT/ar");
+  flags.AddSwitch("ar-window", &o.ar_window,
+                  "AR window (OpenCV highgui; needs a display): the tracked frame with its "
+                  "keyframe's points and every cube, own and peers'; left click places a cube on "
+                  "the surface under the cursor, d/Delete removes the selected cube (the newest "
+                  "own one unless another was clicked or picked with Tab), +/- resize it, h "
+                  "points on/off, q/Esc closes the window (SLAM carries on); stays open after "
+                  "the replay until closed");
   flags.Add("dump-keyframes", &o.dump_keyframes,
             "save every finished keyframe (image, inverse depth, variance, features) to this "
             "folder as <node>_<counter>.dkf, for dslam-inspect");

@@ -1,6 +1,7 @@
 # Seeing the map: scenes and software snapshots (no display), the viz window (only this
-# library links opencv_viz; without libopencv-viz-dev --viewer reports that), and the object
-# the app wires in (keyframe dumps, snapshots, viewer).
+# library links opencv_viz; without libopencv-viz-dev --viewer reports that), the object
+# the app wires in (keyframe dumps, snapshots, viewer), and the AR window (its picture drawn
+# without a display; the highgui window, the only library linking opencv_highgui).
 dslam_library(dslam_map_scene SOURCES map_scene.cc map_snapshot.cc
   DEPS dslam_map dslam_camera opencv_core opencv_imgproc opencv_imgcodecs)
 
@@ -20,3 +21,13 @@ endif()
 
 dslam_library(dslam_map_visuals SOURCES map_visuals.cc
   DEPS dslam_map_viewer dslam_map_scene dslam_wire dslam_concurrency dslam_core)
+
+dslam_library(dslam_ar_view SOURCES ar_view.cc DEPS dslam_ar dslam_camera opencv_core opencv_imgproc)
+# X11 only to check the display before highgui's Qt backend, which aborts without one.
+find_package(X11)
+dslam_library(dslam_ar_window SOURCES ar_window.cc x11_display.cc
+  DEPS dslam_ar_view dslam_core opencv_highgui)
+if(X11_FOUND)
+  target_link_libraries(dslam_ar_window PRIVATE X11::X11)
+  target_compile_definitions(dslam_ar_window PRIVATE DSLAM_HAVE_X11)
+endif()
