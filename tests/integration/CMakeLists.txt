@@ -1,4 +1,5 @@
 # One folder per part of src/ or tools/; each declares its own targets.
+add_subdirectory(collab)
 add_subdirectory(enode)
 add_subdirectory(faults)
 add_subdirectory(mnode)
