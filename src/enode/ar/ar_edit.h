@@ -23,7 +23,7 @@ namespace dslam::enode {
 struct ArSurface {
   common::KeyframeId keyframe;  // the anchor of what is placed on it
   std::shared_ptr<const std::vector<Eigen::Vector3d>> points_in_kf;
-  common::Sim3d cam_from_kf;    // the frame the user clicked on
+  common::Sim3d cam_from_kf;  // the frame the user clicked on
   common::PinholeCamera camera;
 };
 

@@ -5,8 +5,8 @@
 
 namespace dslam::enode {
 
-std::optional<ArRequest> ArInteraction::OnClick(const Eigen::Vector2d& pixel,
-                                                const std::vector<ArObjectOnScreen>& own_on_screen) {
+std::optional<ArRequest> ArInteraction::OnClick(
+    const Eigen::Vector2d& pixel, const std::vector<ArObjectOnScreen>& own_on_screen) {
   constexpr double kMarginPx = 3.0;
   const ArObjectOnScreen* hit = nullptr;
   for (const ArObjectOnScreen& o : own_on_screen) {

@@ -51,7 +51,7 @@ struct ArObjectOnScreen {
 namespace ar_keys {
 constexpr int kTab = 9;
 constexpr int kEscape = 27;
-constexpr int kDelete = 0xffff;       // X keysym Delete
+constexpr int kDelete = 0xffff;  // X keysym Delete
 constexpr int kAsciiDelete = 127;
 constexpr int kKeypadPlus = 0xffab;   // X keysym KP_Add
 constexpr int kKeypadMinus = 0xffad;  // X keysym KP_Subtract

@@ -13,7 +13,7 @@ constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 constexpr double kFontScale = 0.45;
 constexpr int kLinePx = 18;
 constexpr size_t kMaxLivePoses = 256;
-constexpr size_t kMaxPointsDrawn = 12000;  // more would cover the image: every k-th is drawn
+constexpr size_t kMaxPointsDrawn = 12000;    // more would cover the image: every k-th is drawn
 const cv::Scalar kPointColour(40, 220, 40);  // as the headless frames (ar_output.cc)
 const cv::Scalar kSelectedColour(0, 230, 255);
 
@@ -31,7 +31,8 @@ std::vector<std::string> WrapText(const std::string& text, int width_px, double 
   for (const std::string& part : parts) {
     const std::string joined = lines.empty() ? part : lines.back() + " | " + part;
     int baseline = 0;
-    if (!lines.empty() && cv::getTextSize(joined, kFont, font_scale, 1, &baseline).width <= width_px)
+    if (!lines.empty() &&
+        cv::getTextSize(joined, kFont, font_scale, 1, &baseline).width <= width_px)
       lines.back() = joined;
     else
       lines.push_back(part);
@@ -66,12 +67,14 @@ ArPicture ArView::Draw(const ArLiveFrame& frame, const ArOverlay& overlay) {
   cv::cvtColor(frame.grey, image, cv::COLOR_GRAY2BGR);
   if (overlay.show_points && frame.points_in_kf) {
     const std::vector<Eigen::Vector3d>& points = *frame.points_in_kf;
-    const size_t stride = std::max<size_t>(1, (points.size() + kMaxPointsDrawn - 1) / kMaxPointsDrawn);
+    const size_t stride =
+        std::max<size_t>(1, (points.size() + kMaxPointsDrawn - 1) / kMaxPointsDrawn);
     for (size_t i = 0; i < points.size(); i += stride) {
       const Eigen::Vector3d p = frame.frame_from_kf * points[i];
       if (p.z() <= 0) continue;
       const Eigen::Vector2d uv = camera_.Project(p);
-      if (uv.x() < 0 || uv.y() < 0 || uv.x() >= image.cols - 1 || uv.y() >= image.rows - 1) continue;
+      if (uv.x() < 0 || uv.y() < 0 || uv.x() >= image.cols - 1 || uv.y() >= image.rows - 1)
+        continue;
       image.at<cv::Vec3b>(static_cast<int>(uv.y()), static_cast<int>(uv.x())) =
           cv::Vec3b(kPointColour[0], kPointColour[1], kPointColour[2]);
       ++picture.points_drawn;

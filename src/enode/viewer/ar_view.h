@@ -27,9 +27,9 @@ namespace dslam::enode {
 struct ArLiveFrame {
   int index = 0;
   double timestamp_s = 0;
-  cv::Mat grey;                  // CV_8UC1, undistorted; shared, never written
-  common::KeyframeId keyframe;   // the keyframe it was tracked against
-  common::Sim3d map_from_kf;     // that keyframe's pose when it was made
+  cv::Mat grey;                 // CV_8UC1, undistorted; shared, never written
+  common::KeyframeId keyframe;  // the keyframe it was tracked against
+  common::Sim3d map_from_kf;    // that keyframe's pose when it was made
   common::Rigid3d frame_from_kf;
   std::shared_ptr<const std::vector<Eigen::Vector3d>> points_in_kf;  // its semi-dense points
 };

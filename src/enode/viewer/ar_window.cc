@@ -14,9 +14,12 @@ std::string Describe(ArEdit::Kind kind, const ArEditResult& r) {
   if (!r.object) return "done";
   const std::string name = "cube " + ObjectName(r.object->id);
   switch (kind) {
-    case ArEdit::Kind::kPlace: return name + " placed on keyframe " + r.object->anchor.ToString();
-    case ArEdit::Kind::kRemove: return name + " removed";
-    case ArEdit::Kind::kResize: return name + " resized";
+    case ArEdit::Kind::kPlace:
+      return name + " placed on keyframe " + r.object->anchor.ToString();
+    case ArEdit::Kind::kRemove:
+      return name + " removed";
+    case ArEdit::Kind::kResize:
+      return name + " resized";
   }
   return "done";
 }
@@ -93,7 +96,8 @@ void ArWindow::Run(std::promise<common::Status>* started) {
     cv::namedWindow(title, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
     cv::setMouseCallback(title, &ArWindow::OnMouse, this);
   } catch (const cv::Exception& e) {
-    started->set_value(common::Status::Error(std::string("--ar-window: cannot open the window: ") + e.what()));
+    started->set_value(
+        common::Status::Error(std::string("--ar-window: cannot open the window: ") + e.what()));
     return;
   }
   closed_ = false;
@@ -109,6 +113,13 @@ void ArWindow::Run(std::promise<common::Status>* started) {
   std::vector<ArObjectOnScreen> own_on_screen;  // in the picture shown last
   try {
     while (!stop_ && !interaction.close_requested()) {
+      // Replies before the map: the hub tells the observers before it replies, so the update
+      // with a placed cube is here when its reply is.
+      std::vector<std::pair<ArEdit::Kind, ArEditResult>> replies;
+      {
+        std::lock_guard<std::mutex> lock(replies_->mutex);
+        replies.swap(replies_->items);
+      }
       std::shared_ptr<const MapUpdate> latest;
       uint64_t version = 0, serving = 0;
       bool want_shown = false;
@@ -119,13 +130,6 @@ void ArWindow::Run(std::promise<common::Status>* started) {
         serving = shown_requested_;
         want_shown = shown_requested_ > shown_served_;
       }
-      // Replies after the map: the hub tells the observers before it replies, so the update
-      // with a placed cube is here when its reply is.
-      std::vector<std::pair<ArEdit::Kind, ArEditResult>> replies;
-      {
-        std::lock_guard<std::mutex> lock(replies_->mutex);
-        replies.swap(replies_->items);
-      }
       if (version != map_version) {
         view.SetMap(latest);
         if (latest) interaction.OnObjects(latest->objects);
@@ -133,7 +137,8 @@ void ArWindow::Run(std::promise<common::Status>* started) {
         dirty = true;
       }
       for (const auto& [kind, r] : replies) {
-        if (kind == ArEdit::Kind::kPlace && r.status.ok() && r.object) interaction.OnPlaced(r.object->id);
+        if (kind == ArEdit::Kind::kPlace && r.status.ok() && r.object)
+          interaction.OnPlaced(r.object->id);
         message = Describe(kind, r);
         dirty = true;
       }
@@ -222,7 +227,8 @@ common::Result<ArShown> ArWindow::NextShown(std::chrono::milliseconds timeout) {
   const bool got =
       cv_.wait_for(lock, timeout, [&] { return shown_served_ >= mine || closed_.load(); });
   if (!got || shown_served_ < mine || !shown_)
-    return common::Status::Error(closed_ ? "the AR window was closed" : "the AR window did not draw in time");
+    return common::Status::Error(closed_ ? "the AR window was closed"
+                                         : "the AR window did not draw in time");
   return *shown_;
 }
 

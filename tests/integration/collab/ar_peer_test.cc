@@ -87,7 +87,8 @@ class Node {
   template <typename Ok>
   bool WaitFor(Ok ok) {
     std::unique_lock<std::mutex> lock(mutex_);
-    return cv_.wait_until(lock, Clock::now() + std::chrono::seconds(20), [&] { return last_ && ok(*last_); });
+    return cv_.wait_until(lock, Clock::now() + std::chrono::seconds(20),
+                          [&] { return last_ && ok(*last_); });
   }
   static std::optional<common::VirtualObject> Find(const MapUpdate& u, uint64_t id) {
     for (const auto& o : u.objects)
@@ -177,8 +178,9 @@ TEST(CollabArPeers, WindowCubesReachTheMergedPeer) {
   EXPECT_EQ(a, uint64_t{2} << 32);
 
   ASSERT_TRUE(mnode.OrderMerge(1, 2).ok());
-  ASSERT_TRUE(one.WaitFor([&](const MapUpdate& u) { return Node::Find(u, a) && Node::HasKeyframe(u, kf2.id); }))
-      << "node 2's cube (or its anchor keyframe) never reached node 1";
+  ASSERT_TRUE(one.WaitFor([&](const MapUpdate& u) {
+    return Node::Find(u, a) && Node::HasKeyframe(u, kf2.id);
+  })) << "node 2's cube (or its anchor keyframe) never reached node 1";
 
   // After the merge: a new cube, a resize and a removal reach the peer one by one.
   place.pixel = Eigen::Vector2d(60, 200);

@@ -43,7 +43,8 @@ common::Keyframe PlaneKeyframe(uint32_t node, uint32_t local, double timestamp_s
 ArSurface PlaneSurface(common::KeyframeId id) {
   auto points = std::make_shared<std::vector<Eigen::Vector3d>>();
   for (int y = 0; y < 240; y += 2)
-    for (int x = 0; x < 320; x += 2) points->push_back(Camera().Unproject(Eigen::Vector2d(x, y)) * 2.0);
+    for (int x = 0; x < 320; x += 2)
+      points->push_back(Camera().Unproject(Eigen::Vector2d(x, y)) * 2.0);
   ArSurface s;
   s.keyframe = id;
   s.points_in_kf = points;
@@ -96,7 +97,8 @@ TEST_F(CollabHubArTest, PlacesRemovesAndResizesOwnCubes) {
   EXPECT_EQ(placed.object->owner, 5u);
   EXPECT_EQ(placed.object->anchor, kf);
   EXPECT_NEAR(placed.object->anchor_from_object.translation.z(), 2.0, 1e-6);
-  EXPECT_NEAR(placed.object->size, 0.15 * placed.object->anchor_from_object.translation.norm(), 1e-9);
+  EXPECT_NEAR(placed.object->size, 0.15 * placed.object->anchor_from_object.translation.norm(),
+              1e-9);
   // The observers were told before the reply.
   MapUpdate u = LastUpdate();
   EXPECT_EQ(u.reason, MapUpdate::Reason::kObjects);

@@ -29,7 +29,8 @@ common::PinholeCamera Camera() {
 std::shared_ptr<const std::vector<Eigen::Vector3d>> PlanePoints() {
   auto points = std::make_shared<std::vector<Eigen::Vector3d>>();
   for (int y = 0; y < 240; y += 2)
-    for (int x = 0; x < 320; x += 2) points->push_back(Camera().Unproject(Eigen::Vector2d(x, y)) * 2.0);
+    for (int x = 0; x < 320; x += 2)
+      points->push_back(Camera().Unproject(Eigen::Vector2d(x, y)) * 2.0);
   return points;
 }
 
@@ -40,14 +41,16 @@ ArLiveFrame Frame() {
   f.grey = cv::Mat(240, 320, CV_8UC1, cv::Scalar(90));
   f.keyframe = {1, 1};
   f.map_from_kf = Sim3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0), 1.0);
-  f.frame_from_kf = common::Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY())),
-                                    Eigen::Vector3d(0.01, 0.0, -0.05));
+  f.frame_from_kf =
+      common::Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY())),
+                      Eigen::Vector3d(0.01, 0.0, -0.05));
   f.points_in_kf = PlanePoints();
   return f;
 }
 
-common::VirtualObject PlaceOn(const ArLiveFrame& f, common::KeyframeId anchor, const Sim3d& cam_from_kf,
-                              const Eigen::Vector2d& pixel, uint32_t owner) {
+common::VirtualObject PlaceOn(const ArLiveFrame& f, common::KeyframeId anchor,
+                              const Sim3d& cam_from_kf, const Eigen::Vector2d& pixel,
+                              uint32_t owner) {
   auto object = PlaceOnPoints(*f.points_in_kf, anchor, cam_from_kf, Camera(), pixel, {});
   CHECK(object.ok()) << object.message();
   object->owner = owner;
@@ -56,8 +59,9 @@ common::VirtualObject PlaceOn(const ArLiveFrame& f, common::KeyframeId anchor, c
   return *object;
 }
 
-std::shared_ptr<const MapUpdate> Update(std::vector<common::VirtualObject> objects,
-                                        std::vector<std::pair<common::KeyframeId, Sim3d>> keyframes) {
+std::shared_ptr<const MapUpdate> Update(
+    std::vector<common::VirtualObject> objects,
+    std::vector<std::pair<common::KeyframeId, Sim3d>> keyframes) {
   auto u = std::make_shared<MapUpdate>();
   u->node = 1;
   u->objects = std::move(objects);
@@ -95,7 +99,8 @@ TEST(ArView, DrawsPointsAndACubeOnAKeyframeStillBeingMapped) {
   EXPECT_LT(s.min_v, click.y());
   EXPECT_GT(s.max_v, click.y());
   // The cube's base sits on the clicked pixel; the cube rises towards the camera above it.
-  EXPECT_TRUE(IsRed(p.bgr.at<cv::Vec3b>(static_cast<int>(click.y()) - 2, static_cast<int>(click.x()))));
+  EXPECT_TRUE(
+      IsRed(p.bgr.at<cv::Vec3b>(static_cast<int>(click.y()) - 2, static_cast<int>(click.x()))));
   EXPECT_EQ(view.KeyframePose(f.keyframe)->translation, f.map_from_kf.translation);
   EXPECT_EQ(p.objects_not_anchored, 0);
 }
@@ -177,7 +182,8 @@ TEST(ArView, ReferencePointsAreTheKeyframesDepthInItsFrame) {
   const size_t with_depth = std::count_if(d.begin(), d.end(), [](float x) { return x > 0; });
   const common::ImagePyramid pyramid(grey, 3);
   // Tracking thins its finest level to 500 points; the window still gets every one.
-  const TrackingReferencePtr ref = BuildTrackingReference({1, 4}, Sim3d(), camera, pyramid, d, v, 500);
+  const TrackingReferencePtr ref =
+      BuildTrackingReference({1, 4}, Sim3d(), camera, pyramid, d, v, 500);
   EXPECT_LE(ref->levels[0].size(), 500u);
   const std::vector<Eigen::Vector3d> points = ReferencePoints(*ref);
   ASSERT_EQ(points.size(), with_depth);

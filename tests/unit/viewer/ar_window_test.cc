@@ -244,7 +244,8 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
   // the surface.
   x_->Click(static_cast<int>(first->pixel.x()), static_cast<int>(first->pixel.y()));
   const uint64_t cube0 = uint64_t{kNode} << 32;
-  shown = WaitShown(window, [&](const ArShown& a) { return !a.picture.objects.empty() && a.selected; });
+  shown =
+      WaitShown(window, [&](const ArShown& a) { return !a.picture.objects.empty() && a.selected; });
   ASSERT_TRUE(shown.ok()) << shown.message();
   EXPECT_EQ(*shown->selected, cube0);
   std::optional<common::VirtualObject> placed = ObjectNow(cube0);
@@ -257,16 +258,18 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
   EXPECT_LT(error_m, 1e-3) << "cube at " << placed->anchor_from_object.translation.transpose()
                            << ", surface point " << expected.transpose();
   const Eigen::Vector3d normal = placed->anchor_from_object.rotation * Eigen::Vector3d::UnitZ();
-  EXPECT_GT(normal.dot(kf_from_frame.rotation * first->normal_in_frame), std::cos(3.0 * M_PI / 180));
+  EXPECT_GT(normal.dot(kf_from_frame.rotation * first->normal_in_frame),
+            std::cos(3.0 * M_PI / 180));
   // Drawn where it was clicked, in the window's picture and on the screen.
   ASSERT_EQ(shown->picture.objects.size(), 1u);
   const ArObjectOnScreen box = shown->picture.objects[0];
   EXPECT_LT(box.min_u, first->pixel.x());
   EXPECT_GT(box.max_u, first->pixel.x());
   EXPECT_GT(box.max_v, first->pixel.y());
-  const cv::Rect roi(cv::Point(std::max(0, static_cast<int>(box.min_u)), std::max(0, static_cast<int>(box.min_v))),
-                     cv::Point(std::min(639, static_cast<int>(box.max_u) + 1),
-                               std::min(479, static_cast<int>(box.max_v) + 1)));
+  const cv::Rect roi(
+      cv::Point(std::max(0, static_cast<int>(box.min_u)), std::max(0, static_cast<int>(box.min_v))),
+      cv::Point(std::min(639, static_cast<int>(box.max_u) + 1),
+                std::min(479, static_cast<int>(box.max_v) + 1)));
   const int orange = CountOrange(shown->picture.bgr(roi));
   EXPECT_GT(orange, roi.area() / 4);
   // Nowhere else but the selection frame and its label around the cube.
@@ -278,7 +281,8 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
     if (on_screen < orange / 2) (void)window.NextShown();
   }
   EXPECT_GT(on_screen, orange / 2) << "the cube is not on the screen";
-  cv::imwrite(::testing::TempDir() + "/ar_window_test_placed.png", x_->Grab(picture.cols, picture.rows));
+  cv::imwrite(::testing::TempDir() + "/ar_window_test_placed.png",
+              x_->Grab(picture.cols, picture.rows));
 
   // + makes the selected cube bigger (the hub resizes it), h hides the points.
   ASSERT_TRUE(x_->Key("plus"));
@@ -293,14 +297,17 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
   ASSERT_TRUE(shown.ok()) << shown.message();
   EXPECT_EQ(shown->picture.points_drawn, 0);
   EXPECT_EQ(CountGreen(shown->picture.bgr), 0);
-  EXPECT_GT(shown->picture.objects[0].max_u - shown->picture.objects[0].min_u, box.max_u - box.min_u);
+  EXPECT_GT(shown->picture.objects[0].max_u - shown->picture.objects[0].min_u,
+            box.max_u - box.min_u);
 
   // A second cube elsewhere becomes the selection; a click on the first selects it again.
   const std::optional<Target> second = FlatTarget(s, {first->pixel}, 120);
   ASSERT_TRUE(second.has_value());
   x_->Click(static_cast<int>(second->pixel.x()), static_cast<int>(second->pixel.y()));
   const uint64_t cube1 = cube0 | 1;
-  shown = WaitShown(window, [&](const ArShown& a) { return a.selected == cube1 && a.picture.objects.size() == 2; });
+  shown = WaitShown(window, [&](const ArShown& a) {
+    return a.selected == cube1 && a.picture.objects.size() == 2;
+  });
   ASSERT_TRUE(shown.ok()) << shown.message();
   const ArObjectOnScreen* first_box = nullptr;
   for (const auto& o : shown->picture.objects)
@@ -322,14 +329,16 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
   ASSERT_TRUE(shown.ok()) << shown.message();
   EXPECT_FALSE(removed(cube1));
   ASSERT_TRUE(x_->Key("d"));
-  shown = WaitShown(window, [&](const ArShown& a) { return removed(cube1) && a.picture.objects.empty(); });
+  shown = WaitShown(window,
+                    [&](const ArShown& a) { return removed(cube1) && a.picture.objects.empty(); });
   ASSERT_TRUE(shown.ok()) << shown.message();
   EXPECT_EQ(CountOrange(shown->picture.bgr), 0);
 
   // Esc closes the window; the node (here: the hub) carries on.
   ASSERT_TRUE(x_->Key("Escape"));
   const auto deadline = Clock::now() + std::chrono::seconds(10);
-  while (!window.closed() && Clock::now() < deadline) (void)window.NextShown(std::chrono::milliseconds(200));
+  while (!window.closed() && Clock::now() < deadline)
+    (void)window.NextShown(std::chrono::milliseconds(200));
   EXPECT_TRUE(window.closed());
   window.Stop();
   hub.Finish();
@@ -356,9 +365,11 @@ TEST(ArWindow, RefusesToStartWithoutADisplay) {
   else
     unsetenv("DISPLAY");
   ASSERT_FALSE(no_display.ok());
-  EXPECT_NE(no_display.message().find("needs an X display"), std::string::npos) << no_display.message();
+  EXPECT_NE(no_display.message().find("needs an X display"), std::string::npos)
+      << no_display.message();
   ASSERT_FALSE(no_server.ok());
-  EXPECT_NE(no_server.message().find("cannot open the X display"), std::string::npos) << no_server.message();
+  EXPECT_NE(no_server.message().find("cannot open the X display"), std::string::npos)
+      << no_server.message();
   EXPECT_TRUE(unset.closed());
 }
 

@@ -81,8 +81,8 @@ bool XSession::FindWindow(const std::string& title, double timeout_s) {
 
 cv::Mat XSession::Grab(int width, int height) const {
   Display* d = D(display_);
-  XImage* image = XGetImage(d, DefaultRootWindow(d), origin_x_, origin_y_, width, height,
-                            AllPlanes, ZPixmap);
+  XImage* image =
+      XGetImage(d, DefaultRootWindow(d), origin_x_, origin_y_, width, height, AllPlanes, ZPixmap);
   if (!image) return cv::Mat();
   cv::Mat bgr(height, width, CV_8UC3);
   for (int y = 0; y < height; ++y)
