@@ -38,8 +38,9 @@ common::Status ArWindow::Start(ArWindowOptions options) {
   CHECK(!thread_.joinable()) << "ArWindow started twice";
   if (!ArWindowAvailable())
     return common::Status::Error("--ar-window: this build's OpenCV has no highgui window support");
-  if (const std::string problem = XDisplayProblem(); !problem.empty())
-    return common::Status::Error("--ar-window needs an X display (" + problem +
+  auto display = std::make_unique<XDisplayHold>();
+  if (!display->problem().empty())
+    return common::Status::Error("--ar-window needs an X display (" + display->problem() +
                                  "; headless: use --ar-out DIR, or run under xvfb-run)");
   if (options.camera.width <= 0 || options.camera.height <= 0)
     return common::Status::Error("--ar-window: no camera size");
@@ -49,7 +50,11 @@ common::Status ArWindow::Start(ArWindowOptions options) {
   auto result = started.get_future();
   thread_ = std::thread([this, &started] { Run(&started); });
   const common::Status s = result.get();
-  if (!s.ok()) thread_.join();
+  if (!s.ok()) {
+    thread_.join();
+    return s;
+  }
+  display_ = std::move(display);
   return s;
 }
 
@@ -240,6 +245,7 @@ void ArWindow::WaitClosed() {
 void ArWindow::Stop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
+  display_.reset();
 }
 
 }  // namespace dslam::enode

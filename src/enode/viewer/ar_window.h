@@ -24,6 +24,7 @@
 #include "enode/ar/ar_edit.h"
 #include "enode/collab/map_update.h"
 #include "enode/viewer/ar_view.h"
+#include "enode/viewer/x11_display.h"
 
 namespace dslam::enode {
 
@@ -84,6 +85,7 @@ class ArWindow {
   std::string Send(const ArRequest& request, const std::optional<ArLiveFrame>& frame);
 
   ArWindowOptions options_;
+  std::unique_ptr<XDisplayHold> display_;  // while the window is open (see x11_display.h)
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> closed_{true};

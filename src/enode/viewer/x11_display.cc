@@ -8,15 +8,22 @@
 
 namespace dslam::enode {
 
-std::string XDisplayProblem() {
+XDisplayHold::XDisplayHold() {
   const char* display = std::getenv("DISPLAY");
-  if (!display || !*display) return "DISPLAY is not set";
+  if (!display || !*display) {
+    problem_ = "DISPLAY is not set";
+    return;
+  }
 #ifdef DSLAM_HAVE_X11
-  Display* d = XOpenDisplay(display);
-  if (!d) return std::string("cannot open the X display '") + display + "'";
-  XCloseDisplay(d);
+  display_ = XOpenDisplay(display);
+  if (!display_) problem_ = std::string("cannot open the X display '") + display + "'";
 #endif
-  return "";
+}
+
+XDisplayHold::~XDisplayHold() {
+#ifdef DSLAM_HAVE_X11
+  if (display_) XCloseDisplay(static_cast<Display*>(display_));
+#endif
 }
 
 }  // namespace dslam::enode
