@@ -5,16 +5,20 @@
 dslam_library(dslam_map_scene SOURCES map_scene.cc map_snapshot.cc
   DEPS dslam_map dslam_camera opencv_core opencv_imgproc opencv_imgcodecs)
 
+# The windows' X11 helpers: the display check/hold and the error handler. Xlib only here:
+# its macros must not meet the project's headers.
+find_package(X11)
+dslam_library(dslam_x11 SOURCES x11_display.cc x11_errors.cc DEPS dslam_core)
+if(X11_FOUND)
+  target_link_libraries(dslam_x11 PRIVATE X11::X11)
+  target_compile_definitions(dslam_x11 PRIVATE DSLAM_HAVE_X11)
+endif()
+
 find_package(OpenCV 4 QUIET COMPONENTS viz)
-dslam_library(dslam_map_viewer SOURCES map_viewer.cc x11_errors.cc DEPS dslam_map_scene dslam_core)
+dslam_library(dslam_map_viewer SOURCES map_viewer.cc DEPS dslam_map_scene dslam_x11 dslam_core)
 if(OpenCV_viz_FOUND OR TARGET opencv_viz)
   target_link_libraries(dslam_map_viewer PRIVATE opencv_viz)
   target_compile_definitions(dslam_map_viewer PRIVATE DSLAM_HAVE_VIZ)
-  find_package(X11)
-  if(X11_FOUND)
-    target_link_libraries(dslam_map_viewer PRIVATE X11::X11)
-    target_compile_definitions(dslam_map_viewer PRIVATE DSLAM_HAVE_X11)
-  endif()
 else()
   message(STATUS "OpenCV viz not found: enode --viewer is disabled (apt install libopencv-viz-dev)")
 endif()
@@ -23,11 +27,5 @@ dslam_library(dslam_map_visuals SOURCES map_visuals.cc
   DEPS dslam_map_viewer dslam_map_scene dslam_wire dslam_concurrency dslam_core)
 
 dslam_library(dslam_ar_view SOURCES ar_view.cc DEPS dslam_ar dslam_camera opencv_core opencv_imgproc)
-# X11 only to check the display before highgui's Qt backend, which aborts without one.
-find_package(X11)
-dslam_library(dslam_ar_window SOURCES ar_window.cc x11_display.cc
-  DEPS dslam_ar_view dslam_core opencv_highgui)
-if(X11_FOUND)
-  target_link_libraries(dslam_ar_window PRIVATE X11::X11)
-  target_compile_definitions(dslam_ar_window PRIVATE DSLAM_HAVE_X11)
-endif()
+# The display is checked (dslam_x11) before highgui's Qt backend, which aborts without one.
+dslam_library(dslam_ar_window SOURCES ar_window.cc DEPS dslam_ar_view dslam_x11 dslam_core opencv_highgui)

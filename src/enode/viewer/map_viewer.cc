@@ -9,6 +9,7 @@
 #ifdef DSLAM_HAVE_VIZ
 #include <opencv2/viz.hpp>
 #endif
+#include "enode/viewer/x11_display.h"
 #include "enode/viewer/x11_errors.h"
 
 namespace dslam::enode {
@@ -140,9 +141,12 @@ void OnKey(const cv::viz::KeyboardEvent& event, void* cookie) {
 
 void MapViewer::Run(std::promise<common::Status>* started) {
   InstallXErrorHandler();
-  const XServerHold hold;  // outlives the window (declared first, destroyed last)
-  if (!hold.ok()) {
-    started->set_value(common::Status::Error("map viewer: cannot connect to the X display"));
+  // viz (VTK 9.1) closes its first X connection while it builds the window and opens
+  // another right after; were that the only client, Xvfb would reset in between and VTK
+  // crash on the null display. This connection outlives the window (declared first).
+  const XDisplayHold hold;
+  if (!hold.problem().empty()) {
+    started->set_value(common::Status::Error("map viewer: " + hold.problem()));
     return;
   }
   cv::viz::Viz3d window(options_.title);

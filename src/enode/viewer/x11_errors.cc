@@ -33,24 +33,4 @@ void InstallXErrorHandler() {
 #endif
 }
 
-XServerHold::XServerHold() {
-#ifdef DSLAM_HAVE_X11
-  display_ = XOpenDisplay(nullptr);
-#endif
-}
-
-XServerHold::~XServerHold() {
-#ifdef DSLAM_HAVE_X11
-  if (display_) XCloseDisplay(static_cast<Display*>(display_));
-#endif
-}
-
-bool XServerHold::ok() const {
-#ifdef DSLAM_HAVE_X11
-  return display_ != nullptr;
-#else
-  return true;
-#endif
-}
-
 }  // namespace dslam::enode
