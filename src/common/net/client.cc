@@ -22,6 +22,8 @@ Status Client::Start(const ClientOptions& options, ClientCallbacks callbacks) {
   CHECK(!io_) << "Client::Start called twice";
   if (!IsValidNodeId(options.node_id))
     return Status::Error("invalid node id " + std::to_string(options.node_id));
+  if (options.connection.tls && !options.connection.tls->connecting())
+    return Status::Error("TLS context not loaded for connecting");
   options_ = options;
   callbacks_ = std::move(callbacks);
   backoff_ = options.initial_backoff;
@@ -69,8 +71,10 @@ void Client::OnConnected(const boost::system::error_code& ec,
     return ScheduleReconnect("cannot connect to " + options_.host + ":" +
                              std::to_string(options_.port) + ": " + ec.message());
   }
-  auto connection = std::make_shared<Connection>(std::move(*socket), options_.connection,
-                                                 options_.node_id, queue_, stats_);
+  auto connection = std::make_shared<Connection>(
+      MakeStream(std::move(*socket), options_.connection.tls, StreamSide::kConnected,
+                 options_.host),
+      options_.connection, options_.node_id, queue_, stats_);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return;
@@ -189,7 +193,8 @@ void Client::OnHandshakeMessage(const Connection::Ptr& connection, Envelope enve
   }
   DSLAM_LOG(INFO, kModule) << "connected to " << NodeRoleName(ack->role) << " node "
                            << ack->node_id << " at " << connection->remote()
-                           << (key.empty() ? "" : " (authenticated)");
+                           << " (" << (key.empty() ? "unauthenticated" : "authenticated") << ", "
+                           << connection->transport() << ")";
   if (outbox_ && !ack->acknowledges) {
     std::lock_guard<std::mutex> order(outbox_->order_mutex());
     outbox_->Ack(UINT64_MAX);  // a peer without acks: the queue alone, as without an outbox

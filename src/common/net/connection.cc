@@ -1,7 +1,6 @@
 #include "common/net/connection.h"
 
 #include <boost/asio/post.hpp>
-#include <boost/asio/write.hpp>
 
 #include "common/core/logging.h"
 
@@ -26,24 +25,24 @@ uint64_t UnixNs() {
 
 }  // namespace
 
-Connection::Connection(boost::asio::ip::tcp::socket socket, ConnectionOptions options,
+Connection::Connection(std::unique_ptr<Stream> stream, ConnectionOptions options,
                        uint32_t local_node, std::shared_ptr<SendQueue> queue,
                        std::shared_ptr<LinkStats> stats)
-    : socket_(std::move(socket)),
-      executor_(socket_.get_executor()),
+    : stream_(std::move(stream)),
+      executor_(stream_->socket().get_executor()),
       timer_(executor_),
       options_(options),
       local_node_(local_node),
       queue_(std::move(queue)),
       stats_(stats ? std::move(stats) : std::make_shared<LinkStats>()),
-      remote_(RemoteOf(socket_)),
+      remote_(RemoteOf(stream_->socket())),
       decoder_(options.max_frame_bytes),
       assembler_(options.max_message_bytes),
       rate_(options.max_messages_per_s,
             options.max_messages_burst > 0 ? options.max_messages_burst
                                            : options.max_messages_per_s) {
   boost::system::error_code ignored;
-  socket_.set_option(boost::asio::ip::tcp::no_delay(true), ignored);
+  stream_->socket().set_option(boost::asio::ip::tcp::no_delay(true), ignored);
 }
 
 Connection::~Connection() = default;
@@ -54,9 +53,24 @@ void Connection::Start(EnvelopeHandler on_envelope, CloseHandler on_close) {
     self->on_envelope_ = std::move(on_envelope);
     self->on_close_ = std::move(on_close);
     self->started_ = self->last_rx_ = self->last_tx_ = Clock::now();
-    self->DoRead();
     self->ArmTimer();
+    self->stream_->Handshake([self](const Status& status) { self->OnStreamReady(status); });
   });
+}
+
+void Connection::OnStreamReady(const Status& status) {
+  if (closed_) return;
+  if (!status.ok()) {
+    DoClose(status);
+    return;
+  }
+  stream_ready_ = true;
+  if (stream_->tls()) {
+    transport_ = stream_->Describe();
+    DSLAM_VLOG(1, kModule) << "TLS with " << remote_ << ": " << transport_;
+  }
+  DoRead();
+  DoWrite();
 }
 
 void Connection::SendDirect(Message message) {
@@ -101,9 +115,9 @@ void Connection::DoSendDirect(const Message& message) {
 
 void Connection::DoRead() {
   if (closed_ || close_after_flush_) return;
-  socket_.async_read_some(boost::asio::buffer(read_buffer_),
-                          [self = shared_from_this()](const boost::system::error_code& ec,
-                                                      size_t bytes) { self->OnRead(ec, bytes); });
+  stream_->ReadSome(boost::asio::buffer(read_buffer_),
+                    [self = shared_from_this()](const boost::system::error_code& ec,
+                                                size_t bytes) { self->OnRead(ec, bytes); });
 }
 
 void Connection::OnRead(const boost::system::error_code& ec, size_t bytes) {
@@ -112,13 +126,21 @@ void Connection::OnRead(const boost::system::error_code& ec, size_t bytes) {
     // A peer that closes with data still unread by it resets the connection instead of
     // ending it: the frame is cut short either way.
     const std::string cut = decoder_.mid_frame() ? " mid-frame" : "";
-    if (ec == boost::asio::error::eof) {
+    if (stream_->IsEndOfStream(ec)) {
       DoClose(Status::Error("peer closed the connection" + cut));
     } else {
-      DoClose(Status::Error("read failed" + cut + ": " + ec.message()));
+      DoClose(Status::Error("read failed" + cut + ": " + stream_->Explain(ec)));
     }
     return;
   }
+  // A TLS ClientHello or alert read as a frame header would be a 350+ MB frame: say what
+  // it is instead.
+  if (first_bytes_ && !stream_->tls() && LooksLikeTls(read_buffer_.data(), bytes)) {
+    DoClose(Status::Error("the peer speaks TLS and this link is plain: enable TLS "
+                          "(--tls-cert/--tls-key/--tls-ca) on both sides, or on neither"));
+    return;
+  }
+  first_bytes_ = false;
   last_rx_ = Clock::now();
   stats_->bytes_received += bytes;
   std::vector<std::string> frames;
@@ -240,7 +262,7 @@ bool Connection::NextFrame() {
 }
 
 void Connection::DoWrite() {
-  if (closed_ || writing_) return;
+  if (closed_ || writing_ || !stream_ready_) return;
   if (!NextFrame()) {
     if (close_after_flush_) DoClose(*close_after_flush_);
     return;
@@ -248,13 +270,12 @@ void Connection::DoWrite() {
   writing_ = true;
   const std::array<boost::asio::const_buffer, 2> buffers = {
       boost::asio::buffer(write_header_), boost::asio::buffer(write_payload_)};
-  boost::asio::async_write(
-      socket_, buffers,
-      [self = shared_from_this()](const boost::system::error_code& ec, size_t bytes) {
+  stream_->Write(
+      buffers, [self = shared_from_this()](const boost::system::error_code& ec, size_t bytes) {
         self->writing_ = false;
         if (self->closed_) return;
         if (ec) {
-          self->DoClose(Status::Error("write failed: " + ec.message()));
+          self->DoClose(Status::Error("write failed: " + self->stream_->Explain(ec)));
           return;
         }
         self->last_tx_ = Clock::now();
@@ -298,8 +319,9 @@ void Connection::DoClose(const Status& reason) {
                            << (peer ? " (node " + std::to_string(peer) + ")" : std::string())
                            << ": " << reason.message();
   boost::system::error_code ignored;
-  socket_.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
-  socket_.close(ignored);
+  // No TLS close_notify: the peer sees the stream end (or, mid-frame, a cut frame).
+  stream_->socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
+  stream_->socket().close(ignored);
   timer_.cancel();
   direct_.clear();
   bulk_parts_.clear();

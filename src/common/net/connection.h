@@ -2,7 +2,9 @@
 // connection's own strand; the public methods may be called from any thread and only post
 // to it. Received envelopes go to the owner's handler, on the strand: the handler must not
 // block (push to a queue). Any framing/decode error, protocol violation or heartbeat
-// timeout closes this one connection with a log line saying why.
+// timeout closes this one connection with a log line saying why. Over TLS
+// (ConnectionOptions::tls) the TLS handshake comes first: nothing is read or written as
+// frames before it has completed, and its failure closes the connection with the reason.
 #pragma once
 
 #include <array>
@@ -23,6 +25,7 @@
 #include "common/net/frame.h"
 #include "common/net/rate_limiter.h"
 #include "common/net/send_queue.h"
+#include "common/net/stream.h"
 #include "common/wire/codec.h"
 
 namespace dslam::common {
@@ -44,6 +47,10 @@ struct ConnectionOptions {
   // Shared key (LoadKeyFile); empty: no authentication (trusted networks only). Both sides
   // must agree: a keyed server refuses keyless clients, a keyed client leaves keyless servers.
   std::string auth_key;
+  // TLS contexts (TlsContext::Load); null: plain TCP. Both sides must agree: a TLS side and
+  // a plain side fail at the TLS handshake / first frame, with a log line that says so.
+  // Independent of auth_key (the shared-key handshake runs inside TLS when both are set).
+  std::shared_ptr<TlsContext> tls;
   CodecOptions codec;
   SendQueueOptions queue;
 };
@@ -61,13 +68,16 @@ class Connection : public std::enable_shared_from_this<Connection> {
   using EnvelopeHandler = std::function<void(const Ptr&, Envelope)>;
   using CloseHandler = std::function<void(const Ptr&, const Status&)>;
 
-  // `socket` must be connected and bound to a strand executor.
-  Connection(boost::asio::ip::tcp::socket socket, ConnectionOptions options, uint32_t local_node,
+  // `stream`'s socket must be connected and bound to a strand executor (MakeStream with
+  // options.tls).
+  Connection(std::unique_ptr<Stream> stream, ConnectionOptions options, uint32_t local_node,
              std::shared_ptr<SendQueue> queue, std::shared_ptr<LinkStats> stats);
   ~Connection();
 
-  // Starts reading and the heartbeat/timeout timer. Heartbeats and Fragments are handled
-  // here; every other envelope goes to `on_envelope`. `on_close` runs once.
+  // Starts the TLS handshake (if any), then reading, and the heartbeat/timeout timer (the
+  // handshake timeout covers the TLS handshake too). Heartbeats and Fragments are handled
+  // here; every other envelope goes to `on_envelope`. `on_close` runs once. Messages given
+  // to SendDirect before the TLS handshake completes wait for it.
   void Start(EnvelopeHandler on_envelope, CloseHandler on_close);
   // Writes a protocol message (hello, ack, refuse) before anything from the queue.
   void SendDirect(Message message);
@@ -83,9 +93,13 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const std::string& remote() const { return remote_; }
   uint32_t peer_node() const { return peer_node_.load(); }
   const std::shared_ptr<SendQueue>& queue() const { return queue_; }
+  // "plain", or the TLS version and cipher. Strand only (e.g. from the envelope handler):
+  // set when the TLS handshake completes, before anything is received.
+  const std::string& transport() const { return transport_; }
   const LinkStats& stats() const { return *stats_; }
 
  private:
+  void OnStreamReady(const Status& status);
   void DoRead();
   void OnRead(const boost::system::error_code& ec, size_t bytes);
   void HandleFrame(const std::string& payload);
@@ -98,7 +112,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void DoSendDirect(const Message& message);
   void DoClose(const Status& reason);
 
-  boost::asio::ip::tcp::socket socket_;
+  const std::unique_ptr<Stream> stream_;
   const boost::asio::any_io_executor executor_;  // the strand
   boost::asio::steady_timer timer_;
   const ConnectionOptions options_;
@@ -122,6 +136,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::deque<std::string> bulk_parts_;  // encoded fragments of the bulk message in progress
   const char* bulk_name_ = "";
   std::string write_header_, write_payload_;
+  std::string transport_ = "plain";
+  bool stream_ready_ = false;  // TLS handshake done (at once when plain)
+  bool first_bytes_ = true;    // nothing received yet
   bool writing_ = false;
   bool queue_enabled_ = false;
   bool closed_ = false;

@@ -18,6 +18,8 @@ Server::~Server() { Stop(); }
 
 Status Server::Start(const ServerOptions& options, ServerCallbacks callbacks) {
   CHECK(!io_) << "Server::Start called twice";
+  if (options.connection.tls && !options.connection.tls->accepting())
+    return Status::Error("TLS context not loaded for accepting connections");
   options_ = options;
   callbacks_ = std::move(callbacks);
   boost::system::error_code ec;
@@ -39,7 +41,8 @@ Status Server::Start(const ServerOptions& options, ServerCallbacks callbacks) {
                          std::to_string(options.port) + ": " + ec.message());
   }
   port_ = acceptor_->local_endpoint().port();
-  DSLAM_LOG(INFO, kModule) << "listening on " << options.host << ":" << port_;
+  DSLAM_LOG(INFO, kModule) << "listening on " << options.host << ":" << port_
+                           << (options.connection.tls ? " (TLS)" : "");
   asio::post(acceptor_->get_executor(), [this] { DoAccept(); });
   return Status::Ok();
 }
@@ -61,10 +64,10 @@ void Server::OnAccepted(const boost::system::error_code& ec, asio::ip::tcp::sock
     });
     return;
   }
-  auto connection = std::make_shared<Connection>(std::move(socket), options_.connection,
-                                                 options_.node_id,
-                                                 std::make_shared<SendQueue>(options_.connection.queue),
-                                                 nullptr);
+  auto connection = std::make_shared<Connection>(
+      MakeStream(std::move(socket), options_.connection.tls, StreamSide::kAccepted),
+      options_.connection, options_.node_id,
+      std::make_shared<SendQueue>(options_.connection.queue), nullptr);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return;
@@ -200,7 +203,8 @@ void Server::Accept(const Connection::Ptr& connection, const Hello& hello, std::
   DSLAM_LOG(INFO, kModule) << "handshake with node " << hello.node_id << " ("
                            << NodeRoleName(hello.role) << ", " << info.remote << ", listens on '"
                            << hello.listen_address << "'"
-                           << (proof.empty() ? ", unauthenticated" : ", authenticated") << ")";
+                           << (proof.empty() ? ", unauthenticated" : ", authenticated") << ", "
+                           << connection->transport() << ")";
   HelloAck ack{options_.node_id, options_.role, kProtocolVersion,
                static_cast<uint32_t>(options_.connection.heartbeat_interval.count())};
   ack.auth_proof = std::move(proof);
