@@ -31,6 +31,8 @@ common::Status AppOptions::Check() const {
   if (load_relocalise_frames < 1) return common::Status::Error("--load-relocalise-frames must be >= 1");
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
+  if (tls.verify_host && !tls.enabled())
+    return common::Status::Error("--tls-verify-host needs TLS (--tls-cert, --tls-key, --tls-ca)");
   return common::Status::Ok();
 }
 
@@ -41,6 +43,18 @@ int RunApp(const AppOptions& options) {
     return kExitError;
   }
   common::SetLogNodeId(options.node_id);
+  // TLS files are checked before anything else is read: a bad one stops the node at once.
+  std::shared_ptr<common::TlsContext> tls;
+  if (options.tls.enabled()) {
+    auto loaded_tls = common::TlsContext::Load(options.tls, common::TlsUse::kAcceptAndConnect);
+    if (!loaded_tls.ok()) {
+      DSLAM_LOG(ERROR, "app") << "TLS: " << loaded_tls.message();
+      return kExitError;
+    }
+    tls = std::move(loaded_tls).value();
+    if (options.mnode.empty())
+      DSLAM_LOG(WARNING, "app") << "--tls-* without --mnode: standalone, no links to protect";
+  }
   auto reader = common::OpenSequence({options.format, options.dataset, options.first, options.last});
   if (!reader.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot open dataset: " << reader.message();
@@ -101,6 +115,7 @@ int RunApp(const AppOptions& options) {
   collab.link.mnode = options.mnode;
   collab.link.listen_host = options.listen_host;
   collab.link.key_file = options.key_file;
+  collab.link.tls = tls;
   collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
   if (!options.ar_script.empty()) {
     auto script = ReadArScript(options.ar_script);

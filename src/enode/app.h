@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/core/status.h"
+#include "common/net/tls.h"
 #include "enode/pipeline/input_stage.h"
 #include "enode/pipeline/mapping_stage.h"
 #include "enode/pipeline/tracking_stage.h"
@@ -28,6 +29,8 @@ struct AppOptions {
   std::string listen_host = "127.0.0.1";
   double linger_s = 20.0;
   std::string key_file;  // shared key for the mnode and peer links (see docs/faults.md)
+  // TLS files for the mnode and peer links (docs/faults.md, "TLS"): all three or none.
+  common::TlsOptions tls;
   // AR: objects placed by script; headless frames to `ar_out` (or OUT/ar with `ar`).
   std::string ar_script;
   std::string ar_out;

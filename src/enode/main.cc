@@ -40,6 +40,17 @@ int main(int argc, char** argv) {
   flags.Add("mnode", &o.mnode, "join the mnode at HOST:PORT (default: standalone)");
   flags.Add("listen-host", &o.listen_host, "address peers use to reach this node's merge listener");
   flags.Add("key-file", &o.key_file, "shared key: authenticated mnode and peer links");
+  flags.Add("tls-cert", &o.tls.cert_file,
+            "TLS for the mnode and peer links (with --tls-key and --tls-ca; docs/faults.md): "
+            "this node's certificate, PEM, presented by its merge listener and to servers "
+            "that ask for one");
+  flags.Add("tls-key", &o.tls.key_file, "TLS: the private key of --tls-cert (PEM, unencrypted)");
+  flags.Add("tls-ca", &o.tls.ca_file,
+            "TLS: CA certificate(s), PEM: the mnode's and peers' certificates must be signed "
+            "by it (peers connecting to the merge listener must present one)");
+  flags.AddSwitch("tls-verify-host", &o.tls.verify_host,
+                  "TLS: the server's certificate must also name the host connected to "
+                  "(subjectAltName IP or DNS entry)");
   flags.Add("linger", &o.linger_s, "with --mnode: seconds to wait after the replay for merges");
   flags.Add("ar-script", &o.ar_script, "AR script: objects to place (see docs/enode.md)");
   flags.Add("ar-out", &o.ar_out, "write headless AR frames (PNG) and objects.csv to this folder");

@@ -45,6 +45,12 @@ common::Status App::Start() {
     DSLAM_LOG(WARNING, kModule) << "no --key-file: enodes are not authenticated (trusted "
                                    "networks only, docs/faults.md)";
   }
+  if (options_.tls.enabled()) {
+    auto tls = common::TlsContext::Load(options_.tls, common::TlsUse::kAccept);
+    if (!tls.ok()) return tls.status().WithContext("TLS");
+    connection.tls = std::move(tls).value();
+    DSLAM_LOG(INFO, kModule) << "TLS on: " << connection.tls->summary();
+  }
   OverlapModuleOptions overlap;
   overlap.detector.threads = options_.threads;
   overlap.fusion.merge_threshold = options_.merge_threshold;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/core/status.h"
+#include "common/net/tls.h"
 #include "common/net/server.h"
 #include "mnode/command_channel.h"
 #include "mnode/commands/event_log.h"
@@ -35,6 +36,9 @@ struct AppOptions {
   std::string state_dir;
   // "" = unauthenticated handshake (trusted networks only); else the shared key's file.
   std::string key_file;
+  // TLS (docs/faults.md, "TLS"): none = plain TCP; else cert_file + key_file (presented to
+  // enodes), and with ca_file enodes must present a certificate signed by it.
+  common::TlsOptions tls;
   // Per-connection cap on received messages (token bucket, burst = 2 s); 0 = off. Overrides
   // connection.max_messages_per_s when > 0.
   double max_messages_per_s = 2000;

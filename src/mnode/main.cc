@@ -25,6 +25,13 @@ int main(int argc, char** argv) {
   flags.Add("key-file", &options.key_file,
             "shared key file: enodes must prove it (HMAC-SHA256 challenge-response); without "
             "it the handshake is unauthenticated (trusted networks only)");
+  flags.Add("tls-cert", &options.tls.cert_file,
+            "TLS (with --tls-key; docs/faults.md): this node's certificate, PEM; enodes must "
+            "then connect over TLS and check it against their --tls-ca");
+  flags.Add("tls-key", &options.tls.key_file,
+            "TLS: the private key of --tls-cert (PEM, unencrypted)");
+  flags.Add("tls-ca", &options.tls.ca_file,
+            "TLS: enodes must also present a certificate signed by this CA (PEM; mutual TLS)");
   flags.Add("max-msg-rate", &options.max_messages_per_s,
             "messages per second one enode may send (token bucket); 0 = unlimited");
   flags.Add("status-file", &options.status_file,

@@ -35,6 +35,7 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
   server.role = common::NodeRole::kEnode;
   server.accepted_roles = {common::NodeRole::kEnode};
   server.connection.auth_key = auth_key_;
+  server.connection.tls = options.tls;
   common::ServerCallbacks callbacks;
   callbacks.on_connected = [this](const common::PeerInfo& peer) {
     {
@@ -70,11 +71,14 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
     };
     common::MnodeLinkOptions link_options;
     link_options.key_file = options.key_file;
+    link_options.connection.tls = options.tls;
     DSLAM_RETURN_IF_ERROR(mnode_->Start(endpoint->host, endpoint->port, options.node_id,
                                         listen_address_, handlers, link_options));
   }
   DSLAM_LOG(INFO, kModule) << "merge listener on " << listen_address_
-                           << (mnode_ ? ", mnode " + options.mnode : ", standalone");
+                           << (mnode_ ? ", mnode " + options.mnode : ", standalone")
+                           << (options.tls ? ", TLS (" + options.tls->summary() + ")"
+                                           : ", plain TCP");
   return common::Status::Ok();
 }
 
@@ -102,6 +106,7 @@ common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address
   o.role = common::NodeRole::kEnode;
   o.listen_address = listen_address_;
   o.connection.auth_key = auth_key_;
+  o.connection.tls = options_.tls;
   common::ClientCallbacks callbacks;
   callbacks.on_connected = [this, peer](const common::HelloAck&) {
     DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;

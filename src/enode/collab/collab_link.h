@@ -14,6 +14,7 @@
 #include "common/net/client.h"
 #include "common/net/mnode_link.h"
 #include "common/net/server.h"
+#include "common/net/tls.h"
 
 namespace dslam::enode {
 
@@ -34,6 +35,9 @@ struct CollabLinkOptions {
   int listen_port = 0;                // 0 = ephemeral
   // Shared key (--key-file): authenticates the mnode link and peer-to-peer links.
   std::string key_file;
+  // TLS for the mnode link and the peer-to-peer links (TlsContext::Load with
+  // kAcceptAndConnect: the merge listener accepts, the other links connect); null: plain.
+  std::shared_ptr<common::TlsContext> tls;
   // Keyframes leave with the depth of confident pixels only (V < T * D, the features'
   // criterion): the receivers match features and place peers' maps; unconverged depth
   // would triple the bytes on the wire. 0 sends all semi-dense pixels.
