@@ -103,6 +103,11 @@ void FaultProxy::Pump(std::shared_ptr<Pair> pair, bool upstream) {
     if (upstream && pair->cut_after != SIZE_MAX)
       allowed = std::min(allowed, pair->cut_after - pair->forwarded);
     if (delay_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms_.load()));
+    if (const size_t limit = record_limit_.load(); limit > 0) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::string& copy = recorded_[upstream ? 0 : 1];
+      if (copy.size() < limit) copy.append(buffer, std::min(allowed, limit - copy.size()));
+    }
     size_t sent = 0;
     while (sent < allowed) {
       const ssize_t w = send(to, buffer + sent, allowed - sent, MSG_NOSIGNAL);
