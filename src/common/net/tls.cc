@@ -116,11 +116,23 @@ void WarnIfNotSignedByCa(SSL_CTX* ctx, const TlsOptions& options) {
   ERR_clear_error();
 }
 
-std::unique_ptr<ssl::context> NewContext(ssl::context::method method) {
-  auto context = std::make_unique<ssl::context>(method);
-  SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION);
+// Boost's context constructor throws when OpenSSL cannot make one: turned into a Status here.
+Result<std::unique_ptr<ssl::context>> NewContext(ssl::context::method method,
+                                                 ssl::verify_mode verify) {
+  std::unique_ptr<ssl::context> context;
+  try {
+    context = std::make_unique<ssl::context>(method);
+  } catch (const boost::system::system_error& e) {
+    return Status::Error(std::string("cannot create a TLS context: ") + e.what());
+  }
+  boost::system::error_code ec;
   context->set_options(ssl::context::default_workarounds | ssl::context::no_compression |
-                       ssl::context::single_dh_use);
+                           ssl::context::single_dh_use,
+                       ec);
+  if (!ec) context->set_verify_mode(verify, ec);
+  if (ec || SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION) != 1)
+    return Status::Error("cannot set up the TLS context: " +
+                         (ec ? ec.message() : OpenSslErrors()));
   return context;
 }
 
@@ -144,23 +156,27 @@ Result<std::shared_ptr<TlsContext>> TlsContext::Load(const TlsOptions& options, 
   std::shared_ptr<TlsContext> tls(new TlsContext());
   tls->verify_host_ = options.verify_host;
   if (accept) {
-    tls->accepting_ = NewContext(ssl::context::tls_server);
+    // With a CA, clients must present a certificate it signed (mutual TLS).
+    auto context = NewContext(ssl::context::tls_server,
+                              options.ca_file.empty()
+                                  ? ssl::verify_none
+                                  : ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
+    if (!context.ok()) return context.status();
+    tls->accepting_ = std::move(context).value();
     SSL_CTX* ctx = tls->accepting_->native_handle();
     DSLAM_RETURN_IF_ERROR(UseCertificate(ctx, options));
     if (!options.ca_file.empty()) {
       DSLAM_RETURN_IF_ERROR(UseCa(ctx, options.ca_file));
-      tls->accepting_->set_verify_mode(ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
       WarnIfNotSignedByCa(ctx, options);
-    } else {
-      tls->accepting_->set_verify_mode(ssl::verify_none);
     }
   }
   if (connect) {
-    tls->connecting_ = NewContext(ssl::context::tls_client);
+    auto context = NewContext(ssl::context::tls_client, ssl::verify_peer);
+    if (!context.ok()) return context.status();
+    tls->connecting_ = std::move(context).value();
     SSL_CTX* ctx = tls->connecting_->native_handle();
     if (has_cert) DSLAM_RETURN_IF_ERROR(UseCertificate(ctx, options));
     DSLAM_RETURN_IF_ERROR(UseCa(ctx, options.ca_file));
-    tls->connecting_->set_verify_mode(ssl::verify_peer);
     if (has_cert && !accept) WarnIfNotSignedByCa(ctx, options);
   }
   SSL_CTX* any = accept ? tls->accepting_->native_handle() : tls->connecting_->native_handle();

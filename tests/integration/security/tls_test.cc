@@ -263,6 +263,17 @@ TEST_F(TlsSecurityTest, PlainClientIsRefusedAndServerKeepsServingTls) {
   EXPECT_EQ(connected_.Items()[0].node_id, 3u);
 }
 
+// A peer that connects and never starts the TLS handshake is closed by the handshake
+// timeout (2 s here), like one that never sends its Hello.
+TEST_F(TlsSecurityTest, SilentPeerIsClosedByTheHandshakeTimeout) {
+  LogCapture log;
+  StartServer(ServerTls());
+  RawPeer silent(server_.port(), std::chrono::milliseconds(6000));
+  ASSERT_TRUE(silent.connected());
+  EXPECT_TRUE(silent.WaitClosed());
+  EXPECT_TRUE(log.WaitFor("handshake timeout after 2000 ms")) << log.text();
+}
+
 TEST_F(TlsSecurityTest, TlsClientAgainstPlainServerIsRefused) {
   LogCapture log;
   StartServer(nullptr);
