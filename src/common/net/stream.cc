@@ -69,8 +69,9 @@ std::string ExplainTls(const boost::system::error_code& ec, SSL* ssl, bool hands
     case SSL_R_SSLV3_ALERT_CERTIFICATE_UNKNOWN:
     case SSL_R_TLSV13_ALERT_CERTIFICATE_REQUIRED:
     case SSL_R_PEER_DID_NOT_RETURN_A_CERTIFICATE:
-      text += " (the peer refused this node's certificate, or this node has none: check "
-              "--tls-cert and the peer's --tls-ca)";
+      text +=
+          " (the peer refused this node's certificate, or this node has none: check "
+          "--tls-cert and the peer's --tls-ca)";
       break;
     default:
       break;
@@ -82,7 +83,9 @@ class TlsStream final : public Stream {
  public:
   TlsStream(tcp::socket socket, std::shared_ptr<TlsContext> tls, ssl::context& context,
             StreamSide side, std::string host)
-      : tls_(std::move(tls)), stream_(std::move(socket), context), side_(side),
+      : tls_(std::move(tls)),
+        stream_(std::move(socket), context),
+        side_(side),
         host_(std::move(host)) {}
 
   tcp::socket& socket() override { return stream_.next_layer(); }

@@ -41,8 +41,9 @@ std::string OpenSslErrors() {
 
 Status CheckReadable(const char* flag, const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error("cannot read " + std::string(flag) + " '" + path + "': " +
-                                std::strerror(errno));
+  if (!in)
+    return Status::Error("cannot read " + std::string(flag) + " '" + path +
+                         "': " + std::strerror(errno));
   return Status::Ok();
 }
 
@@ -77,9 +78,9 @@ Status UseCertificate(SSL_CTX* ctx, const TlsOptions& options) {
   EVP_PKEY* key = file ? PEM_read_bio_PrivateKey(file, nullptr, NoPassword, nullptr) : nullptr;
   BIO_free(file);
   if (!key)
-    return Status::Error("--tls-key '" + options.key_file +
-                         "' is not a usable PEM private key (it must be unencrypted): " +
-                         OpenSslErrors());
+    return Status::Error(
+        "--tls-key '" + options.key_file +
+        "' is not a usable PEM private key (it must be unencrypted): " + OpenSslErrors());
   const bool used = SSL_CTX_use_PrivateKey(ctx, key) == 1;
   EVP_PKEY_free(key);
   if (!used || SSL_CTX_check_private_key(ctx) != 1)
@@ -92,8 +93,7 @@ Status UseCa(SSL_CTX* ctx, const std::string& path) {
   DSLAM_RETURN_IF_ERROR(CheckReadable("--tls-ca", path));
   ERR_clear_error();
   if (SSL_CTX_load_verify_locations(ctx, path.c_str(), nullptr) != 1)
-    return Status::Error("--tls-ca '" + path + "' holds no PEM CA certificate: " +
-                         OpenSslErrors());
+    return Status::Error("--tls-ca '" + path + "' holds no PEM CA certificate: " + OpenSslErrors());
   return Status::Ok();
 }
 
@@ -131,8 +131,7 @@ Result<std::unique_ptr<ssl::context>> NewContext(ssl::context::method method,
                        ec);
   if (!ec) context->set_verify_mode(verify, ec);
   if (ec || SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION) != 1)
-    return Status::Error("cannot set up the TLS context: " +
-                         (ec ? ec.message() : OpenSslErrors()));
+    return Status::Error("cannot set up the TLS context: " + (ec ? ec.message() : OpenSslErrors()));
   return context;
 }
 
@@ -148,19 +147,21 @@ Result<std::shared_ptr<TlsContext>> TlsContext::Load(const TlsOptions& options, 
     return Status::Error(has_cert ? "--tls-cert needs --tls-key (its private key)"
                                   : "--tls-key needs --tls-cert (its certificate)");
   if (accept && !has_cert)
-    return Status::Error("TLS needs --tls-cert and --tls-key: this node accepts connections "
-                         "and presents its certificate");
+    return Status::Error(
+        "TLS needs --tls-cert and --tls-key: this node accepts connections "
+        "and presents its certificate");
   if (connect && options.ca_file.empty())
-    return Status::Error("TLS needs --tls-ca: this node connects and checks the server's "
-                         "certificate against it");
+    return Status::Error(
+        "TLS needs --tls-ca: this node connects and checks the server's "
+        "certificate against it");
   std::shared_ptr<TlsContext> tls(new TlsContext());
   tls->verify_host_ = options.verify_host;
   if (accept) {
     // With a CA, clients must present a certificate it signed (mutual TLS).
-    auto context = NewContext(ssl::context::tls_server,
-                              options.ca_file.empty()
-                                  ? ssl::verify_none
-                                  : ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
+    auto context =
+        NewContext(ssl::context::tls_server,
+                   options.ca_file.empty() ? ssl::verify_none
+                                           : ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
     if (!context.ok()) return context.status();
     tls->accepting_ = std::move(context).value();
     SSL_CTX* ctx = tls->accepting_->native_handle();

@@ -75,7 +75,9 @@ CertPtr NewCertificate(const std::string& cn, EVP_PKEY* key, X509* issuer, EVP_P
   return cert;
 }
 
-void Sign(X509* cert, EVP_PKEY* key) { CHECK_GT(X509_sign(cert, key, EVP_sha256()), 0) << Errors(); }
+void Sign(X509* cert, EVP_PKEY* key) {
+  CHECK_GT(X509_sign(cert, key, EVP_sha256()), 0) << Errors();
+}
 
 void WritePem(const std::string& path, X509* cert) {
   BIO* out = BIO_new_file(path.c_str(), "w");
@@ -111,8 +113,8 @@ TestCertificates::~TestCertificates() = default;
 std::string TestCertificates::MakeCa(const std::string& name) {
   auto ca = std::make_unique<Authority>();
   ca->key = NewKey();
-  ca->cert = NewCertificate(name, ca->key.get(), nullptr, nullptr, next_serial_++, -3600,
-                            30L * 24 * 3600);
+  ca->cert =
+      NewCertificate(name, ca->key.get(), nullptr, nullptr, next_serial_++, -3600, 30L * 24 * 3600);
   AddExtension(ca->cert.get(), ca->cert.get(), NID_basic_constraints, "critical,CA:TRUE");
   AddExtension(ca->cert.get(), ca->cert.get(), NID_key_usage, "critical,keyCertSign,cRLSign");
   Sign(ca->cert.get(), ca->key.get());

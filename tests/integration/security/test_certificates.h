@@ -18,9 +18,9 @@ struct LeafFiles {
 struct LeafSpec {
   // subjectAltName entries ("IP:127.0.0.1", "DNS:localhost").
   std::vector<std::string> subject_alt_names = {"IP:127.0.0.1", "DNS:localhost"};
-  long valid_from_s = -3600;        // relative to now
-  long valid_to_s = 24 * 3600;      // relative to now
-  std::string key_passphrase;       // non-empty: the key file is encrypted (AES-256-CBC)
+  long valid_from_s = -3600;    // relative to now
+  long valid_to_s = 24 * 3600;  // relative to now
+  std::string key_passphrase;   // non-empty: the key file is encrypted (AES-256-CBC)
 };
 
 class TestCertificates {

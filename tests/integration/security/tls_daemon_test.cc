@@ -61,8 +61,7 @@ class Process {
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
-    if (posix_spawn(&pid_, args[0].c_str(), &actions, nullptr, argv.data(), environ) != 0)
-      pid_ = 0;
+    if (posix_spawn(&pid_, args[0].c_str(), &actions, nullptr, argv.data(), environ) != 0) pid_ = 0;
     posix_spawn_file_actions_destroy(&actions);
     close(fds[1]);
     FILE* in = fdopen(fds[0], "r");
@@ -156,8 +155,8 @@ class TlsDaemonTest : public ::testing::Test {
 
 struct Peer {
   enode::CollabLink link;
-  Inbox<uint32_t> connected;         // PeerConnected
-  Inbox<common::Message> messages;   // PeerMessage payloads
+  Inbox<uint32_t> connected;        // PeerConnected
+  Inbox<common::Message> messages;  // PeerMessage payloads
   common::Status Start(uint32_t node, std::shared_ptr<TlsContext> tls) {
     enode::CollabLinkOptions options;
     options.node_id = node;
@@ -182,10 +181,12 @@ TEST_F(TlsDaemonTest, PeerMergeLinksUseMutualTls) {
   ASSERT_TRUE(a.connected.WaitForCount(1));
   ASSERT_TRUE(b.connected.WaitForCount(1));
   EXPECT_EQ(b.connected.Items()[0], 1u);
-  ASSERT_TRUE(a.link.SendToPeer(2, common::testing::MakeTestObject(1), common::Priority::kControl).ok());
+  ASSERT_TRUE(
+      a.link.SendToPeer(2, common::testing::MakeTestObject(1), common::Priority::kControl).ok());
   ASSERT_TRUE(b.messages.WaitForCount(1));
   EXPECT_TRUE(std::holds_alternative<common::VirtualObject>(b.messages.Items()[0]));
-  ASSERT_TRUE(b.link.SendToPeer(1, common::testing::MakeTestObject(2), common::Priority::kControl).ok());
+  ASSERT_TRUE(
+      b.link.SendToPeer(1, common::testing::MakeTestObject(2), common::Priority::kControl).ok());
   ASSERT_TRUE(a.messages.WaitForCount(1));
   // An enode whose certificate another CA signed (it trusts b's CA, b does not trust it) and
   // a plain enode are refused by b's listener.
@@ -199,7 +200,8 @@ TEST_F(TlsDaemonTest, PeerMergeLinksUseMutualTls) {
   EXPECT_FALSE(b.link.HasPeer(4));
   EXPECT_EQ(b.connected.Items().size(), 1u);
   // b still serves its merged peer.
-  ASSERT_TRUE(a.link.SendToPeer(2, common::testing::MakeTestObject(1), common::Priority::kControl).ok());
+  ASSERT_TRUE(
+      a.link.SendToPeer(2, common::testing::MakeTestObject(1), common::Priority::kControl).ok());
   EXPECT_TRUE(b.messages.WaitForCount(2));
   plain.link.Stop();
   rogue.link.Stop();
@@ -253,9 +255,9 @@ TEST_F(TlsDaemonTest, DaemonsRefuseBadTlsFilesAtStart) {
     std::vector<std::string> args;
     std::string message;
   };
-  const std::vector<std::string> enode = {"enode", "--dataset", dir_ + "/none", "--format", "tum",
-                                          "--calib", dir_ + "/none.yaml", "--out", out,
-                                          "--mnode", "127.0.0.1:9"};
+  const std::vector<std::string> enode = {"enode", "--dataset", dir_ + "/none",      "--format",
+                                          "tum",   "--calib",   dir_ + "/none.yaml", "--out",
+                                          out,     "--mnode",   "127.0.0.1:9"};
   auto with = [](std::vector<std::string> base, std::vector<std::string> more) {
     base.insert(base.end(), more.begin(), more.end());
     return base;
@@ -280,7 +282,8 @@ TEST_F(TlsDaemonTest, DaemonsRefuseBadTlsFilesAtStart) {
     Process process(c.args);
     EXPECT_EQ(process.Wait(), 1) << process.log();
     EXPECT_NE(process.log().find(c.message), std::string::npos)
-        << "expected '" << c.message << "' in:\n" << process.log();
+        << "expected '" << c.message << "' in:\n"
+        << process.log();
   }
   for (const std::string daemon : {"mnode", "enode"}) {
     Process help({daemon, "--help"});

@@ -51,8 +51,8 @@ class LogCapture : public google::LogSink {
  public:
   LogCapture() { google::AddLogSink(this); }
   ~LogCapture() override { google::RemoveLogSink(this); }
-  void send(google::LogSeverity, const char*, const char*, int, const std::tm*,
-            const char* message, size_t size) override {
+  void send(google::LogSeverity, const char*, const char*, int, const std::tm*, const char* message,
+            size_t size) override {
     std::lock_guard<std::mutex> lock(mutex_);
     text_.append(message, size).push_back('\n');
   }
@@ -206,9 +206,10 @@ TEST_F(TlsSecurityTest, SharedKeyHandshakeWorksInsideTls) {
   {
     Client client;
     Inbox<int> up;
-    ASSERT_TRUE(
-        client.Start(ClientFor(1, ClientTls(ca_), kKey), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
-            .ok());
+    ASSERT_TRUE(client
+                    .Start(ClientFor(1, ClientTls(ca_), kKey),
+                           {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
+                    .ok());
     ASSERT_TRUE(up.WaitForCount(1));
     ASSERT_TRUE(client.Send(testing::MakeTestPoseGraph(1, 2), Priority::kBulk).ok());
     EXPECT_TRUE(messages_.WaitForCount(1));
@@ -219,9 +220,8 @@ TEST_F(TlsSecurityTest, SharedKeyHandshakeWorksInsideTls) {
     Inbox<HelloRefuse> refused;
     ClientCallbacks callbacks;
     callbacks.on_refused = [&](const HelloRefuse& r) { refused.Add(r); };
-    ASSERT_TRUE(client.Start(ClientFor(2, ClientTls(ca_), "another-key-of-enough-length"),
-                             callbacks)
-                    .ok());
+    ASSERT_TRUE(
+        client.Start(ClientFor(2, ClientTls(ca_), "another-key-of-enough-length"), callbacks).ok());
     ASSERT_TRUE(refused.WaitForCount(1));
     EXPECT_EQ(refused.Items()[0].reason, RefuseReason::kAuthFailed);
     EXPECT_TRUE(Eventually([&] { return client.failed(); }));
@@ -255,7 +255,9 @@ TEST_F(TlsSecurityTest, PlainClientIsRefusedAndServerKeepsServingTls) {
   // The server still serves TLS clients.
   Client good;
   Inbox<int> up;
-  ASSERT_TRUE(good.Start(ClientFor(3, ClientTls(ca_)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
+  ASSERT_TRUE(
+      good.Start(ClientFor(3, ClientTls(ca_)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
+          .ok());
   ASSERT_TRUE(up.WaitForCount(1));
   ASSERT_TRUE(good.Send(testing::MakeTestPoseGraph(3, 2), Priority::kBulk).ok());
   EXPECT_TRUE(messages_.WaitForCount(1));
@@ -285,7 +287,8 @@ TEST_F(TlsSecurityTest, TlsClientAgainstPlainServerIsRefused) {
   tls.Stop();
   Client plain;
   Inbox<int> up;
-  ASSERT_TRUE(plain.Start(ClientFor(3, nullptr), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
+  ASSERT_TRUE(
+      plain.Start(ClientFor(3, nullptr), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
   EXPECT_TRUE(up.WaitForCount(1));
   ASSERT_EQ(connected_.Items().size(), 1u);
   EXPECT_EQ(connected_.Items()[0].node_id, 3u);
@@ -299,7 +302,10 @@ TEST_F(TlsSecurityTest, ClientWithAnotherCaIsRefused) {
   StartServer(ServerTls());
   Client client;
   Inbox<int> up;
-  ASSERT_TRUE(client.Start(ClientFor(2, ClientTls(rogue_ca)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
+  ASSERT_TRUE(client
+                  .Start(ClientFor(2, ClientTls(rogue_ca)),
+                         {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
+                  .ok());
   ASSERT_TRUE(client.Send(testing::MakeTestPoseGraph(2, 2), Priority::kBulk).ok());
   EXPECT_TRUE(log.WaitFor("certificate verify failed: the peer's certificate is not trusted"))
       << log.text();
@@ -327,7 +333,9 @@ TEST_F(TlsSecurityTest, MutualTlsRefusesClientsWithoutATrustedCertificate) {
   EXPECT_TRUE(connected_.Items().empty());
   Client good;
   Inbox<int> up;
-  ASSERT_TRUE(good.Start(ClientFor(4, ClientTls(ca_, client_files_)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
+  ASSERT_TRUE(good.Start(ClientFor(4, ClientTls(ca_, client_files_)),
+                         {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
+                  .ok());
   ASSERT_TRUE(up.WaitForCount(1));
   ASSERT_TRUE(good.Send(testing::MakeTestPoseGraph(4, 2), Priority::kBulk).ok());
   EXPECT_TRUE(messages_.WaitForCount(1));
@@ -350,7 +358,10 @@ TEST_F(TlsSecurityTest, VerifyHostChecksTheServerCertificateNamesTheHost) {
   {
     Client client;  // without the host check the CA's signature is enough
     Inbox<int> up;
-    ASSERT_TRUE(client.Start(ClientFor(3, ClientTls(ca_)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}}).ok());
+    ASSERT_TRUE(
+        client
+            .Start(ClientFor(3, ClientTls(ca_)), {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
+            .ok());
     EXPECT_TRUE(up.WaitForCount(1));
   }
   server_.Stop();

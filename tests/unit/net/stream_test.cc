@@ -20,8 +20,8 @@ TEST(LooksLikeTls, HandshakeAndAlertRecords) {
 }
 
 TEST(LooksLikeTls, NoValidFrameHeaderLooksLikeTls) {
-  for (const size_t length : {size_t{1}, size_t{0x30}, size_t{64} << 10, kDefaultMaxFrameBytes,
-                              size_t{0x15000000} - 1}) {
+  for (const size_t length :
+       {size_t{1}, size_t{0x30}, size_t{64} << 10, kDefaultMaxFrameBytes, size_t{0x15000000} - 1}) {
     std::string header;
     AppendFrameHeader(length, &header);
     EXPECT_FALSE(LooksLikeTls(header.data(), header.size())) << length;
