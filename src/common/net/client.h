@@ -7,7 +7,10 @@
 // covers them and the unacknowledged backlog is sent again after every reconnect (only with
 // a peer whose HelloAck says it acknowledges; with another peer, the outbox is not used).
 // With ConnectionOptions::auth_key the handshake answers the server's challenge and checks
-// the server's proof; a server that does not prove the key is left (no data is sent).
+// the server's proof; a server that does not prove the key is left (no data is sent). With
+// ConnectionOptions::tls every connection first runs the TLS handshake as the client (the
+// server's certificate is checked against the CA, and with TlsContext::verify_host against
+// `host`); a failed TLS handshake is retried like a dropped link.
 // Callbacks run on io threads and must not block (push to a queue).
 #pragma once
 

@@ -18,7 +18,8 @@
 // Delivery is reliable (docs/protocol.md, "Delivery"): keyframes and pose graphs stay in a
 // sequenced outbox (bounded by messages and bytes) until the mnode acknowledges them, and
 // the unacknowledged backlog is sent again after every reconnect; the mnode drops
-// duplicates. With `key_file` the handshake is authenticated (docs/protocol.md).
+// duplicates. With `key_file` the handshake is authenticated (docs/protocol.md); with
+// `connection.tls` (a TlsContext loaded for connecting) the link runs over TLS.
 #pragma once
 
 #include <cstdint>

@@ -2,7 +2,9 @@
 // a Hello with our protocol version, a valid node id that is not already connected, and an
 // accepted role; with a shared key (ConnectionOptions::auth_key) the peer must then answer
 // an AuthChallenge with the right HMAC. Otherwise a HelloRefuse says why and the connection
-// is closed. Nothing a connection sends before it is accepted reaches the callbacks.
+// is closed. Nothing a connection sends before it is accepted reaches the callbacks. With
+// ConnectionOptions::tls every accepted connection first runs the TLS handshake as the
+// server (presenting the certificate; with a CA, requiring the client's).
 // Callbacks run on io threads and must not block (push to a queue).
 #pragma once
 
