@@ -34,7 +34,7 @@ std::set<uint32_t> NodesIn(const common::Trajectory& t, const common::Trajectory
 }
 
 TEST(CollaborativeRun, TwoEnodesMergeThroughTheMnode) {
-  const std::string root = std::filesystem::temp_directory_path() / "dslam_e2e_collab";
+  const std::string root = std::string(DSLAM_BINARY_DIR) + "/test_out/e2e_collab";
   std::filesystem::remove_all(root);
   CollabRunOptions o;
   o.bin_dir = DSLAM_BINARY_DIR "/bin";

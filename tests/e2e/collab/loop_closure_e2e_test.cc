@@ -36,7 +36,7 @@ double KeyframeAte(const std::string& gt_path, const std::string& est_path) {
 }
 
 TEST(LoopClosure, MnodeCommandsLowerTheKeyframeAte) {
-  const std::string root = std::filesystem::temp_directory_path() / "dslam_e2e_loop";
+  const std::string root = std::string(DSLAM_BINARY_DIR) + "/test_out/e2e_loop";
   std::filesystem::remove_all(root);
   std::filesystem::create_directories(root);
   const std::string data = root + "/S01-A-0";

@@ -32,7 +32,7 @@ double PathLength(const common::Trajectory& t) {
 }
 
 TEST(CollaborativeRun, ThreeEnodesEndUpInOneMap) {
-  const std::string root = std::filesystem::temp_directory_path() / "dslam_e2e_three";
+  const std::string root = std::string(DSLAM_BINARY_DIR) + "/test_out/e2e_three";
   std::filesystem::remove_all(root);
   CollabRunOptions o;
   o.bin_dir = DSLAM_BINARY_DIR "/bin";
