@@ -12,6 +12,7 @@
 
 #include "common/net/server.h"
 #include "enode/collab/collab_hub.h"
+#include "support/plane_keyframe.h"
 
 namespace dslam::enode {
 namespace {
@@ -19,33 +20,11 @@ namespace {
 using common::Sim3d;
 using Clock = std::chrono::steady_clock;
 
-common::PinholeCamera Camera() {
-  common::PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 300;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+common::PinholeCamera Camera() { return testing::SmallCamera(); }
 
 // A keyframe looking at the plane z = 2 (depth at every 2nd pixel), at `map_from_kf`.
 common::Keyframe PlaneKeyframe(common::KeyframeId id, const Sim3d& map_from_kf) {
-  common::Keyframe kf;
-  kf.id = id;
-  kf.timestamp_s = 1.0;
-  kf.camera = Camera();
-  kf.map_from_kf = map_from_kf;
-  kf.image = cv::Mat(240, 320, CV_8UC1);
-  cv::randu(kf.image, 0, 255);
-  kf.inv_depth = cv::Mat::zeros(240, 320, CV_32FC1);
-  kf.variance = cv::Mat::zeros(240, 320, CV_32FC1);
-  for (int y = 0; y < 240; y += 2)
-    for (int x = 0; x < 320; x += 2) {
-      kf.inv_depth.at<float>(y, x) = 0.5f;
-      kf.variance.at<float>(y, x) = 1e-4f;
-    }
-  return kf;
+  return testing::PlaneKeyframe(id, map_from_kf, 1.0, true);
 }
 
 ArSurface Surface(const common::Keyframe& kf) {

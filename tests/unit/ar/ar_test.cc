@@ -4,38 +4,22 @@
 #include "enode/ar/ar_renderer.h"
 #include "enode/ar/ar_script.h"
 #include "enode/ar/object_placement.h"
+#include "support/plane_keyframe.h"
 
 namespace dslam::enode {
 namespace {
 
 using common::Sim3d;
 
-common::PinholeCamera Camera() {
-  common::PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 300;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+common::PinholeCamera Camera() { return testing::SmallCamera(); }
 
 // A keyframe looking at the plane z = 2 (keyframe coordinates), depth at every 2nd pixel,
 // posed in the map by a known similarity.
 common::Keyframe PlaneKeyframe() {
-  common::Keyframe kf;
-  kf.id = {1, 7};
-  kf.camera = Camera();
-  kf.map_from_kf = Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY())),
-                         Eigen::Vector3d(0.5, -0.2, 1.0), 1.7);
-  kf.inv_depth = cv::Mat::zeros(240, 320, CV_32FC1);
-  kf.variance = cv::Mat::zeros(240, 320, CV_32FC1);
-  for (int y = 0; y < 240; y += 2)
-    for (int x = 0; x < 320; x += 2) {
-      kf.inv_depth.at<float>(y, x) = 0.5f;
-      kf.variance.at<float>(y, x) = 1e-4f;
-    }
-  return kf;
+  return testing::PlaneKeyframe(
+      {1, 7}, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY())),
+                    Eigen::Vector3d(0.5, -0.2, 1.0), 1.7),
+      0.0);
 }
 
 TEST(ObjectPlacement, SitsOnThePlaneUnderThePixelFacingTheCamera) {

@@ -8,36 +8,18 @@
 #include <mutex>
 
 #include "enode/collab/collab_hub.h"
+#include "support/plane_keyframe.h"
 
 namespace dslam::enode {
 namespace {
 
 using common::Sim3d;
 
-common::PinholeCamera Camera() {
-  common::PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 300;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+common::PinholeCamera Camera() { return testing::SmallCamera(); }
 
 // A keyframe of node `node` looking at the plane z = 2 (depth at every 2nd pixel).
 common::Keyframe PlaneKeyframe(uint32_t node, uint32_t local, double timestamp_s) {
-  common::Keyframe kf;
-  kf.id = {node, local};
-  kf.timestamp_s = timestamp_s;
-  kf.camera = Camera();
-  kf.inv_depth = cv::Mat::zeros(240, 320, CV_32FC1);
-  kf.variance = cv::Mat::zeros(240, 320, CV_32FC1);
-  for (int y = 0; y < 240; y += 2)
-    for (int x = 0; x < 320; x += 2) {
-      kf.inv_depth.at<float>(y, x) = 0.5f;
-      kf.variance.at<float>(y, x) = 1e-4f;
-    }
-  return kf;
+  return testing::PlaneKeyframe({node, local}, Sim3d(), timestamp_s);
 }
 
 ArSurface PlaneSurface(common::KeyframeId id) {

@@ -9,21 +9,14 @@
 #include "enode/ar/object_placement.h"
 #include "enode/tracking/tracking_reference.h"
 #include "enode/viewer/ar_view.h"
+#include "support/plane_keyframe.h"
 
 namespace dslam::enode {
 namespace {
 
 using common::Sim3d;
 
-common::PinholeCamera Camera() {
-  common::PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 300;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+common::PinholeCamera Camera() { return testing::SmallCamera(); }
 
 // Points of the plane z = 2 in keyframe coordinates, at every 2nd pixel.
 std::shared_ptr<const std::vector<Eigen::Vector3d>> PlanePoints() {
