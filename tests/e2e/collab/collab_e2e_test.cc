@@ -10,17 +10,12 @@
 #include "common/io/trajectory_io.h"
 #include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
+#include "support/output_files.h"
 
 namespace dslam::tools {
 namespace {
 
-int CountLines(const std::string& path, const std::string& word) {
-  std::ifstream in(path);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
-  return n;
-}
+using dslam::testing::CountLines;
 
 std::set<uint32_t> NodesIn(const common::Trajectory& t, const common::Trajectory& gt_a,
                            const common::Trajectory& gt_b) {

@@ -13,19 +13,14 @@
 #include "common/eval/trajectory_eval.h"
 #include "common/io/trajectory_io.h"
 #include "experiment/process.h"
+#include "support/output_files.h"
 
 namespace dslam::tools {
 namespace {
 
 const std::string kBin = DSLAM_BINARY_DIR "/bin";
 
-int CountLines(const std::string& path, const std::string& word) {
-  std::ifstream in(path);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
-  return n;
-}
+using dslam::testing::CountLines;
 
 double KeyframeAte(const std::string& gt_path, const std::string& est_path) {
   auto gt = common::ReadTumTrajectory(gt_path);

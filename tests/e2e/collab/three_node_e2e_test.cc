@@ -12,17 +12,12 @@
 #include "common/eval/trajectory_eval.h"
 #include "common/io/trajectory_io.h"
 #include "experiment/collab_run.h"
+#include "support/output_files.h"
 
 namespace dslam::tools {
 namespace {
 
-int CountLines(const std::string& path, const std::string& word) {
-  std::ifstream in(path);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
-  return n;
-}
+using dslam::testing::CountLines;
 
 double PathLength(const common::Trajectory& t) {
   double len = 0;

@@ -16,6 +16,7 @@
 #include "common/wire/map_file.h"
 #include "enode/app.h"
 #include "support/rendered_sequence.h"
+#include "support/output_files.h"
 
 namespace dslam::enode {
 namespace {
@@ -28,15 +29,7 @@ constexpr int kNode = 4;
 // S01-A-0, 32 s at 15 fps (shared with the other tests that replay it).
 std::string Rendered() { return testing::RenderedSequence("S01-A-0", 32.0, 15.0); }
 
-int JsonInt(const std::string& file, const std::string& key) {
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::smatch m;
-  const std::string text = ss.str();
-  if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
-  return std::stoi(m[1]);
-}
+using dslam::testing::JsonInt;
 
 AppOptions Options(const std::string& out, int first, int last) {
   AppOptions o;

@@ -17,6 +17,7 @@
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
 #include "support/rendered_sequence.h"
+#include "support/output_files.h"
 
 namespace dslam::enode {
 namespace {
@@ -59,15 +60,7 @@ std::string MakeGapSequence(const std::string& name, int black) {
   return d;
 }
 
-int JsonInt(const std::string& file, const std::string& key) {
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::smatch m;
-  const std::string text = ss.str();
-  if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
-  return std::stoi(m[1]);
-}
+using dslam::testing::JsonInt;
 
 struct Score {
   double rmse = 1e9, length = 0.0;

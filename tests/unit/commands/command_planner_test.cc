@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "mnode/commands/command_planner.h"
+#include "support/output_files.h"
 
 namespace dslam::mnode {
 namespace {
@@ -28,13 +29,7 @@ DetectedOverlap Overlap(KeyframeId q, KeyframeId m, int matches) {
 
 std::optional<Sim3d> Identity(KeyframeId) { return Sim3d(); }
 
-int CountLines(const std::string& path, const std::string& word) {
-  std::ifstream in(path);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
-  return n;
-}
+using dslam::testing::CountLines;
 
 TEST(CommandPlanner, LoopClosureSentOncePerPair) {
   CommandPlanner planner({120}, nullptr);

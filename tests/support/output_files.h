@@ -1,0 +1,32 @@
+// Reading what a run wrote, for tests: lines of a log that mention a word, and an integer
+// field of a JSON file such as stats.json.
+#pragma once
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+namespace dslam::testing {
+
+// Lines of `path` containing `word` (0 when the file cannot be read).
+inline int CountLines(const std::string& path, const std::string& word) {
+  std::ifstream in(path);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) n += line.find(word) != std::string::npos;
+  return n;
+}
+
+// The integer after `"key": ` in `file`; -1 when absent.
+inline int JsonInt(const std::string& file, const std::string& key) {
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::smatch m;
+  const std::string text = ss.str();
+  if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
+  return std::stoi(m[1]);
+}
+
+}  // namespace dslam::testing
