@@ -15,13 +15,9 @@
 namespace dslam::mnode {
 namespace {
 
+// Bounded: 20 s.
 bool Eventually(const std::function<bool()>& condition) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (!condition()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return true;
+  return common::testing::Eventually(condition, std::chrono::seconds(20));
 }
 
 std::vector<uint32_t> LocalIds(const KeyframeStore& store, uint32_t node) {

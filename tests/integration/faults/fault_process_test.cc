@@ -84,13 +84,9 @@ class MnodeProcess {
   std::string head_, rest_;
 };
 
+// Bounded: 20 s.
 bool Eventually(const std::function<bool()>& condition) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (!condition()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return true;
+  return common::testing::Eventually(condition, std::chrono::seconds(20));
 }
 
 TEST(FaultProcess, KillNineAndRestartWithSameStateDirKeepsData) {

@@ -7,6 +7,7 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
@@ -19,6 +20,18 @@
 namespace dslam::common::testing {
 
 inline constexpr auto kWait = std::chrono::seconds(10);
+
+// Polls a condition that no inbox signals, every 5 ms, until it holds (true) or `timeout`
+// passes (false).
+inline bool Eventually(const std::function<bool()>& condition,
+                       std::chrono::milliseconds timeout = kWait) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!condition()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
 
 // Collects values from io threads; tests wait on conditions, never sleep.
 template <typename T>

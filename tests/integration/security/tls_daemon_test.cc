@@ -36,15 +36,7 @@ using common::testing::Inbox;
 using common::testing::LeafFiles;
 using common::testing::TestCertificates;
 
-bool Eventually(const std::function<bool()>& condition,
-                std::chrono::seconds timeout = std::chrono::seconds(10)) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!condition()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return true;
-}
+using common::testing::Eventually;  // default bound: 10 s
 
 // A daemon of build/bin with stdout and stderr collected.
 class Process {

@@ -36,14 +36,9 @@ const std::string kKey = "0123456789abcdef-test-key";
 const std::string kHelloMarker = "plaintext-marker.example:7001";
 const std::string kCommandMarker = "secret-peer-address.example:7002";
 
-// Polls a condition that no inbox signals (bounded: 5 s).
+// Bounded: 5 s.
 bool Eventually(const std::function<bool()>& condition) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (!condition()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return true;
+  return common::testing::Eventually(condition, std::chrono::seconds(5));
 }
 
 // Every glog line of the process while it lives, to check what the log says.
