@@ -1,4 +1,4 @@
-dslam_library(dslam_experiment SOURCES process.cc collab_run.cc ar_score.cc
-  DEPS dslam_render dslam_eval dslam_io dslam_core)
+dslam_library(dslam_experiment SOURCES process.cc collab_run.cc ar_score.cc report_plot.cc
+  DEPS dslam_render dslam_eval dslam_io dslam_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dslam_experiment PUBLIC ${PROJECT_SOURCE_DIR}/tools)
 dslam_executable(dslam-experiment SOURCES main.cc DEPS dslam_experiment dslam_ar)

@@ -22,6 +22,7 @@
 #include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
 #include "experiment/process.h"
+#include "experiment/report_plot.h"
 
 namespace fs = std::filesystem;
 
@@ -80,6 +81,8 @@ int RunMergeExperiment(const Options& o) {
   const auto [seq_a, seq_b] = SplitPair(o.pair);
   std::vector<double> trans, rot, scale;
   int merged = 0, ok = 0;
+  std::vector<TrialErrors> plotted;
+  fs::create_directories(o.out);
   std::ofstream csv(o.out + "/merge_trials.csv");
   csv << "trial,seed,merged,translation_m,rotation_deg,scale_error\n";
   for (int trial = 0; trial < o.trials; ++trial) {
@@ -104,6 +107,9 @@ int RunMergeExperiment(const Options& o) {
           << score->scale_error << "\n";
     }
     if (!scored) csv << trial << "," << seed << "," << (run->merge ? 1 : 0) << ",,,\n";
+    csv.flush();  // a long experiment that is stopped keeps what it measured
+    plotted.push_back({trial, run->merge.has_value(), scored ? trans.back() * 100 : 0,
+                       scored ? rot.back() : 0, scored});
     std::fprintf(stderr, "trial %d/%d: %s%s\n", trial + 1, o.trials, run->merge ? "merged" : "no merge",
                  scored ? (", error " + std::to_string(trans.back() * 100) + " cm, " +
                            std::to_string(rot.back()) + " deg").c_str()
@@ -119,14 +125,29 @@ int RunMergeExperiment(const Options& o) {
   };
   const auto [tm, ts] = mean_std(trans);
   const auto [rm, rs] = mean_std(rot);
+  int within_bar = 0;
+  double worst_t = 0, worst_r = 0;
+  for (size_t i = 0; i < trans.size(); ++i) {
+    within_bar += trans[i] <= 0.015 && rot[i] <= 1.5;
+    worst_t = std::max(worst_t, trans[i]);
+    worst_r = std::max(worst_r, rot[i]);
+  }
   std::ostringstream report;
   report << "# Experiment I: merge of " << seq_a << " and " << seq_b << "\n\n"
          << "| trials | merges | correct merges (<= " << o.ok_translation_m * 100 << " cm, <= "
-         << o.ok_rotation_deg << " deg) | translation error (cm) | rotation error (deg) |\n"
-         << "|---|---|---|---|---|\n"
-         << "| " << o.trials << " | " << merged << " | " << ok << " | " << tm * 100 << " +- " << ts * 100
-         << " | " << rm << " +- " << rs << " |\n\n"
-         << "Per trial: merge_trials.csv. Seed's figures: 96/100, 2.7 cm, 5.3 deg.\n";
+         << o.ok_rotation_deg << " deg) | within 1.5 cm and 1.5 deg | translation error (cm) | rotation error (deg) | worst (cm / deg) |\n"
+         << "|---|---|---|---|---|---|---|\n"
+         << "| " << o.trials << " | " << merged << " | " << ok << " | " << within_bar << " | " << tm * 100
+         << " +- " << ts * 100 << " | " << rm << " +- " << rs << " | " << worst_t * 100 << " / " << worst_r
+         << " |\n\n"
+         << "Errors are mean +- standard deviation over the merged trials.\n"
+         << "Per trial: merge_trials.csv and experiment1.png (lines at 1.5 cm and 1.5 deg). "
+            "Seed's figures: 96/100, 2.7 cm, 5.3 deg.\n";
+  const auto plot = PlotTrialErrors(plotted, 1.5, 1.5,
+                                    "Experiment I: " + seq_a + " + " + seq_b + ", " +
+                                        std::to_string(merged) + "/" + std::to_string(o.trials) + " merged",
+                                    o.out + "/experiment1.png");
+  if (!plot.ok()) std::cerr << plot.message() << "\n";
   std::ofstream(o.out + "/experiment1.md") << report.str();
   std::cout << report.str();
   return 0;
@@ -237,6 +258,23 @@ int RunDemo(const Options& o) {
   return run->exit_a == 0 && run->exit_b == 0 && score->merged ? 0 : 1;
 }
 
+// The node's keyframes.tum (own and peers' keyframes) against the ground truth of both
+// sequences, Sim(3)-aligned, as a top-down plot.
+common::Status PlotMergedKeyframes(const CollabRunResult& run, const std::string& node_out,
+                                   const std::string& title, const std::string& png) {
+  auto gt_a = common::ReadTumTrajectory(run.gt_a);
+  if (!gt_a.ok()) return gt_a.status();
+  auto gt_b = common::ReadTumTrajectory(run.gt_b);
+  if (!gt_b.ok()) return gt_b.status();
+  auto est = common::ReadTumTrajectory(node_out + "/keyframes.tum");
+  if (!est.ok()) return est.status();
+  common::Trajectory combined = *gt_a;
+  combined.insert(combined.end(), gt_b->begin(), gt_b->end());
+  auto ate = common::ComputeAte(common::Associate(combined, *est, 0.01), common::Alignment::kSim3);
+  if (!ate.ok()) return ate.status();
+  return common::PlotTrajectories(ate->pairs, title, png);
+}
+
 int RunAteExperiment(const Options& o) {
   std::ostringstream table;
   table << "# Experiment II: merged keyframe trajectories against ground truth\n\n"
@@ -245,6 +283,7 @@ int RunAteExperiment(const Options& o) {
         << "| pair | node 1 ATE (m) | node 1 % | node 2 ATE (m) | node 2 % | merges |\n|---|---|---|---|---|---|\n";
   std::stringstream pairs(o.pairs);
   std::string pair;
+  std::vector<std::string> figures;
   while (std::getline(pairs, pair, ';')) {
     const auto [a, b] = SplitPair(pair);
     std::vector<double> ate[2], pct[2];
@@ -267,6 +306,20 @@ int RunAteExperiment(const Options& o) {
         if (rmse < 0) continue;
         ate[k].push_back(rmse);
         pct[k].push_back(100 * rmse / score->combined_length_m);
+        // Each node's merged keyframes against both ground truths (the seed's Figure 10).
+        const std::string png = dir + "/enode" + std::to_string(k + 1) + "_merged.png";
+        const auto plotted = PlotMergedKeyframes(*r, k == 0 ? r->out_a : r->out_b,
+                                                 a + " + " + b + ", node " + std::to_string(k + 1) +
+                                                     " merged keyframes, ATE " + std::to_string(pct[k].back()) + " %",
+                                                 png);
+        if (!plotted.ok()) {
+          std::cerr << plotted.message() << "\n";
+        } else if (run == 0) {
+          const std::string name = a + "_" + b + "_enode" + std::to_string(k + 1) + ".png";
+          std::error_code ec;
+          fs::copy_file(png, o.out + "/" + name, fs::copy_options::overwrite_existing, ec);
+          figures.push_back(name);
+        }
       }
       std::fprintf(stderr, "%s + %s run %d/%d done\n", a.c_str(), b.c_str(), run + 1, o.runs);
     }
@@ -274,6 +327,11 @@ int RunAteExperiment(const Options& o) {
           << Median(ate[1]) << " | " << Median(pct[1]) << " | " << merges << "/" << o.runs << " |\n";
   }
   table << "\nPercentages are of the combined ground-truth length of both sequences.\n";
+  if (!figures.empty()) {
+    table << "\nThe first run of each pair, every node's merged keyframes (grey: ground truth, "
+             "blue: estimate after Sim(3) alignment, red: errors):\n\n";
+    for (const auto& f : figures) table << "![" << f << "](" << f << ")\n";
+  }
   std::ofstream(o.out + "/experiment2.md") << table.str();
   std::cout << table.str();
   return 0;

@@ -1,14 +1,19 @@
 #include "common/eval/trajectory_plot.h"
 
+#include <algorithm>
+
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace dslam::common {
 
-Status PlotTrajectories(const std::vector<PosePair>& pairs, const std::string& title,
+Status PlotTrajectories(const std::vector<PosePair>& unsorted, const std::string& title,
                         const std::string& png_path, int size_px) {
-  if (pairs.size() < 2) return Status::Error("plot: needs at least 2 poses");
+  if (unsorted.size() < 2) return Status::Error("plot: needs at least 2 poses");
+  std::vector<PosePair> pairs = unsorted;
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const PosePair& a, const PosePair& b) { return a.timestamp_s < b.timestamp_s; });
   // Principal plane of the ground truth.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : pairs) mean += p.gt.translation;
@@ -41,7 +46,14 @@ Status PlotTrajectories(const std::vector<PosePair>& pairs, const std::string& t
   for (const auto& p : pairs)
     cv::line(img, px(p.gt.translation), px(p.est.translation), cv::Scalar(80, 80, 230), 1,
              cv::LINE_AA);
+  // Pairs far apart in time belong to different sequences (several nodes' keyframes in one
+  // file): a gap of over 20 median steps starts a new track instead of joining them.
+  std::vector<double> steps;
+  for (size_t i = 1; i < pairs.size(); ++i) steps.push_back(pairs[i].timestamp_s - pairs[i - 1].timestamp_s);
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  const double max_step = 20 * std::max(1e-6, steps[steps.size() / 2]);
   for (size_t i = 1; i < pairs.size(); ++i) {
+    if (pairs[i].timestamp_s - pairs[i - 1].timestamp_s > max_step) continue;
     cv::line(img, px(pairs[i - 1].gt.translation), px(pairs[i].gt.translation),
              cv::Scalar(40, 40, 40), 2, cv::LINE_AA);
     cv::line(img, px(pairs[i - 1].est.translation), px(pairs[i].est.translation),

@@ -1,0 +1,23 @@
+// PNG figures for the experiment reports.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/core/status.h"
+
+namespace dslam::tools {
+
+struct TrialErrors {
+  int trial = 0;
+  bool merged = false;
+  double translation_cm = 0, rotation_deg = 0;  // when merged and scored
+  bool scored = false;
+};
+
+// Experiment I: one bar per trial for the translation error (top) and the rotation error
+// (bottom), each with the bar to meet drawn across; trials without a merge are marked.
+common::Status PlotTrialErrors(const std::vector<TrialErrors>& trials, double bar_cm, double bar_deg,
+                               const std::string& title, const std::string& png_path);
+
+}  // namespace dslam::tools
