@@ -68,6 +68,8 @@ common::Status AppOptions::Check() const {
   if (!load_map.empty() && !relocalise)
     return common::Status::Error("--load-map continues the map by relocalisation: drop --no-relocalise");
   if (load_relocalise_frames < 1) return common::Status::Error("--load-relocalise-frames must be >= 1");
+  if (!(tracking.new_submap_after_lost_s >= 0))
+    return common::Status::Error("--submap-after-lost must be >= 0 seconds");
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   if (tls.verify_host && !tls.enabled())
@@ -145,6 +147,7 @@ int RunApp(const AppOptions& options) {
   MappingStageOptions mapping_options = options.mapping;
   mapping_options.node_id = static_cast<uint32_t>(options.node_id);
   mapping_options.first_local_id = loaded ? NextLocalId(*loaded) : 0;
+  mapping_options.first_submap = loaded ? NextSubmap(*loaded) : 1;
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;
   input_options.realtime = options.realtime;

@@ -79,6 +79,10 @@ int main(int argc, char** argv) {
   flags.AddSwitch("no-constraints", &no_constraints,
                   "no neighbour / loop-closure edges from constraint search (odometry only)");
   flags.AddSwitch("no-relocalise", &no_relocalise, "no relocalisation after tracking loss");
+  flags.Add("submap-after-lost", &o.tracking.new_submap_after_lost_s,
+            "seconds of tracking loss without relocalisation after which the node starts a "
+            "new sub-map (own keyframe ids, joined to the rest by the first loop closure "
+            "between them); 0 = stay lost");
   flags.Add("save-map", &o.save_map,
             "at the end, save this node's map (keyframes with images, exact depth, features, "
             "optimised poses; the pose graph) to this file (needs --node-id >= 1)");

@@ -39,7 +39,8 @@ void OverlapModule::Restore(
       continue;
     }
     poses_[kf->id] = kf->map_from_kf;
-    planner_.SetNodeSize(kf->id.node, ++keyframes_per_node_[kf->id.node]);
+    planner_.OnKeyframe(kf->id);
+    planner_.SetNodeSize(common::MapOwner(kf->id.node), ++keyframes_per_node_[common::MapOwner(kf->id.node)]);
   }
   for (const auto& [a, b] : merged) planner_.RestoreMerged(a, b);
   for (const auto& [a, b] : loops) planner_.RestoreLoop(a, b);
@@ -77,6 +78,7 @@ void OverlapModule::Run() {
       HandleKeyframe(*kf);
     } else if (auto* graph = std::get_if<std::shared_ptr<const common::PoseGraph>>(&*item)) {
       for (const auto& v : (*graph)->vertices) poses_[v.id] = v.map_from_kf;
+      planner_.OnPoseGraph(**graph);
       // A better pose graph can make a pending merge computable.
       Send(planner_.OnOverlaps({}, [this](common::KeyframeId id) { return PoseOf(id); }));
       PublishStats();
@@ -95,7 +97,8 @@ std::optional<common::Sim3d> OverlapModule::PoseOf(common::KeyframeId id) const 
 void OverlapModule::HandleKeyframe(const common::KeyframePtr& kf) {
   const auto start = std::chrono::steady_clock::now();
   poses_[kf->id] = kf->map_from_kf;
-  planner_.SetNodeSize(kf->id.node, ++keyframes_per_node_[kf->id.node]);
+  planner_.SetNodeSize(common::MapOwner(kf->id.node), ++keyframes_per_node_[common::MapOwner(kf->id.node)]);
+  planner_.OnKeyframe(kf->id);
   auto overlaps = detector_.Process(kf);
   if (!overlaps.ok()) {
     DSLAM_LOG(WARNING, kModule) << "keyframe " << kf->id.ToString() << " not matched: " << overlaps.message();

@@ -84,10 +84,10 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
   fs::create_directories(o.data_dir);
   fs::create_directories(o.out_dir);
   const std::string tag = "seed" + std::to_string(o.seed) + "-" + std::to_string(static_cast<int>(o.seconds)) + "s";
-  const std::string data_a = o.data_dir + "/" + o.sequence_a + "-" + tag;
+  const std::string data_a = !o.dataset_a.empty() ? o.dataset_a : o.data_dir + "/" + o.sequence_a + "-" + tag;
   const std::string data_b = o.data_dir + "/" + o.sequence_b + "-" + tag;
   const std::string data_c = o.sequence_c.empty() ? "" : o.data_dir + "/" + o.sequence_c + "-" + tag;
-  DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_a, data_a));
+  if (o.dataset_a.empty()) DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_a, data_a));
   DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_b, data_b));
   if (!data_c.empty()) DSLAM_RETURN_IF_ERROR(Render(o, o.sequence_c, data_c));
 

@@ -20,6 +20,9 @@ struct CollabRunOptions {
   std::string sequence_a = "S01-A-P20";
   std::string sequence_b = "S01-B-0";
   std::string sequence_c;       // a third enode (node 3) when set
+  // A prepared TUM folder (with groundtruth.txt and camera.yaml) node 1 replays instead of
+  // the rendered sequence_a (a test's edited replay, e.g. with a covered lens).
+  std::string dataset_a;
   int seed = 1;                 // scene seed for dslam-render
   double seconds = 10.0;
   std::vector<std::string> enode_extra_args;  // for both enodes

@@ -28,7 +28,11 @@ common::Result<common::KeyframeId> ParseKeyframeId(const std::string& text) {
   const auto colon = text.find(':');
   char* end = nullptr;
   if (colon == std::string::npos) return common::Status::Error("bad keyframe id '" + text + "'");
-  const unsigned long node = std::strtoul(text.c_str(), &end, 10);
+  unsigned long node = std::strtoul(text.c_str(), &end, 10);
+  if (*end == '.') {  // a sub-map: "node.k:local"
+    const unsigned long k = std::strtoul(end + 1, &end, 10);
+    node = common::SubmapId(static_cast<uint32_t>(node), static_cast<uint32_t>(k));
+  }
   if (end != text.c_str() + colon) return common::Status::Error("bad keyframe id '" + text + "'");
   const unsigned long local = std::strtoul(text.c_str() + colon + 1, &end, 10);
   if (*end != '\0' || colon + 1 == text.size())

@@ -96,7 +96,9 @@ Status CheckNodeId(uint32_t node, const char* what) {
 
 Status KeyframeIdFromProto(uint64_t packed, KeyframeId* out) {
   *out = KeyframeId::FromPacked(packed);
-  return CheckNodeId(out->node, "keyframe id");
+  if (IsValidMapId(out->node)) return Status::Ok();
+  return Status::Error("keyframe id: invalid node id " + std::to_string(MapOwner(out->node)) + " in map id " +
+                       std::to_string(out->node) + " (valid nodes: 1.." + std::to_string(kMaxNodeId) + ")");
 }
 
 void ToProto(const Hello& in, proto::Hello* out) {

@@ -32,7 +32,7 @@ Status WriteKeyframeFile(const Keyframe& keyframe, const std::string& path) {
   options.depth.descriptor_bits = 8;
   options.depth.round_feature_geometry = false;
   Envelope envelope;
-  envelope.sender = keyframe.id.node;
+  envelope.sender = MapOwner(keyframe.id.node);
   envelope.payload = keyframe;
   auto bytes = Encode(envelope, options);
   if (!bytes.ok()) return bytes.status().WithContext("encoding keyframe " + keyframe.id.ToString());

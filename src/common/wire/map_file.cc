@@ -154,7 +154,7 @@ Result<SavedMap> ReadMapFile(const std::string& path) {
     return Status::Error(path + ": unexpected bytes after the last record");
   if (!have_graph) return Status::Error(path + ": no pose graph");
   for (const Keyframe& kf : map.keyframes)
-    if (kf.id.node != map.pose_graph.node)
+    if (MapOwner(kf.id.node) != map.pose_graph.node)
       return Status::Error(path + ": keyframe " + kf.id.ToString() + " is not of node " +
                            std::to_string(map.pose_graph.node));
   return map;

@@ -16,6 +16,9 @@ inline constexpr uint32_t kProtocolVersion = 2;
 // Valid node ids are 1..kMaxNodeId; 0 means "unset".
 inline constexpr uint32_t kMaxNodeId = 65535;
 inline bool IsValidNodeId(uint32_t id) { return id >= 1 && id <= kMaxNodeId; }
+static_assert(kMaxNodeId == MapOwner(0xffffffffu), "node ids fill the owner bits of map ids");
+// A keyframe's map id: a valid node's first map or one of its sub-maps.
+inline bool IsValidMapId(uint32_t map) { return IsValidNodeId(MapOwner(map)); }
 
 enum class NodeRole : uint8_t { kUnspecified = 0, kEnode = 1, kMnode = 2 };
 const char* NodeRoleName(NodeRole role);

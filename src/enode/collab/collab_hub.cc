@@ -178,7 +178,7 @@ MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
   }
   const JoinedMap& joined = state_.joined();
   for (const common::KeyframePtr& kf : joined.PeerKeyframes())
-    if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, kf->id.node});
+    if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, common::MapOwner(kf->id.node)});
   u.edges = state_.merges() > 0 ? joined.JoinGraph(own_graph_).edges : own_graph_.edges;
   u.objects = AllObjects();
   return u;

@@ -39,7 +39,7 @@ void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
   common::MapTransfer map = snapshot();
   // What we merged from others travels too, in our frame.
   for (const auto& kf : joined_.PeerKeyframes())
-    if (kf->id.node != peer) map.keyframes.push_back(InOwnFrame(*kf));
+    if (common::MapOwner(kf->id.node) != peer) map.keyframes.push_back(InOwnFrame(*kf));
   for (const auto& [id, object] : joined_.objects()) map.objects.push_back(object);
   const common::Status s = link_->SendToPeer(peer, map, common::Priority::kBulk);
   if (!s.ok()) {
@@ -55,7 +55,7 @@ CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGra
                                        const MapSnapshot& snapshot) {
   CollabEventResult r;
   if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
-    if (lc->a.node != node_ || lc->b.node != node_) {
+    if (common::MapOwner(lc->a.node) != node_ || common::MapOwner(lc->b.node) != node_) {
       DSLAM_LOG(WARNING, kModule) << "loop closure for other nodes' keyframes ignored";
       return r;
     }
@@ -118,7 +118,7 @@ CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGra
     s = joined_.AddPeerKeyframe(pm.node, std::make_shared<common::Keyframe>(*kf));
     if (s.ok() && link_)  // forward to our other peers, in our frame
       for (uint32_t other : joined_.Links())
-        if (other != pm.node && other != kf->id.node && link_->HasPeer(other))
+        if (other != pm.node && other != common::MapOwner(kf->id.node) && link_->HasPeer(other))
           (void)link_->SendToPeer(other, InOwnFrame(*kf), common::Priority::kBulk);
   } else if (const auto* graph = std::get_if<common::PoseGraph>(&pm.message)) {
     s = joined_.UpdatePeerPoseGraph(pm.node, *graph);

@@ -25,7 +25,7 @@ std::vector<uint32_t> JoinedMap::Links() const {
 Status JoinedMap::AddPeerMap(uint32_t peer, const common::MapTransfer& map) {
   if (!links_.count(peer)) return Status::Error("map from node " + std::to_string(peer) + " without a merge");
   for (const auto& kf : map.keyframes) {
-    if (kf.id.node == own_node_) continue;  // our own keyframes relayed back
+    if (common::MapOwner(kf.id.node) == own_node_) continue;  // our own keyframes relayed back
     DSLAM_RETURN_IF_ERROR(AddPeerKeyframe(peer, std::make_shared<common::Keyframe>(kf)));
   }
   DSLAM_RETURN_IF_ERROR(UpdatePeerPoseGraph(peer, map.pose_graph));
@@ -36,7 +36,7 @@ Status JoinedMap::AddPeerMap(uint32_t peer, const common::MapTransfer& map) {
 Status JoinedMap::AddPeerKeyframe(uint32_t peer, common::KeyframePtr kf) {
   auto it = links_.find(peer);
   if (it == links_.end()) return Status::Error("keyframe from node " + std::to_string(peer) + " without a merge");
-  if (!kf || kf->id.node == own_node_) return Status::Ok();
+  if (!kf || common::MapOwner(kf->id.node) == own_node_) return Status::Ok();
   if (!kf->map_from_kf.IsFinite()) return Status::Error("peer keyframe pose not finite");
   it->second.keyframes[kf->id] = kf;
   it->second.peer_poses[kf->id] = kf->map_from_kf;
@@ -48,13 +48,13 @@ Status JoinedMap::UpdatePeerPoseGraph(uint32_t peer, const common::PoseGraph& gr
   if (it == links_.end()) return Status::Error("pose graph from node " + std::to_string(peer) + " without a merge");
   Link& link = it->second;
   for (const auto& v : graph.vertices) {
-    if (v.id.node == own_node_) continue;
+    if (common::MapOwner(v.id.node) == own_node_) continue;
     if (!v.map_from_kf.IsFinite()) return Status::Error("peer pose graph has a non-finite pose");
     link.peer_poses[v.id] = v.map_from_kf;
   }
   link.edges.clear();
   for (const auto& e : graph.edges)
-    if (e.from.node != own_node_ && e.to.node != own_node_) link.edges.push_back(e);
+    if (common::MapOwner(e.from.node) != own_node_ && common::MapOwner(e.to.node) != own_node_) link.edges.push_back(e);
   return Status::Ok();
 }
 
@@ -110,7 +110,7 @@ common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {
 
 void JoinedMap::ApplyOptimised(const std::vector<common::PoseGraphVertex>& vertices) {
   for (const auto& v : vertices)
-    if (v.id.node != own_node_) optimised_[v.id] = v.map_from_kf;
+    if (common::MapOwner(v.id.node) != own_node_) optimised_[v.id] = v.map_from_kf;
 }
 
 std::vector<JoinedKeyframePose> JoinedMap::PeerKeyframePoses() const {

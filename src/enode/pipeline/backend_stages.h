@@ -5,7 +5,8 @@
 // it with them. Optimisation: owns the pose graph (odometry
 // edges from mapping plus any extra constraints), runs the Sim(3) pose-graph optimiser
 // (enode/optimisation) when a non-odometry constraint arrives and at the end, and publishes
-// the keyframe poses to the run recorder.
+// the keyframe poses to the run recorder. Sub-maps started after tracking losses are parts
+// of the graph with their own frame until a constraint joins them (PoseGraphParts).
 #pragma once
 
 #include <functional>
@@ -15,6 +16,7 @@
 #include "common/map/map_types.h"
 #include "enode/constraint_search/map_index.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
+#include "enode/optimisation/pose_graph_parts.h"
 #include "enode/pipeline/messages.h"
 #include "enode/pipeline/run_recorder.h"
 
@@ -66,6 +68,7 @@ class OptimisationStage {
   void Restore(common::PoseGraph graph) {
     graph.node = graph_.node;
     graph_ = std::move(graph);
+    parts_.Seed(graph_);
   }
   // Until `in` is closed.
   void Run();
@@ -74,6 +77,8 @@ class OptimisationStage {
 
  private:
   void Optimise();
+  // Adds a constraint; one that links two parts (a sub-map and the rest) joins them first.
+  void AddConstraint(common::PoseGraphEdge edge);
 
   PoseGraphOptimiserOptions options_;
   common::BoundedQueue<FinishedKeyframe>* in_;
@@ -81,6 +86,7 @@ class OptimisationStage {
   KeyframeSink on_keyframe_;
   GraphSink on_optimised_;
   common::PoseGraph graph_;  // optimisation-thread state
+  PoseGraphParts parts_;     // which vertices share a frame (sub-maps)
   bool dirty_ = false;       // extra constraints since the last optimisation
 };
 

@@ -12,7 +12,7 @@ common::SavedMap CollectOwnMap(const RunSnapshot& snapshot, const common::PoseGr
                                uint32_t node) {
   common::SavedMap map;
   for (const auto& kf : snapshot.keyframes) {
-    if (kf->id.node != node) continue;
+    if (common::MapOwner(kf->id.node) != node) continue;
     common::Keyframe copy = *kf;  // cv::Mat members share their pixels
     if (auto it = snapshot.world_from_kf.find(kf->id); it != snapshot.world_from_kf.end())
       copy.map_from_kf = it->second;
@@ -61,9 +61,18 @@ common::Result<common::SavedMap> LoadMap(const std::string& path, uint32_t node,
 
 uint32_t NextLocalId(const common::SavedMap& map) {
   uint32_t next = 0;
-  for (const common::Keyframe& kf : map.keyframes) next = std::max(next, kf.id.local + 1);
+  for (const common::Keyframe& kf : map.keyframes)
+    if (common::SubmapIndex(kf.id.node) == 0) next = std::max(next, kf.id.local + 1);
   for (const common::PoseGraphVertex& v : map.pose_graph.vertices)
-    next = std::max(next, v.id.local + 1);
+    if (common::SubmapIndex(v.id.node) == 0) next = std::max(next, v.id.local + 1);
+  return next;
+}
+
+uint32_t NextSubmap(const common::SavedMap& map) {
+  uint32_t next = 1;
+  for (const common::PoseGraphVertex& v : map.pose_graph.vertices)
+    next = std::max(next, common::SubmapIndex(v.id.node) + 1);
+  for (const common::Keyframe& kf : map.keyframes) next = std::max(next, common::SubmapIndex(kf.id.node) + 1);
   return next;
 }
 

@@ -30,5 +30,8 @@ common::Result<common::SavedMap> LoadMap(const std::string& path, uint32_t node,
 
 // One past the largest local keyframe id of the map (0 for an empty map).
 uint32_t NextLocalId(const common::SavedMap& map);
+// One past the map's last sub-map index (1 when it has none): where the node's next
+// sub-map after a tracking loss is numbered from.
+uint32_t NextSubmap(const common::SavedMap& map);
 
 }  // namespace dslam::enode

@@ -24,6 +24,13 @@ void MappingStage::Run() {
 }
 
 void MappingStage::HandleInit(const InitRequest& req) {
+  if (req.new_submap) {
+    // The lost map ends with its current keyframe; the new one has its own ids and frame.
+    if (current_) FinishCurrent();
+    map_id_ = common::SubmapId(options_.node_id, next_submap_++);
+    next_local_id_ = 0;
+    DSLAM_LOG(INFO, "mapping") << "sub-map " << common::MapName(map_id_) << " begins";
+  }
   ActiveKeyframe kf;
   kf.id = NextId();
   kf.frame = req.keyframe;

@@ -23,6 +23,9 @@ struct MappingStageOptions {
   uint32_t node_id = 0;
   // Local id of the first keyframe made (after a loaded map: one past its last).
   uint32_t first_local_id = 0;
+  // Index of the first sub-map started after a tracking loss (after a loaded map with
+  // sub-maps: one past its last).
+  uint32_t first_submap = 1;
   // Two-view seeds: relative standard deviation of the triangulated inverse depth.
   float seed_relative_sigma = 0.2f;
   // Points per pyramid level handed to tracking (0 = all).
@@ -44,7 +47,8 @@ class MappingStage {
                common::BoundedQueue<MappingRequest>* in, common::BoundedQueue<MappingUpdate>* updates,
                common::BoundedQueue<FinishedKeyframe>* out)
       : camera_(camera), options_(options), in_(in), updates_(updates), out_(out),
-        next_local_id_(options.first_local_id) {}
+        next_local_id_(options.first_local_id), map_id_(options.node_id),
+        next_submap_(options.first_submap) {}
 
   // Runs until the request queue is closed; finishes the last keyframe, closes `out`.
   void Run();
@@ -70,7 +74,7 @@ class MappingStage {
   void Publish(std::optional<common::Rigid3d> second_from_kf,
                std::optional<bool> relocalised = std::nullopt);
   void FinishCurrent();
-  common::KeyframeId NextId() { return {options_.node_id, next_local_id_++}; }
+  common::KeyframeId NextId() { return {map_id_, next_local_id_++}; }
 
   const common::PinholeCamera camera_;
   const MappingStageOptions options_;
@@ -81,6 +85,8 @@ class MappingStage {
   // Mapping-thread state.
   std::optional<ActiveKeyframe> current_;
   uint32_t next_local_id_;
+  uint32_t map_id_;       // the map new keyframes belong to (the node's, or a sub-map's)
+  uint32_t next_submap_;
 };
 
 }  // namespace dslam::enode

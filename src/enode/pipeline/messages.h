@@ -31,6 +31,9 @@ struct InitRequest {
   FramePtr second;
   common::Rigid3d second_from_kf;  // unit baseline
   std::vector<DepthSeed> seeds;    // inverse depths in baseline units
+  // After a tracking loss: the map so far is finished and this starts the next sub-map
+  // (its own map id and frame).
+  bool new_submap = false;
 };
 
 // tracking -> mapping: a tracked frame (refines the keyframe depth; may start a keyframe).

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <set>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -26,9 +27,19 @@ std::string JsonEscape(const std::string& s) {
 }
 }  // namespace
 
-common::Trajectory FrameTrajectory(const RunSnapshot& snapshot) {
+namespace {
+// The part of the map a keyframe's pose is in: 0 = the node's first map (and what joined
+// it), else the map id of a sub-map not joined yet.
+uint32_t PartOf(const RunSnapshot& snapshot, common::KeyframeId id) {
+  const auto it = snapshot.detached.find(id);
+  return it == snapshot.detached.end() ? 0 : it->second;
+}
+}  // namespace
+
+common::Trajectory FrameTrajectory(const RunSnapshot& snapshot, uint32_t part) {
   common::Trajectory traj;
   for (const FrameRecord& f : snapshot.frames) {
+    if (PartOf(snapshot, f.kf) != part) continue;
     auto it = snapshot.world_from_kf.find(f.kf);
     if (it == snapshot.world_from_kf.end()) continue;
     const common::Sim3d world_from_cam = it->second * common::Sim3d(f.frame_from_kf.Inverse());
@@ -41,9 +52,10 @@ common::Trajectory FrameTrajectory(const RunSnapshot& snapshot) {
   return traj;
 }
 
-common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot) {
+common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot, uint32_t part) {
   common::Trajectory traj;
   for (const auto& kf : snapshot.keyframes) {
+    if (PartOf(snapshot, kf->id) != part) continue;
     auto it = snapshot.world_from_kf.find(kf->id);
     traj.push_back({kf->timestamp_s, ToRigid(it != snapshot.world_from_kf.end() ? it->second
                                                                                 : kf->map_from_kf)});
@@ -71,10 +83,20 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
   DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(frames, out_dir + "/frames.tum"));
   DSLAM_RETURN_IF_ERROR(
       common::WriteTumTrajectory(KeyframeTrajectory(snapshot), out_dir + "/keyframes.tum"));
+  // Sub-maps not joined to the first map have their own frame: their own files.
+  std::set<uint32_t> detached_parts;
+  for (const auto& [id, part] : snapshot.detached) detached_parts.insert(part);
+  for (uint32_t part : detached_parts) {
+    const std::string base = out_dir + "/submap_" + common::MapName(part);
+    DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(FrameTrajectory(snapshot, part), base + "_frames.tum"));
+    DSLAM_RETURN_IF_ERROR(
+        common::WriteTumTrajectory(KeyframeTrajectory(snapshot, part), base + "_keyframes.tum"));
+  }
 
   // Semi-dense points of every keyframe with a fairly certain depth, in the world.
   std::vector<common::ColoredPoint> points;
   for (const auto& kf : snapshot.keyframes) {
+    if (PartOf(snapshot, kf->id) != 0) continue;
     auto it = snapshot.world_from_kf.find(kf->id);
     const common::Sim3d world_from_kf = it != snapshot.world_from_kf.end() ? it->second : kf->map_from_kf;
     for (int y = 0; y < kf->inv_depth.rows; ++y)
@@ -95,7 +117,10 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
     std::filesystem::create_directories(out_dir + "/keyframes", ec);
     for (const auto& kf : snapshot.keyframes) {
       char name[32];
-      std::snprintf(name, sizeof(name), "/keyframes/%06u", kf->id.local);
+      if (common::SubmapIndex(kf->id.node) == 0)
+        std::snprintf(name, sizeof(name), "/keyframes/%06u", kf->id.local);
+      else
+        std::snprintf(name, sizeof(name), "/keyframes/s%u_%06u", common::SubmapIndex(kf->id.node), kf->id.local);
       const std::string base = out_dir + name;
       if (!cv::imwrite(base + "_image.png", kf->image) ||
           !cv::imwrite(base + "_inv_depth.tiff", kf->inv_depth) ||
@@ -114,6 +139,9 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"tracking_p95_ms\": " << Percentile(snapshot.tracking_ms, 0.95) << ",\n"
      << "  \"tracking_lost\": " << snapshot.tracking_lost << ",\n"
      << "  \"relocalisations\": " << snapshot.relocalisations << ",\n"
+     << "  \"submaps\": " << snapshot.submaps << ",\n"
+     << "  \"submap_joins\": " << snapshot.submap_joins << ",\n"
+     << "  \"detached_keyframes\": " << snapshot.detached.size() << ",\n"
      << "  \"loaded_keyframes\": " << summary.loaded_keyframes << ",\n"
      << "  \"constraints\": " << summary.constraints << ",\n"
      << "  \"loop_closures\": " << summary.loop_closures << ",\n"

@@ -29,8 +29,10 @@ struct RunSummary {
 };
 
 // Camera-to-world trajectory of the tracked frames, with the final keyframe poses.
-common::Trajectory FrameTrajectory(const RunSnapshot& snapshot);
-common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot);
+// `part` 0: the node's first map and everything joined to it; a sub-map's map id: that
+// sub-map while it is not joined (its own frame).
+common::Trajectory FrameTrajectory(const RunSnapshot& snapshot, uint32_t part = 0);
+common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot, uint32_t part = 0);
 
 // Median / 95th percentile (0 for an empty list).
 double Percentile(std::vector<double> values, double q);

@@ -38,6 +38,11 @@ struct RunSnapshot {
   int frames_in = 0;
   int tracking_lost = 0;
   int relocalisations = 0;
+  int submaps = 0;        // sub-maps started after tracking losses
+  int submap_joins = 0;   // parts of the pose graph joined by a constraint
+  // Keyframes whose pose is not in the node's first map's frame: the map id of the part of
+  // the pose graph they are in (a sub-map not joined to the rest yet).
+  std::map<common::KeyframeId, uint32_t> detached;
   bool initialised = false;
   std::string init_message;
 };
@@ -49,6 +54,12 @@ class RunRecorder {
   void AddTrackingTime(double ms) { std::lock_guard<std::mutex> l(mutex_); data_.tracking_ms.push_back(ms); }
   void AddLost() { std::lock_guard<std::mutex> l(mutex_); ++data_.tracking_lost; }
   void AddRelocalisation() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalisations; }
+  void AddSubmap() { std::lock_guard<std::mutex> l(mutex_); ++data_.submaps; }
+  void AddSubmapJoin() { std::lock_guard<std::mutex> l(mutex_); ++data_.submap_joins; }
+  void SetDetached(std::map<common::KeyframeId, uint32_t> detached) {
+    std::lock_guard<std::mutex> l(mutex_);
+    data_.detached = std::move(detached);
+  }
   void SetInitialised(bool ok, const std::string& message) {
     std::lock_guard<std::mutex> l(mutex_);
     data_.initialised = ok;

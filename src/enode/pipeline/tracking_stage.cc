@@ -1,6 +1,8 @@
 #include "enode/pipeline/tracking_stage.h"
 
+#include <algorithm>
 #include <chrono>
+#include <string>
 #include <sstream>
 
 #include "common/core/logging.h"
@@ -73,6 +75,9 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   req.second = frame;
   req.second_from_kf = tv->second_from_reference;
   req.seeds = std::move(tv->seeds);
+  const bool starts_submap = submap_pending_;
+  req.new_submap = starts_submap;
+  submap_pending_ = false;
   const Rigid3d unit_second_from_kf = tv->second_from_reference;
   mapping_->Push(MappingRequest(std::move(req)));
   // The first keyframe is needed before anything can be tracked: wait for it.
@@ -80,8 +85,12 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   if (!up || !up->reference) return;
   const Rigid3d second_from_kf = up->second_from_kf.value_or(unit_second_from_kf);
   SwitchReference(up->reference);
-  recorder_->SetInitialised(true, "initialised from frames " + std::to_string(tv->reference_id) +
-                                      " and " + std::to_string(tv->second_id));
+  if (!starts_submap)
+    recorder_->SetInitialised(true, "initialised from frames " + std::to_string(tv->reference_id) +
+                                        " and " + std::to_string(tv->second_id));
+  else
+    DSLAM_LOG(INFO, "tracking") << "sub-map started at keyframe " << ref_->id.ToString()
+                                << " (frames " << tv->reference_id << " and " << tv->second_id << ")";
   // The keyframe itself, then the buffered frames with guesses interpolated along the
   // two-view motion, then the second frame.
   recorder_->AddFrame({kf_frame->index, kf_frame->timestamp_s, ref_->id, Rigid3d()});
@@ -151,6 +160,26 @@ bool TrackingStage::TryRelocalise(const FramePtr& frame) {
   return false;
 }
 
+void TrackingStage::StartSubmap(const FramePtr& frame) {
+  DSLAM_LOG(WARNING, "tracking") << "lost since t = " << lost_since_s_ << " s and not relocalised: "
+                                 << "frame " << frame->index << " starts a new sub-map (keyframe "
+                                 << ref_->id.ToString() << " was the last of the lost one)";
+  recorder_->AddSubmap();
+  ref_.reset();
+  initializer_ = TwoViewInitializer(camera_, options_.initializer);
+  init_buffer_.clear();
+  last_from_kf_ = prev_from_kf_ = Rigid3d();
+  have_prev_ = false;
+  affine_a_ = 1.f;
+  affine_b_ = 0.f;
+  last_good_fraction_ = 0.f;
+  keyframe_pending_ = false;
+  last_keyframe_request_s_ = -1.0;
+  lost_run_ = 0;
+  suspect_run_ = 0;
+  submap_pending_ = true;
+}
+
 bool TrackingStage::ReceiveUpdates(bool wait) {
   std::optional<MappingUpdate> latest;
   if (wait) {
@@ -162,7 +191,39 @@ bool TrackingStage::ReceiveUpdates(bool wait) {
   return latest.has_value();
 }
 
+float TexturedFraction(const common::ImagePyramid& pyramid, float min_gradient) {
+  const common::ImageLevel& level = pyramid.level(std::min(1, pyramid.num_levels() - 1));
+  const float g2 = min_gradient * min_gradient;
+  size_t textured = 0;
+  for (float v : level.gradient_sq) textured += v >= g2;
+  return level.gradient_sq.empty() ? 0.f : static_cast<float>(textured) / level.gradient_sq.size();
+}
+
+void TrackingStage::HandleLost(const FramePtr& frame, bool may_recover, bool may_start_submap,
+                               const std::string& why) {
+  ++lost_run_;
+  if (lost_run_ == 1) lost_since_s_ = frame->timestamp_s;
+  const int since = lost_run_ - options_.relocalise_after_lost;
+  if (index_ && may_recover && since >= 0 && since % std::max(1, options_.relocalise_every) == 0 &&
+      TryRelocalise(frame))
+    return;
+  recorder_->AddLost();
+  DSLAM_LOG(WARNING, "tracking") << "frame " << frame->index << " lost (" << why << ")";
+  if (options_.new_submap_after_lost_s > 0 && may_start_submap &&
+      frame->timestamp_s - lost_since_s_ >= options_.new_submap_after_lost_s)
+    StartSubmap(frame);
+}
+
 void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_override) {
+  // A frame without texture (covered lens, darkness) cannot be aligned: a direct tracker
+  // would still fit it with a brightness change, and a keyframe made from it ruins the map.
+  if (!guess_override && options_.min_textured_fraction > 0) {
+    const float textured = TexturedFraction(*frame->pyramid, options_.textured_gradient);
+    if (textured < options_.min_textured_fraction) {
+      HandleLost(frame, false, true, "no texture: " + std::to_string(100 * textured) + " % of pixels");
+      return;
+    }
+  }
   // Constant velocity: the motion last <- prev applied once more.
   const Rigid3d motion = have_prev_ ? last_from_kf_ * prev_from_kf_.Inverse() : Rigid3d();
   const Rigid3d guess = guess_override ? *guess_override : motion * last_from_kf_;
@@ -178,14 +239,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
                             << " inside " << res.inside_fraction << " attempts " << res.attempts
                             << " " << ms << " ms";
   if (res.lost) {
-    ++lost_run_;
-    const int since = lost_run_ - options_.relocalise_after_lost;
-    if (index_ && !guess_override && since >= 0 && since % std::max(1, options_.relocalise_every) == 0 &&
-        TryRelocalise(frame))
-      return;
-    recorder_->AddLost();
-    DSLAM_LOG(WARNING, "tracking") << "frame " << frame->index << " lost (good fraction "
-                                   << res.good_fraction << ")";
+    HandleLost(frame, !guess_override, !guess_override, "good fraction " + std::to_string(res.good_fraction));
     return;
   }
   // A sudden drop of the good fraction (after the tracker's retries) means the camera jumped

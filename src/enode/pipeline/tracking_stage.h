@@ -8,6 +8,7 @@
 #pragma once
 
 #include <deque>
+#include <string>
 
 #include "common/camera/pinhole_camera.h"
 #include "common/concurrency/bounded_queue.h"
@@ -49,7 +50,18 @@ struct TrackingStageOptions {
   // first this many frames are relocalised against it; the first that succeeds continues
   // the loaded map. 0: start a new map by two-view initialisation directly.
   int start_relocalise_frames = 0;
+  // Tracking lost for this long (frame timestamps) without a relocalisation: the node
+  // starts a new sub-map by two-view initialisation (common::SubmapId; mapping names its
+  // keyframes), which joins the rest when a constraint links it. 0: never, stay lost.
+  double new_submap_after_lost_s = 2.0;
+  // A frame with fewer than this fraction of pixels (pyramid level 1) whose gradient
+  // reaches textured_gradient grey levels per pixel is lost without being tracked.
+  float min_textured_fraction = 0.01f;
+  float textured_gradient = 6.f;
 };
+
+// Fraction of pyramid level 1's pixels with |gradient| >= min_gradient.
+float TexturedFraction(const common::ImagePyramid& pyramid, float min_gradient);
 
 class TrackingStage {
  public:
@@ -72,6 +84,12 @@ class TrackingStage {
   void SwitchReference(TrackingReferencePtr ref);
   // After a loss: relocalises `frame` and continues from the keyframe mapping makes there.
   bool TryRelocalise(const FramePtr& frame);
+  // A frame that could not be tracked: relocalisation (when `may_recover`), else counted
+  // lost; a long loss starts a sub-map (when `may_start_submap`: not while the frames of a
+  // two-view start are replayed).
+  void HandleLost(const FramePtr& frame, bool may_recover, bool may_start_submap, const std::string& why);
+  // Gives up the lost map: the next frames initialise a new sub-map.
+  void StartSubmap(const FramePtr& frame);
 
   const common::PinholeCamera camera_;
   const TrackingStageOptions options_;
@@ -97,6 +115,8 @@ class TrackingStage {
   int suspect_run_ = 0;          // consecutive suspect frames
   int keyframes_finished_ = 0;   // keyframes mapping has handed on (reference changes)
   int start_relocalise_tried_ = 0;  // frames tried against the loaded map before initialising
+  double lost_since_s_ = -1.0;      // timestamp of the first frame of the current loss
+  bool submap_pending_ = false;     // the next initialisation starts a sub-map
 };
 
 }  // namespace dslam::enode

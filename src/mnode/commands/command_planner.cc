@@ -33,6 +33,51 @@ common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bo
   return c;
 }
 
+uint32_t CommandPlanner::MapRoot(uint32_t map) const {
+  for (auto it = map_parent_.find(map); it != map_parent_.end() && it->second != map;
+       it = map_parent_.find(map))
+    map = it->second;
+  return map;
+}
+
+std::optional<uint32_t> CommandPlanner::VertexOf(uint32_t map) const {
+  const uint32_t node = common::MapOwner(map);
+  if (map == node || MapRoot(map) == MapRoot(node)) return node;
+  return std::nullopt;
+}
+
+void CommandPlanner::OnKeyframe(common::KeyframeId id) {
+  if (!maps_seen_.insert(id.node).second || common::SubmapIndex(id.node) == 0) return;
+  DSLAM_LOG(INFO, "commands") << "node " << common::MapOwner(id.node) << " started sub-map "
+                              << common::MapName(id.node) << " (first keyframe " << id.ToString() << ")";
+  graph_.AddNode(id.node);
+  if (log_)
+    log_->Write("submap", JsonObject()
+                              .Add("node", common::MapOwner(id.node))
+                              .Add("map", common::MapName(id.node))
+                              .Add("keyframe", id.ToString()));
+}
+
+void CommandPlanner::OnPoseGraph(const common::PoseGraph& graph) {
+  for (const common::PoseGraphEdge& e : graph.edges) {
+    const uint32_t a = e.from.node, b = e.to.node;
+    if (a == b || common::MapOwner(a) != common::MapOwner(b)) continue;
+    const uint32_t ra = MapRoot(a), rb = MapRoot(b);
+    if (ra == rb) continue;
+    // The node's first map (the smaller id) stays the root.
+    map_parent_[std::max(ra, rb)] = std::min(ra, rb);
+    map_parent_.emplace(std::min(ra, rb), std::min(ra, rb));
+    DSLAM_LOG(INFO, "commands") << "node " << common::MapOwner(a) << " joined maps "
+                                << common::MapName(ra) << " and " << common::MapName(rb);
+    if (log_)
+      log_->Write("submap_joined", JsonObject()
+                                       .Add("node", common::MapOwner(a))
+                                       .Add("map_a", common::MapName(std::min(ra, rb)))
+                                       .Add("map_b", common::MapName(std::max(ra, rb)))
+                                       .Add("edge", e.from.ToString() + " - " + e.to.ToString()));
+  }
+}
+
 std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<DetectedOverlap>& overlaps,
                                                         const FusionGraph::PoseLookup& poses) {
   std::vector<OutgoingCommand> out;
@@ -40,13 +85,14 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     if (o.same_node()) {
       if (!loops_.insert(LoopKey(o.query, o.match)).second) continue;
       common::LoopClosureCommand c{o.query, o.match, o.query_from_match, o.inliers};
-      out.push_back({o.query.node, c});
+      out.push_back({common::MapOwner(o.query.node), c});
       ++loops_issued_;
       DSLAM_LOG(INFO, "commands") << "loop closure " << o.query.ToString() << " <-> "
                                   << o.match.ToString() << " (" << o.inliers << " inliers)";
       if (log_)
         log_->Write("loop_closure", JsonObject()
-                                        .Add("node", o.query.node)
+                                        .Add("node", common::MapOwner(o.query.node))
+                                        .AddRaw("joins_maps", MapRoot(o.query.node) != MapRoot(o.match.node) ? "true" : "false")
                                         .Add("a", o.query.ToString())
                                         .Add("b", o.match.ToString())
                                         .Add("matches", o.matches)
@@ -54,7 +100,15 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
                                         .Add("a_from_b", o.query_from_match));
       continue;
     }
+    const std::optional<uint32_t> va = VertexOf(o.query.node), vb = VertexOf(o.match.node);
+    if (!va || !vb) {
+      DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
+                                << " waits: a sub-map not joined to its node's map yet";
+      continue;
+    }
     KeyframeOverlap k;
+    k.vertex_a = *va;
+    k.vertex_b = *vb;
     k.a = o.query;
     k.b = o.match;
     k.a_from_b = o.query_from_match;
@@ -66,14 +120,14 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     k.sigma_b = o.depth_sigma_match;
     graph_.AddOverlap(std::move(k));
     DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
-                              << ": c = " << graph_.Weight(o.query.node, o.match.node);
+                              << ": c = " << graph_.Weight(*va, *vb);
     if (log_)
       log_->Write("overlap", JsonObject()
                                  .Add("a", o.query.ToString())
                                  .Add("b", o.match.ToString())
                                  .Add("matches", o.matches)
                                  .Add("inliers", o.inliers)
-                                 .Add("weight", graph_.Weight(o.query.node, o.match.node)));
+                                 .Add("weight", graph_.Weight(*va, *vb)));
   }
   while (auto d = graph_.NextMerge(poses)) {
     ++merges_issued_;

@@ -3,6 +3,13 @@
 // the fusion graph, and when it decides a merge both nodes get a merge command (relative
 // Sim(3), the keyframe correspondences behind it, the peer's address; the lighter map is
 // sent to the heavier node). Every decision is written to the event log.
+//
+// Sub-maps (a node's fresh map after a tracking loss it could not recover from, map id
+// common::SubmapId): each is a fusion-graph vertex of its own. An overlap between two maps
+// of one node is a loop closure, sent to that node, which joins the two maps with it. The
+// planner learns of a join from the node's pose graph (an edge between two of its maps);
+// from then on the sub-map's overlaps with other nodes count for the node's first map.
+// Until then they wait: a merge transform is only meaningful in one frame.
 #pragma once
 
 #include <functional>
@@ -40,6 +47,14 @@ class CommandPlanner {
 
   std::vector<OutgoingCommand> OnOverlaps(const std::vector<DetectedOverlap>& overlaps,
                                           const FusionGraph::PoseLookup& poses);
+  // A keyframe arrived (announces a new sub-map once).
+  void OnKeyframe(common::KeyframeId id);
+  // A node's pose graph: edges between two of its maps join them.
+  void OnPoseGraph(const common::PoseGraph& graph);
+  // The fusion-graph vertex a keyframe's overlaps with other nodes count for: its node's
+  // first map (the node id) for that map and the sub-maps joined to it; none for a sub-map
+  // not joined yet.
+  std::optional<uint32_t> VertexOf(uint32_t map) const;
 
   // Restores decisions made before a restart: these pairs are never ordered again.
   void RestoreMerged(uint32_t a, uint32_t b) { graph_.MarkMerged(a, b); }
@@ -60,6 +75,9 @@ class CommandPlanner {
   std::function<std::optional<double>(common::KeyframeId)> timestamp_of_;
   std::map<uint32_t, std::string> addresses_;
   std::set<std::pair<uint64_t, uint64_t>> loops_;
+  uint32_t MapRoot(uint32_t map) const;
+  std::map<uint32_t, uint32_t> map_parent_;  // joins between maps of one node (union-find)
+  std::set<uint32_t> maps_seen_;
   int merges_issued_ = 0;
   int loops_issued_ = 0;
 };

@@ -46,7 +46,8 @@ uint32_t FusionGraph::Root(uint32_t n) const {
 bool FusionGraph::Joined(uint32_t a, uint32_t b) const { return Root(a) == Root(b); }
 
 void FusionGraph::AddOverlap(KeyframeOverlap overlap) {
-  const uint32_t a = overlap.a.node, b = overlap.b.node;
+  const uint32_t a = overlap.vertex_a ? overlap.vertex_a : overlap.a.node;
+  const uint32_t b = overlap.vertex_b ? overlap.vertex_b : overlap.b.node;
   if (a == b) return;
   AddNode(a);
   AddNode(b);
@@ -56,6 +57,7 @@ void FusionGraph::AddOverlap(KeyframeOverlap overlap) {
     overlap.a_from_b = overlap.a_from_b.Inverse();
     std::swap(overlap.points_in_a, overlap.points_in_b);
     std::swap(overlap.sigma_a, overlap.sigma_b);
+    std::swap(overlap.vertex_a, overlap.vertex_b);
   }
   const Key key = MakeKey(a, b);
   weight_[key] += overlap.matches;

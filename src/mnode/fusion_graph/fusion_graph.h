@@ -35,6 +35,8 @@ struct KeyframeOverlap {
   // Depth standard deviation of each point in its keyframe (0 = unknown). The map
   // transform weighs every pair by it: early keyframes' depth is less certain.
   std::vector<double> sigma_a, sigma_b;
+  // The fusion-graph vertices the overlap counts for (0: the keyframes' map ids).
+  uint32_t vertex_a = 0, vertex_b = 0;
 };
 
 struct MergeDecision {

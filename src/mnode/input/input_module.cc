@@ -31,7 +31,7 @@ bool InputModule::Push(Item item, const char* what) {
 bool InputModule::Submit(uint32_t node, common::Message message, uint64_t sequence,
                          uint64_t session) {
   if (auto* keyframe = std::get_if<common::Keyframe>(&message)) {
-    if (keyframe->id.node != node) {
+    if (common::MapOwner(keyframe->id.node) != node) {
       DSLAM_LOG(WARNING, kModule) << "node " << node << " sent keyframe "
                                   << keyframe->id.ToString() << " of another node; ignored";
       return false;

@@ -4,15 +4,16 @@ namespace dslam::mnode {
 
 size_t KeyframeStore::Add(const common::KeyframePtr& keyframe) {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto& node = nodes_[keyframe->id.node];
-  if (node.counters.insert(keyframe->id.local).second) node.keyframes.push_back(keyframe);
+  // Per node: its sub-maps' keyframes (map ids with the node as owner) are the node's too.
+  auto& node = nodes_[common::MapOwner(keyframe->id.node)];
+  if (node.ids.insert(keyframe->id).second) node.keyframes.push_back(keyframe);
   return node.keyframes.size();
 }
 
 bool KeyframeStore::Contains(common::KeyframeId id) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto it = nodes_.find(id.node);
-  return it != nodes_.end() && it->second.counters.count(id.local) > 0;
+  auto it = nodes_.find(common::MapOwner(id.node));
+  return it != nodes_.end() && it->second.ids.count(id) > 0;
 }
 
 bool KeyframeStore::SetPoseGraph(uint32_t node,

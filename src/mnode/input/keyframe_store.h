@@ -29,7 +29,7 @@ class KeyframeStore {
  private:
   struct NodeMap {
     std::vector<common::KeyframePtr> keyframes;  // in arrival order
-    std::set<uint32_t> counters;                 // KeyframeId::local of each
+    std::set<common::KeyframeId> ids;            // of each (the node's first map and sub-maps)
     std::shared_ptr<const common::PoseGraph> pose_graph;
   };
   mutable std::mutex mutex_;

@@ -39,7 +39,8 @@ struct DetectedOverlap {
   std::vector<Eigen::Vector3d> points_in_query, points_in_match;  // inlier pairs
   // Depth standard deviation of each inlier point (FeatureDepthSigma; 0 = unknown).
   std::vector<double> depth_sigma_query, depth_sigma_match;
-  bool same_node() const { return query.node == match.node; }
+  // Both keyframes of one node (its first map or sub-maps): a loop closure, not a merge.
+  bool same_node() const { return common::MapOwner(query.node) == common::MapOwner(match.node); }
 };
 
 class OverlapDetector {

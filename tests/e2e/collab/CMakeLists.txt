@@ -4,3 +4,5 @@ dslam_test(three_node_e2e_test LABEL e2e SOURCES three_node_e2e_test.cc DEPS dsl
   TIMEOUT 1200)
 dslam_test(loop_closure_e2e_test LABEL e2e SOURCES loop_closure_e2e_test.cc DEPS dslam_experiment dslam_eval
   TIMEOUT 900)
+dslam_test(submap_e2e_test LABEL e2e LABELS fault SOURCES submap_e2e_test.cc DEPS dslam_experiment dslam_eval
+  dslam_render TIMEOUT 900)

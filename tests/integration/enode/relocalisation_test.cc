@@ -16,6 +16,7 @@
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
+#include "support/gap_sequence.h"
 #include "support/rendered_sequence.h"
 #include "support/output_files.h"
 
@@ -25,39 +26,13 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::string kRoot = std::string(DSLAM_BINARY_DIR) + "/test_out/relocalisation";
-constexpr double kClock = 1000.0;  // S01-A-0's first timestamp
 
 // S01-A-0, 32 s at 15 fps (shared with the other tests that replay it).
 std::string Rendered() { return testing::RenderedSequence("S01-A-0", 32.0, 15.0); }
 
 // A TUM folder replaying [0, 10) s, `black` black frames, then [24.5, 32) s.
 std::string MakeGapSequence(const std::string& name, int black) {
-  const std::string src = Rendered();
-  const std::string d = kRoot + "/" + name;
-  fs::remove_all(d);
-  fs::create_directories(d + "/black");
-  fs::create_directory_symlink(fs::absolute(src + "/rgb"), d + "/rgb");
-  fs::copy_file(src + "/camera.yaml", d + "/camera.yaml");
-  fs::copy_file(src + "/groundtruth.txt", d + "/groundtruth.txt");
-  cv::imwrite(d + "/black/black.png", cv::Mat::zeros(480, 640, CV_8UC1));
-  std::ifstream in(src + "/rgb.txt");
-  std::ofstream out(d + "/rgb.txt");
-  std::string line;
-  bool gap_written = false;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') {
-      out << line << "\n";
-      continue;
-    }
-    const double t = std::stod(line) - kClock;
-    if (t >= 10.0 && !gap_written) {
-      for (int i = 0; i < black; ++i)
-        out << std::fixed << kClock + 10.0 + i / 15.0 << " black/black.png\n";
-      gap_written = true;
-    }
-    if (t < 10.0 || t >= 24.5) out << line << "\n";
-  }
-  return d;
+  return testing::GapSequence(Rendered(), kRoot + "/" + name, 10.0, black, 15.0, 24.5);
 }
 
 using dslam::testing::JsonInt;
@@ -132,6 +107,41 @@ TEST(RelocalisationTest, CoveredLensThenJumpIsRelocalised) {
   EXPECT_GE(JsonInt(o.out + "/stats.json", "relocalisations"), 1);
   const Score s = ScoreFrames(seq, o.out);
   EXPECT_GE(s.matched, 150 + kFramesAfterGap - 2);
+  EXPECT_LT(s.rmse, 0.005 * s.length) << "ATE " << s.rmse << " m over " << s.length << " m";
+}
+
+}  // namespace
+}  // namespace dslam::enode
+
+namespace dslam::enode {
+namespace {
+
+// A 3 s covered lens (longer than --submap-after-lost's 2 s): the node starts sub-map 1.1
+// by a new two-view initialisation behind the cover, and constraint search joins it to the
+// first map. No frame under the cover is tracked or becomes a keyframe, and every frame
+// after it ends up in the first map's frame, as accurate as an uninterrupted run.
+TEST(TrackingLoss, CoveredLensStartsASubMapThatJoinsTheMap) {
+  const std::string seq = testing::GapSequence(Rendered(), kRoot + "/covered_3s", 8.0, 45, 15.0, 11.0);
+  AppOptions o = Options(seq, kRoot + "/covered_3s_out");
+  o.node_id = 1;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(JsonInt(stats, "submaps"), 1);
+  EXPECT_GE(JsonInt(stats, "submap_joins"), 1);
+  EXPECT_EQ(JsonInt(stats, "detached_keyframes"), 0);
+  EXPECT_GE(JsonInt(stats, "tracking_lost"), 30);  // the black frames
+  auto keyframes = common::ReadTumTrajectory(o.out + "/keyframes.tum");
+  ASSERT_TRUE(keyframes.ok());
+  int after = 0;
+  for (const auto& k : *keyframes) {
+    const double t = k.timestamp_s - 1000.0;
+    EXPECT_FALSE(t >= 8.0 && t < 11.0) << "keyframe under the cover at t = " << t;
+    after += t >= 11.0;
+  }
+  EXPECT_GE(after, 3);
+  // 120 frames before the cover, 315 after; a few after it go into the two-view start.
+  const Score s = ScoreFrames(seq, o.out);
+  EXPECT_GE(s.matched, 120 + 315 - 10);
   EXPECT_LT(s.rmse, 0.005 * s.length) << "ATE " << s.rmse << " m over " << s.length << " m";
 }
 

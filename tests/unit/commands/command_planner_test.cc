@@ -43,6 +43,46 @@ TEST(CommandPlanner, LoopClosureSentOncePerPair) {
   EXPECT_EQ(planner.loops_issued(), 1);
 }
 
+// Sub-maps: an overlap between two maps of one node is a loop closure for that node (which
+// joins them with it); a sub-map's overlaps with another node wait until the node's pose
+// graph shows the join, and then count for the node's first map.
+TEST(CommandPlanner, SubMapsJoinByLoopClosureAndMergeOnlyAfterTheJoin) {
+  const uint32_t sub = common::SubmapId(1, 1);
+  CommandPlanner planner({50}, nullptr);
+  planner.SetNodeAddress(1, "10.0.0.1:7001");
+  planner.SetNodeAddress(2, "10.0.0.2:7002");
+  planner.OnKeyframe({sub, 0});
+  EXPECT_FALSE(planner.VertexOf(sub).has_value());
+  EXPECT_EQ(planner.VertexOf(1), 1u);
+
+  auto lc = planner.OnOverlaps({Overlap({sub, 4}, {1, 7}, 30)}, Identity);
+  ASSERT_EQ(lc.size(), 1u);
+  EXPECT_EQ(lc[0].to_node, 1u);  // the owner, not the sub-map's id
+  EXPECT_EQ(std::get<common::LoopClosureCommand>(lc[0].command).a, (KeyframeId{sub, 4}));
+
+  // Not joined yet: overlaps of the sub-map with node 2 build no fusion-graph weight.
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 5}, {sub, 6}, 60)}, Identity).empty());
+  EXPECT_EQ(planner.graph().Weight(1, 2), 0);
+  EXPECT_EQ(planner.graph().Weight(2, sub), 0);
+
+  // Node 1's pose graph now links the two maps: the sub-map's overlaps count for node 1.
+  common::PoseGraph g;
+  g.node = 1;
+  common::PoseGraphEdge e;
+  e.from = {sub, 4};
+  e.to = {1, 7};
+  g.edges.push_back(e);
+  planner.OnPoseGraph(g);
+  EXPECT_EQ(planner.VertexOf(sub), 1u);
+  auto cmds = planner.OnOverlaps({Overlap({2, 6}, {sub, 7}, 60)}, Identity);
+  ASSERT_EQ(cmds.size(), 2u);
+  const auto& to1 = std::get<common::MergeCommand>(cmds[0].command);
+  EXPECT_EQ(cmds[0].to_node, 1u);
+  EXPECT_EQ(to1.peer_node, 2u);
+  ASSERT_EQ(to1.correspondences.size(), 1u);
+  EXPECT_EQ(to1.correspondences[0].own, (KeyframeId{sub, 7}));  // true keyframe ids
+}
+
 TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   const std::string path = (std::filesystem::temp_directory_path() / "dslam_planner_events.jsonl").string();
   std::filesystem::remove(path);

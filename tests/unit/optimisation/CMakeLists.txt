@@ -1,3 +1,3 @@
 dslam_test(dslam_optimisation_test LABEL unit
-  SOURCES pose_graph_optimiser_test.cc
+  SOURCES pose_graph_optimiser_test.cc pose_graph_parts_test.cc
   DEPS dslam_optimisation dslam_geometry Ceres::ceres)

@@ -87,6 +87,11 @@ TEST(WireValidation, NodeIds) {
   proto::Envelope e = EnvelopeOf(testing::MakeTestLoopClosure(2));
   e.mutable_loop_closure()->set_a(KeyframeId{0, 5}.Packed());
   ExpectError(e, "invalid node id 0");
+  // A sub-map's keyframes (map id node + k * 65536) are valid; the node part must be.
+  e.mutable_loop_closure()->set_a(KeyframeId{SubmapId(2, 3), 5}.Packed());
+  EXPECT_TRUE(Decode(Serialize(e)).ok());
+  e.mutable_loop_closure()->set_a(KeyframeId{SubmapId(0, 3), 5}.Packed());
+  ExpectError(e, "invalid node id 0");
   e = EnvelopeOf(testing::MakeTestMerge(2));
   e.mutable_merge()->set_peer_node(kMaxNodeId + 1);
   ExpectError(e, "invalid node id");
