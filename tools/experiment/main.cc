@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "common/core/flags.h"
@@ -42,6 +43,7 @@ struct Options {
   double ok_rotation_deg = 5.0;
   std::string ar_script_dir;
   std::string enode_args, mnode_args;  // extra flags for every enode / the mnode
+  bool resume = false;                 // merge: reuse the trials already in merge_trials.csv
 };
 
 std::vector<std::string> SplitWords(const std::string& s) {
@@ -83,10 +85,40 @@ int RunMergeExperiment(const Options& o) {
   int merged = 0, ok = 0;
   std::vector<TrialErrors> plotted;
   fs::create_directories(o.out);
+  // --resume: the trials an earlier, stopped run of this experiment already wrote.
+  std::map<int, std::vector<std::string>> done;
+  if (o.resume) {
+    std::ifstream old(o.out + "/merge_trials.csv");
+    std::string line;
+    std::getline(old, line);  // header
+    while (std::getline(old, line)) {
+      std::vector<std::string> f;
+      std::stringstream fields(line);
+      for (std::string v; std::getline(fields, v, ',');) f.push_back(v);
+      while (f.size() < 6) f.emplace_back();
+      if (!f[0].empty()) done[std::atoi(f[0].c_str())] = f;
+    }
+    std::fprintf(stderr, "resuming: %zu trials already in %s/merge_trials.csv\n", done.size(), o.out.c_str());
+  }
   std::ofstream csv(o.out + "/merge_trials.csv");
   csv << "trial,seed,merged,translation_m,rotation_deg,scale_error\n";
   for (int trial = 0; trial < o.trials; ++trial) {
     const int seed = o.seed + trial;
+    if (auto it = done.find(trial); it != done.end() && std::atoi(it->second[1].c_str()) == seed) {
+      const auto& f = it->second;
+      const bool was_merged = f[2] == "1", was_scored = was_merged && !f[3].empty();
+      merged += was_merged;
+      if (was_scored) {
+        trans.push_back(std::atof(f[3].c_str()));
+        rot.push_back(std::atof(f[4].c_str()));
+        scale.push_back(std::atof(f[5].c_str()));
+        ok += trans.back() <= o.ok_translation_m && rot.back() <= o.ok_rotation_deg;
+      }
+      csv << f[0] << "," << f[1] << "," << f[2] << "," << f[3] << "," << f[4] << "," << f[5] << "\n";
+      plotted.push_back({trial, was_merged, was_scored ? trans.back() * 100 : 0, was_scored ? rot.back() : 0,
+                         was_scored});
+      continue;
+    }
     const std::string dir = o.out + "/merge/trial" + std::to_string(trial);
     auto run = RunCollaborative(RunOptions(o, seq_a, seq_b, seed, dir));
     if (!run.ok()) {
@@ -366,6 +398,9 @@ int main(int argc, char** argv) {
     flags.Add("ar-scripts", &o.ar_script_dir, "folder with node1.ar and node2.ar (AR objects to place)");
   } else if (command == "merge") {
     flags.Add("trials", &o.trials, "number of trials");
+    flags.AddSwitch("resume", &o.resume,
+                    "keep the trials already in --out's merge_trials.csv (same seeds) and run only "
+                    "the missing ones (continues a stopped experiment)");
     flags.Add("pair", &o.pair, "two sequences, comma separated");
     flags.Add("ok-translation", &o.ok_translation_m, "a correct merge is within this, metres");
     flags.Add("ok-rotation", &o.ok_rotation_deg, "... and within this, degrees");
