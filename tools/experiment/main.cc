@@ -34,7 +34,7 @@ struct Options {
   std::string out = "out/experiment";
   std::string bin;
   std::string pair = "S01-A-P20,S01-B-0";
-  std::string pairs = "S01-A-0,S01-B-0;S01-A-P20,S01-B-0;S01-A-0,S01-B-N20;S01-B-0,S01-C-0";
+  std::string pairs = "S01-A-0,S01-B-0;S01-A-P20,S01-B-0;S01-A-0,S01-B-N20;S01-A-P20,S01-B-N20";
   int trials = 100;
   int runs = 5;
   int seed = 1;

@@ -80,8 +80,13 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   submap_pending_ = false;
   const Rigid3d unit_second_from_kf = tv->second_from_reference;
   mapping_->Push(MappingRequest(std::move(req)));
-  // The first keyframe is needed before anything can be tracked: wait for it.
-  std::optional<MappingUpdate> up = updates_->Pop();
+  // The first keyframe is needed before anything can be tracked: wait for it. After a
+  // sub-map start (asynchronous mode) snapshots of the lost map may still be queued: the
+  // answer to the request is the one with the two-view pose.
+  std::optional<MappingUpdate> up;
+  do {
+    up = updates_->Pop();
+  } while (up && starts_submap && !up->second_from_kf);
   if (!up || !up->reference) return;
   const Rigid3d second_from_kf = up->second_from_kf.value_or(unit_second_from_kf);
   SwitchReference(up->reference);
