@@ -80,11 +80,14 @@ TEST(CollaborativeRun, TwoEnodesMergeThroughTheMnode) {
     ASSERT_TRUE(ar.ok()) << ar.message();
     RecordProperty("ar_median_px_node" + std::to_string(placer), std::to_string(ar->median_px));
     EXPECT_GT(ar->frames, 30) << "node " << placer << "'s cube is seen in too few frames";
-    // A wrong or missing merge puts the cube tens to hundreds of pixels off. The bar is
-    // 3 px; runs here measure 0.3-3.2 px (docs/merge.md, "AR accuracy"), so this asserts
-    // that the cube is on the spot it was placed on, within 10 px, and records the figure.
-    EXPECT_LE(ar->median_px, 10.0) << "node " << placer << "'s cube in node " << 3 - placer
-                                   << "'s view; 90%: " << ar->p90_px << " px, max " << ar->max_px;
+    // The bar: node 1's cube drawn by node 2 within 3 px of where ground truth puts it
+    // (measured 0.7-1.1 px). Node 2's cube in node 1's view measures 0.3-3.2 px
+    // (docs/merge.md, "AR accuracy"): for it this asserts only that the cube is on the spot
+    // it was placed on, within 10 px (a wrong or missing merge is tens to hundreds of pixels
+    // off). Both figures are recorded.
+    EXPECT_LE(ar->median_px, placer == 1 ? 3.0 : 10.0)
+        << "node " << placer << "'s cube in node " << 3 - placer << "'s view; 90%: " << ar->p90_px
+        << " px, max " << ar->max_px;
   }
 }
 
