@@ -155,13 +155,6 @@ std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std
   return out;
 }
 
-double PathLength(const common::Trajectory& t) {
-  double len = 0;
-  for (size_t i = 1; i < t.size(); ++i)
-    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
-  return len;
-}
-
 double AteOf(const common::Trajectory& gt, const std::string& est_path, double max_dt) {
   auto est = common::ReadTumTrajectory(est_path);
   if (!est.ok()) return -1;
@@ -170,6 +163,23 @@ double AteOf(const common::Trajectory& gt, const std::string& est_path, double m
 }
 
 }  // namespace
+
+double PathLength(const common::Trajectory& t) {
+  double len = 0;
+  for (size_t i = 1; i < t.size(); ++i)
+    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
+  return len;
+}
+
+common::Result<common::Trajectory> CombinedGroundTruth(const CollabRunResult& run) {
+  auto gt_a = common::ReadTumTrajectory(run.gt_a);
+  if (!gt_a.ok()) return gt_a.status();
+  auto gt_b = common::ReadTumTrajectory(run.gt_b);
+  if (!gt_b.ok()) return gt_b.status();
+  common::Trajectory combined = *gt_a;
+  combined.insert(combined.end(), gt_b->begin(), gt_b->end());
+  return combined;
+}
 
 common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt) {
   auto gt_a = common::ReadTumTrajectory(run.gt_a);

@@ -59,6 +59,12 @@ struct RunScore {
 };
 common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt_s = 0.01);
 
+// Length of a trajectory's path (sum of the steps between consecutive poses), metres.
+double PathLength(const common::Trajectory& t);
+// Both nodes' ground truth in one trajectory (each sequence has its own clock offset), as
+// their merged keyframes.tum are scored.
+common::Result<common::Trajectory> CombinedGroundTruth(const CollabRunResult& run);
+
 // Reads the first merge event of an events.jsonl file.
 common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& events_path);
 

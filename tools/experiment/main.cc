@@ -294,15 +294,11 @@ int RunDemo(const Options& o) {
 // sequences, Sim(3)-aligned, as a top-down plot.
 common::Status PlotMergedKeyframes(const CollabRunResult& run, const std::string& node_out,
                                    const std::string& title, const std::string& png) {
-  auto gt_a = common::ReadTumTrajectory(run.gt_a);
-  if (!gt_a.ok()) return gt_a.status();
-  auto gt_b = common::ReadTumTrajectory(run.gt_b);
-  if (!gt_b.ok()) return gt_b.status();
+  auto combined = CombinedGroundTruth(run);
+  if (!combined.ok()) return combined.status();
   auto est = common::ReadTumTrajectory(node_out + "/keyframes.tum");
   if (!est.ok()) return est.status();
-  common::Trajectory combined = *gt_a;
-  combined.insert(combined.end(), gt_b->begin(), gt_b->end());
-  auto ate = common::ComputeAte(common::Associate(combined, *est, 0.01), common::Alignment::kSim3);
+  auto ate = common::ComputeAte(common::Associate(*combined, *est, 0.01), common::Alignment::kSim3);
   if (!ate.ok()) return ate.status();
   return common::PlotTrajectories(ate->pairs, title, png);
 }

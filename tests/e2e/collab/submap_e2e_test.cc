@@ -93,13 +93,14 @@ TEST(Submap, ForcedTrackingLossStartsASubMapThatRejoinsAndStillMerges) {
   EXPECT_GE(after, 2);
   auto ate = common::ComputeAte(common::Associate(*gt, *own, 0.01), common::Alignment::kSim3);
   ASSERT_TRUE(ate.ok()) << ate.message();
-  // The replayed path: ground truth outside the cut stretch.
-  double length = 0;
+  // The replayed path: the ground truth before and after the cut stretch.
   const double t0 = gt->front().timestamp_s;
-  auto replayed = [&](double t) { return t < t0 + 4.0 || t >= t0 + 7.0; };
-  for (size_t i = 1; i < gt->size(); ++i)
-    if (replayed((*gt)[i - 1].timestamp_s) && replayed((*gt)[i].timestamp_s))
-      length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  common::Trajectory before_cut, after_cut;
+  for (const auto& p : *gt) {
+    if (p.timestamp_s < t0 + 4.0) before_cut.push_back(p);
+    if (p.timestamp_s >= t0 + 7.0) after_cut.push_back(p);
+  }
+  const double length = PathLength(before_cut) + PathLength(after_cut);
   RecordProperty("own_keyframe_ate_m", std::to_string(ate->stats.rmse));
   EXPECT_LT(ate->stats.rmse, 0.005 * length) << "ATE " << ate->stats.rmse << " m over " << length << " m";
 }

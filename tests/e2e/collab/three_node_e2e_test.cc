@@ -19,13 +19,6 @@ namespace {
 
 using dslam::testing::CountLines;
 
-double PathLength(const common::Trajectory& t) {
-  double len = 0;
-  for (size_t i = 1; i < t.size(); ++i)
-    len += (t[i].world_from_cam.translation - t[i - 1].world_from_cam.translation).norm();
-  return len;
-}
-
 TEST(CollaborativeRun, ThreeEnodesEndUpInOneMap) {
   const std::string root = std::string(DSLAM_BINARY_DIR) + "/test_out/e2e_three";
   std::filesystem::remove_all(root);
