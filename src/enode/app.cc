@@ -1,6 +1,8 @@
 #include "enode/app.h"
 
 #include <chrono>
+#include <filesystem>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -239,6 +241,31 @@ int RunApp(const AppOptions& options) {
       },
       [&hub](const common::PoseGraph& graph) { hub.OnOwnGraph(graph); });
 
+  // --save-map: the map file is brought up to date now (the loaded map, journal included)
+  // and a fresh journal beside it takes every keyframe before it is sent anywhere.
+  std::unique_ptr<common::MapJournal> journal;
+  if (!options.save_map.empty()) {
+    const std::string journal_path = common::MapJournalPath(options.save_map);
+    if (!loaded && std::filesystem::exists(journal_path)) {
+      DSLAM_LOG(ERROR, "app") << journal_path << " holds the map of a run that did not finish: continue it "
+                              << "with --load-map " << options.save_map << ", or delete the journal";
+      return kExitError;
+    }
+    if (loaded) {
+      if (const common::Status s = common::WriteMapFile(*loaded, options.save_map); !s.ok()) {
+        DSLAM_LOG(ERROR, "app") << "cannot save the map: " << s.message();
+        return kExitError;
+      }
+    }
+    auto created = common::MapJournal::Create(journal_path, static_cast<uint32_t>(options.node_id));
+    if (!created.ok()) {
+      DSLAM_LOG(ERROR, "app") << "cannot start the map journal: " << created.message();
+      return kExitError;
+    }
+    journal = std::move(created).value();
+    optimisation.SetJournal(journal.get());
+  }
+
   if (loaded) {
     // The loaded keyframes are this node's map: in the pose graph, the outputs, the
     // relocalisation index and (with --mnode) the mnode's database, which drops duplicates.
@@ -322,6 +349,11 @@ int RunApp(const AppOptions& options) {
       DSLAM_LOG(ERROR, "app") << "cannot save the map: " << s.message();
       return kExitError;
     }
+    // The file holds everything now: the journal is not needed any more.
+    const std::string journal_path = journal->path();
+    journal.reset();
+    std::error_code ec;
+    std::filesystem::remove(journal_path, ec);
   }
   const std::string ar_dir = !options.ar_out.empty() ? options.ar_out : (options.ar ? options.out + "/ar" : "");
   if (!ar_dir.empty()) {

@@ -84,11 +84,13 @@ int main(int argc, char** argv) {
             "new sub-map (own keyframe ids, joined to the rest by the first loop closure "
             "between them); 0 = stay lost");
   flags.Add("save-map", &o.save_map,
-            "at the end, save this node's map (keyframes with images, exact depth, features, "
-            "optimised poses; the pose graph) to this file (needs --node-id >= 1)");
+            "save this node's map (keyframes with images, exact depth, features, optimised "
+            "poses; the pose graph) to this file at the end, and meanwhile every keyframe to "
+            "FILE.journal before it is sent, so a crash loses nothing (needs --node-id >= 1)");
   flags.Add("load-map", &o.load_map,
-            "at the start, load a map saved with --save-map by the same node and camera, and "
-            "continue it: frames are relocalised into it before a new map is started");
+            "at the start, load a map saved with --save-map by the same node and camera (with "
+            "the journal of a run that did not finish), and continue it: frames are "
+            "relocalised into it before a new map is started");
   flags.Add("load-relocalise-frames", &o.load_relocalise_frames,
             "with --load-map: frames tried against the loaded map before two-view "
             "initialisation starts a new one");

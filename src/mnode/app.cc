@@ -146,11 +146,12 @@ common::Status App::RestoreState(OverlapModule* overlap) {
   if (!loaded.ok()) return loaded.status().WithContext("--state-dir " + options_.state_dir);
   for (const auto& kf : loaded->keyframes) store_.Add(kf);
   for (const auto& graph : loaded->pose_graphs) store_.SetPoseGraph(graph->node, graph);
-  overlap->Restore(loaded->keyframes, loaded->merges, loaded->loops);
+  overlap->Restore(loaded->keyframes, loaded->merges, loaded->loops, loaded->merge_commands);
   restored_keyframes_ = loaded->keyframes.size();
   DSLAM_LOG(INFO, kModule) << "restored " << loaded->keyframes.size() << " keyframes, "
                            << loaded->pose_graphs.size() << " pose graphs, "
-                           << loaded->merges.size() << " merges, " << loaded->loops.size()
+                           << loaded->merges.size() << " merges (" << loaded->merge_commands.size()
+                           << " commands kept), " << loaded->loops.size()
                            << " loop closures from " << options_.state_dir << " ("
                            << loaded->skipped_files << " files skipped)";
   events_.Write("state_restored",
@@ -232,7 +233,7 @@ common::Status App::SendLoopClosure(uint32_t node, const common::LoopClosureComm
 
 common::Status App::SendMerge(uint32_t node, const common::MergeCommand& c) {
   if (state_) {
-    const common::Status recorded = state_->RecordMerge(node, c.peer_node);
+    const common::Status recorded = state_->RecordMerge(node, c);
     if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
   }
   return server_.Send(node, c, common::Priority::kControl);

@@ -29,7 +29,8 @@ OverlapModule::~OverlapModule() { Stop(); }
 void OverlapModule::Restore(
     const std::vector<common::KeyframePtr>& keyframes,
     const std::vector<std::pair<uint32_t, uint32_t>>& merged,
-    const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops) {
+    const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops,
+    const std::vector<std::pair<uint32_t, common::MergeCommand>>& merge_commands) {
   CHECK(!thread_.joinable()) << "Restore before Start";
   for (const auto& kf : keyframes) {
     const common::Status status = detector_.Insert(kf);
@@ -44,6 +45,7 @@ void OverlapModule::Restore(
   }
   for (const auto& [a, b] : merged) planner_.RestoreMerged(a, b);
   for (const auto& [a, b] : loops) planner_.RestoreLoop(a, b);
+  for (const auto& [to, command] : merge_commands) planner_.RestoreIssuedMerge(to, command);
   std::lock_guard<std::mutex> lock(stats_mutex_);
   for (const auto& [a, b] : merged) merged_pairs_.insert({std::min(a, b), std::max(a, b)});
 }
@@ -83,7 +85,7 @@ void OverlapModule::Run() {
       Send(planner_.OnOverlaps({}, [this](common::KeyframeId id) { return PoseOf(id); }));
       PublishStats();
     } else if (auto* address = std::get_if<Address>(&*item)) {
-      planner_.SetNodeAddress(address->node, address->address);
+      Send(planner_.SetNodeAddress(address->node, address->address));
     }
   }
 }

@@ -47,10 +47,12 @@ class OverlapModule : public KeyframeSink {
 
   // Before Start: state persisted before a restart (mnode/state/). Keyframes go into the
   // databases without matching, poses are taken from them, and the decisions already made
-  // are never made again.
+  // are never made again; the merge commands sent are delivered again to a node that
+  // connects (it may have restarted).
   void Restore(const std::vector<common::KeyframePtr>& keyframes,
                const std::vector<std::pair<uint32_t, uint32_t>>& merged,
-               const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops);
+               const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops,
+               const std::vector<std::pair<uint32_t, common::MergeCommand>>& merge_commands = {});
   void Start();
   void Stop();  // processes what is queued, then joins
 

@@ -78,7 +78,17 @@ CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGra
   }
   if (const auto* merge = std::get_if<common::MergeCommand>(&event)) {
     if (joined_.HasLink(merge->peer_node)) {
-      DSLAM_LOG(INFO, kModule) << "second merge command for peer " << merge->peer_node << ": ignored";
+      // The mnode sends a merge again when a node connects again. Only a peer that came
+      // back at another address (a restarted process) changes anything: connect to it there.
+      if (link_ && merge->send_map && merge->peer_address != joined_.PeerAddress(merge->peer_node)) {
+        DSLAM_LOG(INFO, kModule) << "peer " << merge->peer_node << " is now at " << merge->peer_address
+                                 << ": connecting again";
+        joined_.SetPeerAddress(merge->peer_node, merge->peer_address);
+        const common::Status c = link_->ConnectPeer(merge->peer_node, merge->peer_address);
+        if (!c.ok()) DSLAM_LOG(WARNING, kModule) << "cannot reach peer: " << c.message();
+      } else {
+        DSLAM_VLOG(1, kModule) << "merge command for peer " << merge->peer_node << " again: already merged";
+      }
       return r;
     }
     const common::Status s = joined_.AddLink(*merge);

@@ -28,6 +28,14 @@ class JoinedMap {
   // A merge: the peer's map frame relates to ours by own_map_from_peer_map.
   common::Status AddLink(const common::MergeCommand& command);
   bool HasLink(uint32_t peer) const { return links_.count(peer) > 0; }
+  // The merge listener of a linked peer, as its latest merge command gave it.
+  std::string PeerAddress(uint32_t peer) const {
+    auto it = links_.find(peer);
+    return it == links_.end() ? "" : it->second.command.peer_address;
+  }
+  void SetPeerAddress(uint32_t peer, const std::string& address) {
+    if (auto it = links_.find(peer); it != links_.end()) it->second.command.peer_address = address;
+  }
   std::vector<uint32_t> Links() const;
 
   // Data received from a linked peer (in that peer's frame). Unknown peers are refused.

@@ -82,10 +82,21 @@ void OptimisationStage::Run() {
     recorder_->AddKeyframe(kf);
     if (parts_.NumParts() > 1) recorder_->SetDetached(parts_.Detached());
     for (const common::PoseGraphEdge& e : fk->extra_edges) AddConstraint(e);
+    Journal(kf.get());
     if (on_keyframe_) on_keyframe_(kf);
     if (dirty_) Optimise();
   }
   if (dirty_) Optimise();
+}
+
+void OptimisationStage::Journal(const common::Keyframe* keyframe) {
+  if (!journal_ || journal_failed_) return;
+  common::Status s = keyframe ? journal_->Append(*keyframe) : common::Status::Ok();
+  if (s.ok()) s = journal_->Append(graph_);
+  if (s.ok()) return;
+  journal_failed_ = true;
+  DSLAM_LOG(ERROR, "optimisation") << "map journal: " << s.message()
+                                   << "; the run goes on, but a crash now loses the map since the start";
 }
 
 void OptimisationStage::Optimise() {
@@ -102,6 +113,7 @@ void OptimisationStage::Optimise() {
   ++graph_.revision;
   for (const common::PoseGraphVertex& v : graph_.vertices)
     recorder_->SetKeyframePose(v.id, v.map_from_kf);
+  Journal(nullptr);
   if (on_optimised_) on_optimised_(graph_);
   DSLAM_LOG(INFO, "optimisation") << "pose graph revision " << graph_.revision << ": "
                                   << graph_.vertices.size() << " keyframes, "

@@ -14,6 +14,7 @@
 #include "common/concurrency/bounded_queue.h"
 #include "common/features/feature_extraction.h"
 #include "common/map/map_types.h"
+#include "common/wire/map_file.h"
 #include "enode/constraint_search/map_index.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
 #include "enode/optimisation/pose_graph_parts.h"
@@ -70,6 +71,10 @@ class OptimisationStage {
     graph_ = std::move(graph);
     parts_.Seed(graph_);
   }
+  // Before Run: every keyframe and the graph after it, and the graph after every
+  // optimisation, are written to `journal` before the sinks see them (--save-map: a node
+  // killed mid-run still has every keyframe it sent).
+  void SetJournal(common::MapJournal* journal) { journal_ = journal; }
   // Until `in` is closed.
   void Run();
   // After Run (or before it): the graph, with the optimised poses.
@@ -77,6 +82,7 @@ class OptimisationStage {
 
  private:
   void Optimise();
+  void Journal(const common::Keyframe* keyframe);
   // Adds a constraint; one that links two parts (a sub-map and the rest) joins them first.
   void AddConstraint(common::PoseGraphEdge edge);
 
@@ -88,6 +94,8 @@ class OptimisationStage {
   common::PoseGraph graph_;  // optimisation-thread state
   PoseGraphParts parts_;     // which vertices share a frame (sub-maps)
   bool dirty_ = false;       // extra constraints since the last optimisation
+  common::MapJournal* journal_ = nullptr;
+  bool journal_failed_ = false;  // logged once; the run goes on without it
 };
 
 }  // namespace dslam::enode

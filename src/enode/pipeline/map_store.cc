@@ -35,8 +35,10 @@ common::Status SaveMap(const RunSnapshot& snapshot, const common::PoseGraph& gra
 
 common::Result<common::SavedMap> LoadMap(const std::string& path, uint32_t node,
                                          const common::PinholeCamera& camera) {
-  common::Result<common::SavedMap> map = common::ReadMapFile(path);
+  std::vector<std::string> notes;
+  common::Result<common::SavedMap> map = common::ReadMapWithJournal(path, &notes);
   if (!map.ok()) return map.status();
+  for (const std::string& n : notes) DSLAM_LOG(INFO, "app") << n;
   if (map->pose_graph.node != node)
     return common::Status::Error(path + ": the map is node " + std::to_string(map->pose_graph.node) +
                                  "'s, this node is " + std::to_string(node) +

@@ -22,7 +22,7 @@ common::SavedMap CollectOwnMap(const RunSnapshot& snapshot, const common::PoseGr
 common::Status SaveMap(const RunSnapshot& snapshot, const common::PoseGraph& graph, uint32_t node,
                        const std::string& path);
 
-// Reads `path` and checks that the map is of `node` and was made with `camera` (the
+// Reads `path` (and the journal beside it, left by a run that did not finish) and checks that the map is of `node` and was made with `camera` (the
 // undistorted SLAM camera: same size and intrinsics), and that every pose-graph vertex has
 // its keyframe.
 common::Result<common::SavedMap> LoadMap(const std::string& path, uint32_t node,

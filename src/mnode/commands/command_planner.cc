@@ -7,9 +7,30 @@ namespace dslam::mnode {
 CommandPlanner::CommandPlanner(FusionGraphOptions options, EventLog* log)
     : graph_(options), log_(log) {}
 
-void CommandPlanner::SetNodeAddress(uint32_t node, const std::string& address) {
+std::vector<OutgoingCommand> CommandPlanner::SetNodeAddress(uint32_t node, const std::string& address) {
+  const auto old = addresses_.find(node);
+  const bool moved = old != addresses_.end() && old->second != address;
   addresses_[node] = address;
   graph_.AddNode(node);
+  // A node that connects again may be a restarted process that knows nothing of its
+  // merges, and its peers must learn its new merge listener: issued merges are delivered
+  // again (an enode ignores a merge it already has, apart from a new peer address).
+  std::vector<OutgoingCommand> again;
+  for (OutgoingCommand& issued : issued_merges_) {
+    auto& merge = std::get<common::MergeCommand>(issued.command);
+    if (issued.to_node != node && !(merge.peer_node == node && moved)) continue;
+    if (const auto a = addresses_.find(merge.peer_node); a != addresses_.end()) merge.peer_address = a->second;
+    again.push_back(issued);
+    DSLAM_LOG(INFO, "commands") << "merge of nodes " << issued.to_node << " and " << merge.peer_node
+                                << " sent to node " << issued.to_node << " again (node " << node
+                                << " connected at '" << address << "')";
+    if (log_)
+      log_->Write("merge_resent", JsonObject()
+                                      .Add("to_node", issued.to_node)
+                                      .Add("peer_node", merge.peer_node)
+                                      .Add("peer_address", merge.peer_address));
+  }
+  return again;
 }
 
 void CommandPlanner::SetNodeSize(uint32_t node, int keyframes) { graph_.SetNodeSize(node, keyframes); }
@@ -133,6 +154,8 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     ++merges_issued_;
     out.push_back({d->node_a, MakeMergeCommand(*d, true)});
     out.push_back({d->node_b, MakeMergeCommand(*d, false)});
+    issued_merges_.push_back(out[out.size() - 2]);
+    issued_merges_.push_back(out.back());
     DSLAM_LOG(INFO, "commands") << "merge nodes " << d->node_a << " and " << d->node_b
                                 << " (c = " << d->weight << ", " << d->overlaps.size()
                                 << " keyframe pairs, " << d->inlier_points

@@ -37,8 +37,10 @@ class CommandPlanner {
  public:
   CommandPlanner(FusionGraphOptions options, EventLog* log);
 
-  // Address where a node accepts peer-to-peer map-merge connections (from its hello).
-  void SetNodeAddress(uint32_t node, const std::string& address);
+  // Address where a node accepts peer-to-peer map-merge connections (from its hello, on
+  // every connection). Returns the merges issued to that node, to be delivered again (it
+  // may have restarted), and, when its address changed, those issued to its peers.
+  std::vector<OutgoingCommand> SetNodeAddress(uint32_t node, const std::string& address);
   void SetNodeSize(uint32_t node, int keyframes);
   // Recorded time of a keyframe, written into merge events (for scoring merges).
   void SetTimestampLookup(std::function<std::optional<double>(common::KeyframeId)> lookup) {
@@ -59,6 +61,11 @@ class CommandPlanner {
   // Restores decisions made before a restart: these pairs are never ordered again.
   void RestoreMerged(uint32_t a, uint32_t b) { graph_.MarkMerged(a, b); }
   void RestoreLoop(common::KeyframeId a, common::KeyframeId b) { loops_.insert(LoopKey(a, b)); }
+  // A merge command sent before a restart: delivered again when its node connects.
+  void RestoreIssuedMerge(uint32_t to_node, const common::MergeCommand& command) {
+    graph_.MarkMerged(to_node, command.peer_node);
+    issued_merges_.push_back({to_node, command});
+  }
 
   const FusionGraph& graph() const { return graph_; }
   int merges_issued() const { return merges_issued_; }
@@ -74,6 +81,7 @@ class CommandPlanner {
   EventLog* log_;
   std::function<std::optional<double>(common::KeyframeId)> timestamp_of_;
   std::map<uint32_t, std::string> addresses_;
+  std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
   std::set<std::pair<uint64_t, uint64_t>> loops_;
   uint32_t MapRoot(uint32_t map) const;
   std::map<uint32_t, uint32_t> map_parent_;  // joins between maps of one node (union-find)

@@ -19,6 +19,7 @@ namespace {
 constexpr const char* kModule = "state";
 constexpr char kKeyframeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'K', 'F', '\n'};
 constexpr char kPoseGraphMagic[8] = {'D', 'S', 'L', 'A', 'M', 'P', 'G', '\n'};
+constexpr char kMergeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'M', 'C', '\n'};
 constexpr const char* kDecisionsHeader = "dslam-decisions ";
 namespace fs = std::filesystem;
 
@@ -87,6 +88,7 @@ common::Status StateStore::Open(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(fs::path(dir) / "keyframes", ec);
   if (!ec) fs::create_directories(fs::path(dir) / "pose_graphs", ec);
+  if (!ec) fs::create_directories(fs::path(dir) / "merges", ec);
   if (ec) return common::Status::Error("--state-dir " + dir + ": " + ec.message());
   const std::string decisions = dir + "/decisions.log";
   if (!fs::exists(decisions)) {
@@ -100,6 +102,10 @@ common::Status StateStore::Open(const std::string& dir) {
   std::getline(in, header);
   if (header != kDecisionsHeader + std::to_string(kStateFormatVersion))
     return common::Status::Error(decisions + ": unsupported header '" + header + "'");
+  std::string kind;
+  uint32_t a = 0, b = 0;
+  for (std::string line; std::getline(in, line);)
+    if (std::istringstream(line) >> kind >> a >> b && kind == "merge") merges_recorded_.insert({a, b});
   return common::Status::Ok();
 }
 
@@ -136,6 +142,22 @@ common::Result<PersistedState> StateStore::Load() const {
       continue;
     }
     state.pose_graphs.push_back(std::make_shared<const common::PoseGraph>(std::move(*graph)));
+  }
+  std::vector<fs::path> merge_files;
+  for (const auto& entry : fs::directory_iterator(fs::path(dir_) / "merges"))
+    if (entry.path().extension() == ".mc") merge_files.push_back(entry.path());
+  std::sort(merge_files.begin(), merge_files.end());
+  for (const fs::path& file : merge_files) {
+    unsigned to = 0, peer = 0;
+    auto message = DecodeFile(file.string(), kMergeMagic);
+    auto* merge = message.ok() ? std::get_if<common::MergeCommand>(&*message) : nullptr;
+    if (!merge || std::sscanf(file.filename().c_str(), "%u-%u.mc", &to, &peer) != 2 ||
+        merge->peer_node != peer) {
+      DSLAM_LOG(WARNING, kModule) << "skipping " << file.string();
+      state.skipped_files++;
+      continue;
+    }
+    state.merge_commands.emplace_back(to, std::move(*merge));
   }
   std::ifstream in(dir_ + "/decisions.log");
   std::string line;
@@ -193,9 +215,19 @@ common::Status StateStore::AppendDecision(const std::string& line) {
   return ok ? common::Status::Ok() : common::Status::Error("cannot append to " + path);
 }
 
-common::Status StateStore::RecordMerge(uint32_t a, uint32_t b) {
-  return AppendDecision("merge " + std::to_string(std::min(a, b)) + " " +
-                        std::to_string(std::max(a, b)));
+common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeCommand& command) {
+  const uint32_t a = std::min(to_node, command.peer_node), b = std::max(to_node, command.peer_node);
+  bool first = false;
+  {
+    std::lock_guard<std::mutex> lock(decisions_mutex_);
+    first = merges_recorded_.insert({a, b}).second;
+  }
+  if (first) DSLAM_RETURN_IF_ERROR(AppendDecision("merge " + std::to_string(a) + " " + std::to_string(b)));
+  auto bytes = EncodeFile(kMergeMagic, command);
+  if (!bytes.ok()) return bytes.status();
+  return WriteFileAtomically(dir_ + "/merges/" + std::to_string(to_node) + "-" +
+                                 std::to_string(command.peer_node) + ".mc",
+                             *bytes);
 }
 
 common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b) {

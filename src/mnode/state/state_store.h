@@ -3,7 +3,9 @@
 //   DIR/keyframes/<node>/<local 10 digits>.kf  one file per keyframe
 //   DIR/pose_graphs/<node>.pg                  the latest pose graph of each node
 //   DIR/decisions.log                          issued merges and loop closures, one a line
-// .kf/.pg files: 8-byte magic, u32 LE format version, u64 LE payload size, payload = one
+//   DIR/merges/<to node>-<peer node>.mc        each merge command as sent (re-delivered to
+//                                              a node that connects again)
+// .kf/.pg/.mc files: 8-byte magic, u32 LE format version, u64 LE payload size, payload = one
 // wire Envelope (common/wire/codec.h); written to a .tmp file, fsync'ed, renamed, so a file
 // is either complete or absent. decisions.log starts with "dslam-decisions <version>" and
 // is append-only; a torn last line (crash mid-write) is ignored on load.
@@ -13,6 +15,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,6 +31,7 @@ struct PersistedState {
   std::vector<common::KeyframePtr> keyframes;  // per node in arrival (file) order
   std::vector<std::shared_ptr<const common::PoseGraph>> pose_graphs;
   std::vector<std::pair<uint32_t, uint32_t>> merges;
+  std::vector<std::pair<uint32_t, common::MergeCommand>> merge_commands;  // (to node, command)
   std::vector<std::pair<common::KeyframeId, common::KeyframeId>> loops;
   int skipped_files = 0;  // unreadable / wrong version, logged
 };
@@ -42,7 +46,8 @@ class StateStore : public KeyframeSink {
   void OnKeyframe(const common::KeyframePtr& keyframe) override;
   void OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& graph) override;
   // From the overlap module's thread, before the command is sent.
-  common::Status RecordMerge(uint32_t a, uint32_t b);
+  // The decision line once per pair, and the command to `to_node` (rewritten when sent again).
+  common::Status RecordMerge(uint32_t to_node, const common::MergeCommand& command);
   common::Status RecordLoop(common::KeyframeId a, common::KeyframeId b);
 
   uint64_t write_failures() const { return write_failures_; }
@@ -52,6 +57,7 @@ class StateStore : public KeyframeSink {
 
   std::string dir_;
   std::mutex decisions_mutex_;  // serialises appends to decisions.log
+  std::set<std::pair<uint32_t, uint32_t>> merges_recorded_;  // under decisions_mutex_
   uint64_t write_failures_ = 0;  // input thread only
 };
 

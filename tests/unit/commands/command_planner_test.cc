@@ -117,5 +117,46 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   EXPECT_EQ(CountLines(path, "\"overlap\""), 3);
 }
 
+// A node that connects again gets its merges again (it may be a restarted process that knows
+// nothing of them), and a node at a new address has its peers told where it is now.
+TEST(CommandPlanner, MergesAreDeliveredAgainWhenANodeConnectsAgain) {
+  CommandPlanner planner({50}, nullptr);
+  EXPECT_TRUE(planner.SetNodeAddress(1, "10.0.0.1:7001").empty());
+  EXPECT_TRUE(planner.SetNodeAddress(2, "10.0.0.2:7002").empty());
+  planner.SetNodeSize(1, 30);
+  planner.SetNodeSize(2, 10);
+  planner.OnOverlaps({Overlap({2, 5}, {1, 3}, 40)}, Identity);
+  const auto issued = planner.OnOverlaps({Overlap({2, 6}, {1, 4}, 40)}, Identity);
+  ASSERT_EQ(issued.size(), 2u);
+
+  // Node 1 reconnects from the same address: only its own command, unchanged.
+  auto again = planner.SetNodeAddress(1, "10.0.0.1:7001");
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].to_node, 1u);
+  const auto& to1 = std::get<common::MergeCommand>(again[0].command);
+  EXPECT_EQ(to1.peer_node, 2u);
+  EXPECT_EQ(to1.peer_address, "10.0.0.2:7002");
+  EXPECT_TRUE(to1.own_map_from_peer_map.ToMatrix().isApprox(
+      std::get<common::MergeCommand>(issued[0].command).own_map_from_peer_map.ToMatrix(), 1e-12));
+
+  // Node 1 restarted at another port: its command, and node 2's with the new address.
+  again = planner.SetNodeAddress(1, "10.0.0.1:7101");
+  ASSERT_EQ(again.size(), 2u);
+  EXPECT_EQ(again[0].to_node + again[1].to_node, 3u);
+  for (const auto& c : again)
+    if (c.to_node == 2) EXPECT_EQ(std::get<common::MergeCommand>(c.command).peer_address, "10.0.0.1:7101");
+  EXPECT_EQ(planner.merges_issued(), 1);  // delivered again, not decided again
+
+  // After a restart of the mnode: the restored command goes to its node on connect, and the
+  // pair is never ordered again.
+  CommandPlanner restarted({50}, nullptr);
+  restarted.RestoreIssuedMerge(2, std::get<common::MergeCommand>(issued[1].command));
+  again = restarted.SetNodeAddress(2, "10.0.0.2:7002");
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].to_node, 2u);
+  EXPECT_TRUE(restarted.graph().Joined(1, 2));
+  EXPECT_TRUE(restarted.SetNodeAddress(3, "10.0.0.3:7003").empty());
+}
+
 }  // namespace
 }  // namespace dslam::mnode

@@ -1,5 +1,6 @@
 // The map file of enode --save-map / --load-map: exact round trip, and clear refusals of
-// truncated, corrupt, foreign and newer-version files.
+// truncated, corrupt, foreign and newer-version files. The journal beside it: what a node
+// killed mid-run restarts from, a torn last record included.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -160,6 +161,69 @@ TEST(MapFile, GarbageForeignCorruptAndNewerFilesAreRefused) {
   }
 
   EXPECT_NE(ErrorOf(Dir() + "/missing.map").find("cannot open"), std::string::npos);
+}
+
+// A run's journal: keyframes and pose graphs as they came, then the process dies in the
+// middle of a write. What is read back is the map file updated by every complete record.
+TEST(MapJournal, MapFileUpdatedByTheJournalSurvivesATornLastRecord) {
+  const std::string path = Dir() + "/journaled.map";
+  fs::remove(path);
+  fs::remove(MapJournalPath(path));
+  const SavedMap full = MakeMap(5);
+  SavedMap first = full;  // the map file: the first two keyframes
+  first.keyframes.resize(2);
+  first.pose_graph = testing::MakeTestPoseGraph(3, 2);
+  ASSERT_TRUE(WriteMapFile(first, path).ok());
+
+  auto journal = MapJournal::Create(MapJournalPath(path), 3);
+  ASSERT_TRUE(journal.ok()) << journal.message();
+  for (int i = 2; i < 5; ++i) {
+    ASSERT_TRUE((*journal)->Append(full.keyframes[i]).ok());
+    PoseGraph graph = testing::MakeTestPoseGraph(3, i + 1);
+    graph.revision = 10 + i;
+    ASSERT_TRUE((*journal)->Append(graph).ok());
+  }
+  const uint64_t complete = (*journal)->bytes();
+  // Keyframe 3:5 is written, but the process dies inside its pose graph record.
+  Keyframe extra = full.keyframes[0];
+  extra.id = {3, 5};
+  ASSERT_TRUE((*journal)->Append(extra).ok());
+  ASSERT_TRUE((*journal)->Append(testing::MakeTestPoseGraph(3, 6)).ok());
+  const uint64_t all = (*journal)->bytes();
+  journal->reset();
+  fs::resize_file(MapJournalPath(path), all - 100);
+  EXPECT_GT(all, complete);
+
+  std::vector<std::string> notes;
+  Result<SavedMap> back = ReadMapWithJournal(path, &notes);
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->pose_graph.revision, 14u);
+  ASSERT_EQ(back->keyframes.size(), 5u);  // 3:5 has no pose graph after it: dropped
+  const PoseGraph last = testing::MakeTestPoseGraph(3, 5);
+  for (size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(back->keyframes[i].id, (KeyframeId{3, static_cast<uint32_t>(i)}));
+    EXPECT_TRUE(SameMat(back->keyframes[i].image, full.keyframes[i].image));
+    EXPECT_TRUE(SameMat(back->keyframes[i].inv_depth, full.keyframes[i].inv_depth));
+    // Poses come from the last pose graph.
+    EXPECT_TRUE(back->keyframes[i].map_from_kf.ToMatrix().isApprox(last.vertices[i].map_from_kf.ToMatrix(), 1e-12));
+  }
+  ASSERT_GE(notes.size(), 2u);
+  EXPECT_NE(notes[0].find("incomplete last record"), std::string::npos) << notes[0];
+
+  // Only a journal (the node died before its first save): it is the map.
+  fs::remove(path);
+  Result<SavedMap> only = ReadMapWithJournal(path);
+  ASSERT_TRUE(only.ok()) << only.message();
+  EXPECT_EQ(only->keyframes.size(), 3u);  // 3:2..3:4; 3:0 and 3:1 were in the file
+  // Corruption inside the journal, not at its end, is an error, not a torn tail.
+  std::string bytes = ReadAll(MapJournalPath(path));
+  bytes[40] ^= 0x01;
+  WriteAll(MapJournalPath(path), bytes);
+  Result<SavedMap> corrupt = ReadMapWithJournal(path);
+  ASSERT_FALSE(corrupt.ok());
+  EXPECT_NE(corrupt.message().find("corrupt journal"), std::string::npos) << corrupt.message();
+  fs::remove(MapJournalPath(path));
+  EXPECT_NE(ReadMapWithJournal(path).message().find("no such map file"), std::string::npos);
 }
 
 }  // namespace
