@@ -17,7 +17,7 @@ root=$(pwd)
 labels=${LABELS:-'e2e|fault'}
 jobs=${JOBS:-$(nproc)}
 # The test executables behind the e2e and fault labels, and the daemons they start.
-targets=${TARGETS:-"enode mnode dslam-render collab_e2e_test three_node_e2e_test loop_closure_e2e_test submap_e2e_test fault_delivery_test fault_process_test enode_map_store_test"}
+targets=${TARGETS:-"enode mnode dslam-render collab_e2e_test three_node_e2e_test loop_closure_e2e_test submap_e2e_test fault_e2e_test fault_delivery_test fault_process_test enode_map_store_test"}
 builds=("$@")
 [ ${#builds[@]} -eq 0 ] && builds=(asan tsan)
 launcher=()

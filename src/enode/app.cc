@@ -209,10 +209,6 @@ int RunApp(const AppOptions& options) {
       return kExitError;
     }
   }
-  if (const common::Status s = hub.Start(); !s.ok()) {
-    DSLAM_LOG(ERROR, "app") << "cannot start the network side: " << s.message();
-    return kExitError;
-  }
 
   common::FeatureExtractionOptions feature_options;
   feature_options.max_features = options.max_features;
@@ -289,6 +285,13 @@ int RunApp(const AppOptions& options) {
                            << common::KeyframeId{mapping_options.node_id, mapping_options.first_local_id}.ToString();
   }
 
+  // Started once the loaded map is queued to it: a merge the mnode sends at once (to a node
+  // that restarted) then sees that map, and so does the peer it is sent to.
+  if (const common::Status s = hub.Start(); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << "cannot start the network side: " << s.message();
+    return kExitError;
+  }
+
   const auto t0 = std::chrono::steady_clock::now();
   common::Status input_status;
   std::thread input_thread([&] { input_status = input.Run(); });
@@ -329,7 +332,7 @@ int RunApp(const AppOptions& options) {
   summary.keyframe_bytes_p95 = Percentile(link.keyframe_bytes, 0.95);
   summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
   summary.merges = hub.merges();
-  summary.peer_keyframes = hub.PeerKeyframePoses().size();
+  for (const JoinedKeyframePose& p : hub.PeerKeyframePoses()) summary.peer_keyframes += p.received;
   summary.constraints = constraints.constraints();
   summary.loop_closures = constraints.loop_closures();
   summary.write_keyframes = options.write_keyframes;

@@ -16,7 +16,7 @@ common::Status WriteMergedKeyframes(const RunSnapshot& snapshot, const CollabHub
   DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(own, out_dir + "/own_keyframes.tum"));
   common::Trajectory merged = own;
   for (const JoinedKeyframePose& p : hub.PeerKeyframePoses())
-    merged.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});
+    if (p.received) merged.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});  // time known
   std::sort(merged.begin(), merged.end(),
             [](const common::StampedPose& a, const common::StampedPose& b) {
               return a.timestamp_s < b.timestamp_s;

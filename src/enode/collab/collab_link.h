@@ -4,6 +4,8 @@
 // a CollabEvent handed to the sink (the optimisation thread's queue); handlers never block.
 #pragma once
 
+#include <chrono>
+
 #include <map>
 #include <memory>
 #include <mutex>
@@ -20,6 +22,7 @@ namespace dslam::enode {
 
 struct PeerConnected {
   uint32_t node = 0;
+  std::chrono::steady_clock::time_point at = std::chrono::steady_clock::now();
 };
 struct PeerMessage {
   uint32_t node = 0;

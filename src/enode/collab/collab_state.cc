@@ -35,7 +35,8 @@ common::Keyframe CollabState::InOwnFrame(const common::Keyframe& kf) const {
 }
 
 void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
-  if (!link_ || map_sent_[peer]) return;
+  if (!link_) return;
+  const auto now = std::chrono::steady_clock::now();
   common::MapTransfer map = snapshot();
   // What we merged from others travels too, in our frame.
   for (const auto& kf : joined_.PeerKeyframes())
@@ -46,7 +47,7 @@ void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
     DSLAM_LOG(WARNING, kModule) << "map to peer " << peer << " not sent: " << s.message();
     return;
   }
-  map_sent_[peer] = true;
+  map_sent_at_[peer] = now;
   DSLAM_LOG(INFO, kModule) << "sent our map (" << map.keyframes.size() << " keyframes, "
                            << map.objects.size() << " objects) to peer " << peer;
 }
@@ -109,7 +110,11 @@ CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGra
     return r;
   }
   if (const auto* connected = std::get_if<PeerConnected>(&event)) {
-    if (joined_.HasLink(connected->node)) SendMap(connected->node, snapshot);
+    // Every connection gets the whole map, once: the peer may be a restarted process that
+    // lost what we sent before (it drops what it already has).
+    const auto sent = map_sent_at_.find(connected->node);
+    if (joined_.HasLink(connected->node) && (sent == map_sent_at_.end() || sent->second < connected->at))
+      SendMap(connected->node, snapshot);
     return r;
   }
   const auto& pm = std::get<PeerMessage>(event);

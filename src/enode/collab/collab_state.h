@@ -5,6 +5,8 @@
 // and forwards them to its other peers (chains: A-B, B-C lets A see C).
 #pragma once
 
+#include <chrono>
+
 #include <functional>
 #include <map>
 #include <vector>
@@ -48,7 +50,8 @@ class CollabState {
   uint32_t node_;
   CollabLink* link_;
   JoinedMap joined_;
-  std::map<uint32_t, bool> map_sent_;
+  // When our map last went to each peer: a connection made before that already has it.
+  std::map<uint32_t, std::chrono::steady_clock::time_point> map_sent_at_;
   std::vector<uint32_t> merged_order_;
   int loops_applied_ = 0;
 };

@@ -118,8 +118,8 @@ std::vector<JoinedKeyframePose> JoinedMap::PeerKeyframePoses() const {
   for (const auto& [peer, link] : links_)
     for (const auto& [id, pose] : link.peer_poses) {
       auto kf = link.keyframes.find(id);
-      const double t = kf == link.keyframes.end() ? 0.0 : kf->second->timestamp_s;
-      out.push_back({id, t, PoseInOwnFrame(link, id)});
+      const bool received = kf != link.keyframes.end();
+      out.push_back({id, received ? kf->second->timestamp_s : 0.0, PoseInOwnFrame(link, id), received});
     }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
   return out;

@@ -17,8 +17,9 @@ namespace dslam::enode {
 
 struct JoinedKeyframePose {
   common::KeyframeId id;
-  double timestamp_s = 0;
+  double timestamp_s = 0;     // 0 when only the peer's pose graph named the keyframe
   common::Sim3d map_from_kf;  // in the node's own map frame
+  bool received = false;      // the keyframe itself (image, depth) arrived
 };
 
 class JoinedMap {

@@ -6,3 +6,5 @@ dslam_test(loop_closure_e2e_test LABEL e2e SOURCES loop_closure_e2e_test.cc DEPS
   TIMEOUT 900)
 dslam_test(submap_e2e_test LABEL e2e LABELS fault SOURCES submap_e2e_test.cc DEPS dslam_experiment dslam_eval
   dslam_render TIMEOUT 900)
+dslam_test(fault_e2e_test LABEL e2e LABELS fault SOURCES fault_e2e_test.cc DEPS dslam_experiment dslam_eval
+  dslam_render dslam_fault_proxy dslam_wire TIMEOUT 900)
