@@ -1,5 +1,6 @@
 # libFuzzer targets (configure with -DDSLAM_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++).
-# Run: build-fuzz/bin/frame_decoder_fuzz -max_total_time=60 corpus/
+# Run: build-fuzz/bin/frame_decoder_fuzz -max_total_time=60 corpus/ (or message_fuzz).
+# ctest -L fuzz runs each for a bounded time (DSLAM_FUZZ_SECONDS, default 60) from a fixed seed.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "DSLAM_FUZZ needs clang; fuzz targets skipped")
   return()
@@ -11,3 +12,13 @@ endforeach()
 dslam_executable(frame_decoder_fuzz SOURCES frame_decoder_fuzz.cc DEPS dslam_net dslam_wire)
 target_compile_options(frame_decoder_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_options(frame_decoder_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+dslam_executable(message_fuzz SOURCES message_fuzz.cc DEPS dslam_wire)
+target_compile_options(message_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_options(message_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+set(DSLAM_FUZZ_SECONDS 60 CACHE STRING "seconds each libFuzzer target runs under ctest -L fuzz")
+foreach(target frame_decoder_fuzz message_fuzz)
+  add_test(NAME Fuzz.${target} COMMAND ${target} -max_total_time=${DSLAM_FUZZ_SECONDS} -seed=1
+           -print_final_stats=1)
+  set_tests_properties(Fuzz.${target} PROPERTIES LABELS "fuzz;security"
+                       TIMEOUT 600 ENVIRONMENT "UBSAN_OPTIONS=halt_on_error=1")
+endforeach()

@@ -84,10 +84,11 @@ void InputModule::Handle(const Item& item) {
         break;
       }
       const size_t count = store_->Add(item.keyframe);
+      for (KeyframeSink* sink : sinks_) sink->OnKeyframe(item.keyframe);
+      // After the sinks: with --state-dir the line means "persisted", as the ack does.
       DSLAM_LOG(INFO, kModule) << "keyframe " << item.keyframe->id.ToString() << " from node "
                                << item.node << " (" << item.keyframe->features.size()
                                << " features; " << count << " keyframes from this node)";
-      for (KeyframeSink* sink : sinks_) sink->OnKeyframe(item.keyframe);
       break;
     }
     case Item::Kind::kPoseGraph:

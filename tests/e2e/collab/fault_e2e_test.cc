@@ -285,11 +285,17 @@ TEST(FaultE2e, MnodeKilledWithSigkillAndRestartedOnItsStateDirLosesNothingAndSti
 
   const std::vector<std::string> logs = {p.root() + "/mnode.log", log2};
   EXPECT_EQ(CountLines(log2, "restored "), 1);
+  // The database (one file per keyframe id) holds exactly what each node produced, and no
+  // keyframe was taken twice: the accepted line is logged once it is persisted, so one taken
+  // before the kill is restored and comes back as a duplicate. (One the kill caught before it
+  // was persisted was not acknowledged either; it was resent and taken by the restarted mnode.)
   int received[3] = {0, 0, 0};
   for (uint32_t node : {1u, 2u}) {
     const std::set<std::string> produced = KeyframesProduced(p.root() + "/node" + std::to_string(node) + ".map");
-    received[node] = ExpectEachExactlyOnce(produced, KeyframesAccepted(logs, node), node);
-    EXPECT_EQ(KeyframesInStateDir(state, node), produced) << "node " << node;
+    const std::set<std::string> stored = KeyframesInStateDir(state, node);
+    EXPECT_EQ(stored, produced) << "node " << node;
+    for (const auto& [id, count] : KeyframesAccepted(logs, node)) EXPECT_EQ(count, 1) << id;
+    received[node] = static_cast<int>(stored.size());
   }
   // One merge over both lives of the mnode: a merge made before the kill is not made again.
   const std::string events1 = p.root() + "/mnode/events.jsonl", events2 = p.root() + "/mnode_restarted/events.jsonl";

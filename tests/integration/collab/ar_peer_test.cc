@@ -20,8 +20,6 @@ namespace {
 using common::Sim3d;
 using Clock = std::chrono::steady_clock;
 
-common::PinholeCamera Camera() { return testing::SmallCamera(); }
-
 // A keyframe looking at the plane z = 2 (depth at every 2nd pixel), at `map_from_kf`.
 common::Keyframe PlaneKeyframe(common::KeyframeId id, const Sim3d& map_from_kf) {
   return testing::PlaneKeyframe(id, map_from_kf, 1.0, true);

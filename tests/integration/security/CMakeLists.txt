@@ -20,3 +20,7 @@ dslam_test(security_tls_daemon_test LABEL integration LABELS security
   DEPS dslam_enode_collab dslam_net dslam_net_testing dslam_wire_testing dslam_tls_testing
   TIMEOUT 180)
 add_dependencies(security_tls_daemon_test mnode enode)
+# Every FromProto through the second libFuzzer entry point, in a normal build.
+dslam_test(security_message_fuzz_test LABEL unit LABELS security
+  SOURCES message_fuzz_test.cc ${PROJECT_SOURCE_DIR}/tests/fuzz/message_fuzz.cc
+  DEPS dslam_wire dslam_wire_testing TIMEOUT 120)
