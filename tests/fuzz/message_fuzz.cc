@@ -33,6 +33,9 @@ void RoundTrip(const uint8_t* data, size_t size) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   namespace p = dslam::proto;
+  // Parsing invalid UTF-8 into string fields is expected here; protobuf need not say so.
+  static const bool quiet = (google::protobuf::SetLogHandler(nullptr), true);
+  (void)quiet;
   if (size == 0) return 0;
   const uint8_t* body = data + 1;
   const size_t n = size - 1;

@@ -13,6 +13,7 @@ struct FaultProxy::Pair {
   int client = -1, server = -1;
   size_t cut_after = SIZE_MAX;  // client->server bytes
   size_t forwarded = 0;
+  bool cut_done = false;  // the scheduled cut happened (upstream pump only)
   std::atomic<bool> cut{false};
   void Cut() {
     if (cut.exchange(true)) return;
@@ -117,9 +118,15 @@ void FaultProxy::Pump(std::shared_ptr<Pair> pair, bool upstream) {
     if (upstream) pair->forwarded += sent;
     if (upstream && pair->forwarded >= pair->cut_after) {
       cuts_++;
+      pair->cut_done = true;
       break;
     }
     if (sent < allowed) break;
+  }
+  if (upstream && pair->cut_after != SIZE_MAX && !pair->cut_done) {
+    // Closed before its cut (e.g. refused at the handshake): the next connection gets it.
+    std::lock_guard<std::mutex> lock(mutex_);
+    cut_schedule_.push_front(pair->cut_after);
   }
   pair->Cut();
 }

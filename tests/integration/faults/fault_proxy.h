@@ -22,7 +22,8 @@ class FaultProxy {
   ~FaultProxy();
   uint16_t port() const { return port_; }
   // The n-th accepted connection (0-based, in order of the calls) is cut after it forwarded
-  // `bytes` client->server bytes.
+  // `bytes` client->server bytes. A connection that closes before that (say, refused at the
+  // handshake) hands its cut on to the next one.
   void CutConnectionAfter(size_t bytes) {
     std::lock_guard<std::mutex> lock(mutex_);
     cut_schedule_.push_back(bytes);

@@ -22,6 +22,12 @@ TEST(DecoderFuzz, RandomBytesAndMutatedFrames) {
     auto bytes = Encode(Envelope{kProtocolVersion, 1, 1, m});
     ASSERT_TRUE(bytes.ok());
     seeds.push_back(std::string(1, '\x07') + EncodeFrame(*bytes));
+    // The seed as the target reads it (split byte, then the stream) holds one valid frame.
+    FrameDecoder decoder;
+    std::vector<std::string> frames;
+    ASSERT_TRUE(decoder.Feed(seeds.back().data() + 1, seeds.back().size() - 1, &frames).ok());
+    ASSERT_EQ(frames.size(), 1u);
+    ASSERT_TRUE(Decode(frames[0]).ok());
   }
   for (int i = 0; i < 3000; ++i) {
     std::string input;
