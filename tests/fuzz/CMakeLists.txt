@@ -1,6 +1,8 @@
 # libFuzzer targets (configure with -DDSLAM_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++).
 # Run: build-fuzz/bin/frame_decoder_fuzz -max_total_time=60 corpus/ (or message_fuzz).
-# ctest -L fuzz runs each for a bounded time (DSLAM_FUZZ_SECONDS, default 60) from a fixed seed.
+# ctest -L fuzz runs each for a bounded time (DSLAM_FUZZ_SECONDS, default 60) from a fixed seed,
+# starting from generated seeds (write_seeds) and the inputs it once crashed on (regressions/,
+# also replayed by the normal build's security_*_fuzz_test).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "DSLAM_FUZZ needs clang; fuzz targets skipped")
   return()
@@ -24,7 +26,7 @@ set_tests_properties(Fuzz.seeds PROPERTIES LABELS "fuzz;security" FIXTURES_SETUP
 foreach(target frame_decoder_fuzz message_fuzz)
   string(REPLACE "_fuzz" "" name ${target})
   add_test(NAME Fuzz.${target} COMMAND ${target} -max_total_time=${DSLAM_FUZZ_SECONDS} -seed=1
-           -print_final_stats=1 ${corpus}/${name})
+           -print_final_stats=1 ${corpus}/${name} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
   set_tests_properties(Fuzz.${target} PROPERTIES LABELS "fuzz;security" FIXTURES_REQUIRED fuzz_corpus
                        TIMEOUT 600 ENVIRONMENT "UBSAN_OPTIONS=halt_on_error=1")
 endforeach()

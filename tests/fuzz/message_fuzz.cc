@@ -4,6 +4,8 @@
 // again (FromProto) without error: FromProto never accepts what ToProto cannot represent.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <type_traits>
 
@@ -13,6 +15,11 @@ namespace {
 
 using namespace dslam::common;
 
+[[noreturn]] void Fail(const char* step, const Status& s) {
+  std::fprintf(stderr, "message_fuzz: %s failed on a value FromProto accepted: %s\n", step, s.message().c_str());
+  std::abort();
+}
+
 template <typename Proto, typename Value>
 void RoundTrip(const uint8_t* data, size_t size) {
   Proto in;
@@ -21,12 +28,12 @@ void RoundTrip(const uint8_t* data, size_t size) {
   if (!FromProto(in, &value).ok()) return;
   Proto again;
   if constexpr (std::is_same_v<Value, Keyframe> || std::is_same_v<Value, MapTransfer>) {
-    if (!ToProto(value, DepthCodecOptions::Lossless(), &again).ok()) __builtin_trap();
+    if (const Status s = ToProto(value, DepthCodecOptions::Lossless(), &again); !s.ok()) Fail("ToProto", s);
   } else {
     ToProto(value, &again);
   }
   Value back;
-  if (!FromProto(again, &back).ok()) __builtin_trap();
+  if (const Status s = FromProto(again, &back); !s.ok()) Fail("FromProto of ToProto's output", s);
 }
 
 }  // namespace

@@ -611,7 +611,11 @@ Status DecompressDepth(const CompressedDepth& in, int width, int height, cv::Mat
     const int32_t vc = v_codes[(i / width / b) * bw + (i % width) / b];
     if (vc == 0) continue;
     const double v = LogValue(static_cast<uint32_t>(vc - 1), v_log_min, v_range, v_steps);
-    variance->at<float>(y, x) = static_cast<float>(blocks ? (v * d) * (v * d) : v);
+    const float value = static_cast<float>(blocks ? (v * d) * (v * d) : v);
+    // A relative sigma times a huge inverse depth can overflow float: refuse, never store inf.
+    if (!std::isfinite(value) || !std::isfinite(inv_depth->at<float>(y, x)))
+      return Status::Error("depth: a decoded inverse depth or variance is not finite (value range too large)");
+    variance->at<float>(y, x) = value;
   }
   return Status::Ok();
 }

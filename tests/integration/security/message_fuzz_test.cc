@@ -3,6 +3,9 @@
 // valid messages of every type: nothing may crash, and what converts must round-trip.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include "common/wire/proto_convert.h"
@@ -16,6 +19,21 @@ namespace {
 template <typename Proto>
 std::string Seed(uint8_t type, const Proto& message) {
   return std::string(1, static_cast<char>(type)) + message.SerializeAsString();
+}
+
+// Inputs the libFuzzer target once crashed on (tests/fuzz/regressions/message/): each must
+// now go through cleanly (a keyframe whose depth range made the decoded variance overflow
+// to inf was accepted by FromProto and refused by ToProto).
+TEST(MessageFuzz, FormerCrashesAreHandled) {
+  int n = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(DSLAM_SOURCE_DIR) + "/tests/fuzz/regressions/message")) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()), 0);
+    ++n;
+  }
+  EXPECT_GE(n, 1);
 }
 
 TEST(MessageFuzz, EveryFromProtoOnRandomAndMutatedMessages) {
