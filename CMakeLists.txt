@@ -13,6 +13,7 @@ option(DSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(DSLAM_TSAN "Build with ThreadSanitizer" OFF)
 option(DSLAM_WERROR "Treat warnings as errors" OFF)
 option(DSLAM_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+set(DSLAM_TEST_TIMEOUT_SCALE 1 CACHE STRING "factor on every test's timeout (sanitizer builds: more)")
 option(DSLAM_BENCHMARKS "Build benchmarks" ON)
 option(DSLAM_TESTS "Build tests" ON)
 

@@ -46,6 +46,8 @@ function(dslam_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
+  # Sanitizer builds run several times slower (scripts/run-sanitizers.sh sets the scale).
+  math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * ${DSLAM_TEST_TIMEOUT_SCALE}")
   gtest_discover_tests(${name}
     PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
     DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS)

@@ -32,8 +32,9 @@ declare -A summary
 status=0
 for b in "${builds[@]}"; do
   case "$b" in
-    asan) flags=(-DDSLAM_SANITIZE=ON -DDSLAM_TSAN=OFF) ;;
-    tsan) flags=(-DDSLAM_TSAN=ON -DDSLAM_SANITIZE=OFF) ;;
+    # Timeouts scaled: the e2e runs take about 3x (ASan) and 15x (TSan) as long.
+    asan) flags=(-DDSLAM_SANITIZE=ON -DDSLAM_TSAN=OFF -DDSLAM_TEST_TIMEOUT_SCALE=4) ;;
+    tsan) flags=(-DDSLAM_TSAN=ON -DDSLAM_SANITIZE=OFF -DDSLAM_TEST_TIMEOUT_SCALE=8) ;;
     *) echo "unknown build '$b' (asan | tsan)" >&2; exit 2 ;;
   esac
   dir="$root/build-$b"
