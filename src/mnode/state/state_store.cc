@@ -83,6 +83,26 @@ common::Status WriteFileAtomically(const std::string& path, const std::string& b
   return common::Status::Ok();
 }
 
+namespace {
+
+// The decision lines of decisions.log after its header, into state->merges and ->loops; a
+// torn last line (no newline: the process died writing it) is ignored.
+void ReadDecisions(std::istream& in, PersistedState* state) {
+  for (std::string line; std::getline(in, line);) {
+    if (in.eof()) break;  // no newline: torn last line
+    std::istringstream fields(line);
+    std::string kind;
+    uint64_t a = 0, b = 0;
+    if (!(fields >> kind >> a >> b)) continue;
+    if (kind == "merge")
+      state->merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
+    else if (kind == "loop")
+      state->loops.emplace_back(common::KeyframeId::FromPacked(a), common::KeyframeId::FromPacked(b));
+  }
+}
+
+}  // namespace
+
 common::Status StateStore::Open(const std::string& dir) {
   dir_ = dir;
   std::error_code ec;
@@ -102,10 +122,9 @@ common::Status StateStore::Open(const std::string& dir) {
   std::getline(in, header);
   if (header != kDecisionsHeader + std::to_string(kStateFormatVersion))
     return common::Status::Error(decisions + ": unsupported header '" + header + "'");
-  std::string kind;
-  uint32_t a = 0, b = 0;
-  for (std::string line; std::getline(in, line);)
-    if (std::istringstream(line) >> kind >> a >> b && kind == "merge") merges_recorded_.insert({a, b});
+  PersistedState decided;
+  ReadDecisions(in, &decided);
+  merges_recorded_.insert(decided.merges.begin(), decided.merges.end());
   return common::Status::Ok();
 }
 
@@ -160,19 +179,9 @@ common::Result<PersistedState> StateStore::Load() const {
     state.merge_commands.emplace_back(to, std::move(*merge));
   }
   std::ifstream in(dir_ + "/decisions.log");
-  std::string line;
-  std::getline(in, line);  // header, checked by Open
-  while (std::getline(in, line)) {
-    if (in.eof()) break;  // no newline: torn last line
-    std::istringstream fields(line);
-    std::string kind;
-    uint64_t a = 0, b = 0;
-    if (!(fields >> kind >> a >> b)) continue;
-    if (kind == "merge")
-      state.merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
-    else if (kind == "loop")
-      state.loops.emplace_back(common::KeyframeId::FromPacked(a), common::KeyframeId::FromPacked(b));
-  }
+  std::string header;
+  std::getline(in, header);  // checked by Open
+  ReadDecisions(in, &state);
   return state;
 }
 
