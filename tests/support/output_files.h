@@ -1,5 +1,5 @@
-// Reading what a run wrote, for tests: lines of a log that mention a word, and an integer
-// field of a JSON file such as stats.json.
+// Reading what a run wrote, for tests: a whole file, lines of a log that mention a word, and
+// an integer field of a JSON file such as stats.json.
 #pragma once
 
 #include <fstream>
@@ -8,6 +8,14 @@
 #include <string>
 
 namespace dslam::testing {
+
+// The whole of `path` ("" when it cannot be read).
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
 
 // Lines of `path` containing `word` (0 when the file cannot be read).
 inline int CountLines(const std::string& path, const std::string& word) {
@@ -20,11 +28,8 @@ inline int CountLines(const std::string& path, const std::string& word) {
 
 // The integer after `"key": ` in `file`; -1 when absent.
 inline int JsonInt(const std::string& file, const std::string& key) {
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
   std::smatch m;
-  const std::string text = ss.str();
+  const std::string text = ReadText(file);
   if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
   return std::stoi(m[1]);
 }

@@ -21,7 +21,6 @@
 #include <map>
 #include <regex>
 #include <set>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -41,15 +40,9 @@ namespace {
 namespace fs = std::filesystem;
 using dslam::testing::CountLines;
 using dslam::testing::JsonInt;
+using dslam::testing::ReadText;
 
 const std::string kBin = DSLAM_BINARY_DIR "/bin";
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // Polls `path` until it holds `needle` (true) or `seconds` pass (false).
 bool WaitForText(const std::string& path, const std::string& needle, double seconds) {

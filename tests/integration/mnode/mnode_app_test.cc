@@ -3,25 +3,18 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "common/net/mnode_link.h"
 #include "mnode/app.h"
 #include "net_test_util.h"
+#include "support/output_files.h"
 #include "test_messages.h"
 
 namespace dslam::mnode {
 namespace {
 
 using common::testing::Inbox;
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using dslam::testing::ReadText;
 
 class CountingSink : public KeyframeSink {
  public:
@@ -91,7 +84,7 @@ TEST(MnodeApp, ReceivesStoresCommandsAndLogsEvents) {
     link1.Stop();
     app.Stop();
   }
-  const std::string events = ReadFile(out + "/events.jsonl");
+  const std::string events = ReadText(out + "/events.jsonl");
   EXPECT_NE(events.find("\"event\": \"node_connected\", \"node\": 1"), std::string::npos) << events;
   EXPECT_NE(events.find("\"event\": \"node_connected\", \"node\": 2"), std::string::npos);
   EXPECT_NE(events.find("\"event\": \"node_disconnected\", \"node\": 2"), std::string::npos);

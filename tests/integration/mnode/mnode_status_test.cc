@@ -4,23 +4,17 @@
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "common/net/mnode_link.h"
 #include "mnode/app.h"
+#include "support/output_files.h"
 #include "test_messages.h"
 
 namespace dslam::mnode {
 namespace {
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using dslam::testing::ReadText;
 
 // Polls the app's status until `done` holds (or ~10 s pass).
 template <typename Pred>
@@ -48,7 +42,7 @@ TEST(MnodeStatus, ReportsNodesKeyframesAndTrafficOfALiveMnode) {
   ASSERT_TRUE(app.Start().ok());
   // Written once at start, before any node.
   ASSERT_TRUE(std::filesystem::exists(status_file));
-  EXPECT_NE(ReadFile(status_file).find("\"nodes\": []"), std::string::npos) << ReadFile(status_file);
+  EXPECT_NE(ReadText(status_file).find("\"nodes\": []"), std::string::npos) << ReadText(status_file);
 
   common::MnodeLink link1, link2;
   ASSERT_TRUE(link1.Start("127.0.0.1", app.port(), 1, "127.0.0.1:6001", {}).ok());
@@ -88,7 +82,7 @@ TEST(MnodeStatus, ReportsNodesKeyframesAndTrafficOfALiveMnode) {
   // The reporter rewrites the file every second: it soon shows both nodes.
   std::string file;
   for (int i = 0; i < 60; ++i) {
-    file = ReadFile(status_file);
+    file = ReadText(status_file);
     if (file.find("\"keyframes\": 3") != std::string::npos &&
         file.find("\"node\": 2") != std::string::npos)
       break;
