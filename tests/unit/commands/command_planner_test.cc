@@ -143,8 +143,11 @@ TEST(CommandPlanner, MergesAreDeliveredAgainWhenANodeConnectsAgain) {
   again = planner.SetNodeAddress(1, "10.0.0.1:7101");
   ASSERT_EQ(again.size(), 2u);
   EXPECT_EQ(again[0].to_node + again[1].to_node, 3u);
-  for (const auto& c : again)
-    if (c.to_node == 2) EXPECT_EQ(std::get<common::MergeCommand>(c.command).peer_address, "10.0.0.1:7101");
+  for (const auto& c : again) {
+    if (c.to_node == 2) {
+      EXPECT_EQ(std::get<common::MergeCommand>(c.command).peer_address, "10.0.0.1:7101");
+    }
+  }
   EXPECT_EQ(planner.merges_issued(), 1);  // delivered again, not decided again
 
   // After a restart of the mnode: the restored command goes to its node on connect, and the
