@@ -1,5 +1,6 @@
 # One folder per part of src/ or tools/; each declares its own targets.
 add_subdirectory(ar)
+add_subdirectory(calibrate)
 add_subdirectory(camera)
 add_subdirectory(collab)
 add_subdirectory(commands)

@@ -4,6 +4,7 @@
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
+#include "render/board.h"
 #include "render/dataset_writer.h"
 #include "render/overlap.h"
 
@@ -13,10 +14,13 @@ int main(int argc, char** argv) {
   DatasetOptions options;
   int seed = 1;
   bool full = false, overlap_table = false, quiet = false;
+  int board_views = 0;
   dslam::common::FlagParser flags(
       "dslam-render",
       "Renders a synthetic sequence of the table scene (TUM layout). Sequences: S01-A-0, "
-      "S01-A-P20, S01-B-0, S01-B-N20, S01-C-0.");
+      "S01-A-P20, S01-B-0, S01-B-N20, S01-C-0; harder motion for tracking: S01-A-PAN (path A "
+      "with fast pans, up to ~5 deg per 30 fps frame), S01-B-HAND (path B with hand shake; "
+      "add --blur).");
   flags.Add("sequence", &options.sequence, "sequence name");
   flags.Add("out", &options.out_dir, "output folder (created)");
   flags.Add("seconds", &options.seconds, "length in seconds");
@@ -33,6 +37,9 @@ int main(int argc, char** argv) {
   flags.AddSwitch("full", &full, "the seed's length: 240 s at 60 Hz");
   flags.AddSwitch("overlap-table", &overlap_table, "print the overlap table and exit");
   flags.AddSwitch("quiet", &quiet, "no progress line and no overlap lines");
+  flags.Add("board-views", &board_views,
+            "instead of a sequence: N chessboard views (PNG) and their true camera.yaml, for "
+            "dslam-calibrate (docs/calibration.md)");
   const auto status = flags.Parse(argc, argv);
   if (!status.ok()) {
     std::cerr << "dslam-render: " << status.message() << "\n" << flags.Help();
@@ -53,6 +60,25 @@ int main(int argc, char** argv) {
     std::cout << "Full paths (" << overlap.duration_s << " s):\n"
               << dslam::tools::FormatOverlapTable(dslam::tools::OverlapTable(
                      dslam::tools::DefaultCamera(options.width, options.height), overlap));
+    return 0;
+  }
+  if (flags.WasSet("board-views")) {
+    dslam::tools::BoardViewsOptions board;
+    board.out_dir = options.out_dir;
+    board.views = board_views;
+    board.width = options.width;
+    board.height = options.height;
+    board.seed = options.seed;
+    if (flags.WasSet("noise")) board.noise_sigma = options.sensor.noise_sigma;
+    const auto camera = dslam::tools::WriteBoardViews(board);
+    if (!camera.ok()) {
+      std::cerr << "dslam-render: " << camera.message() << "\n";
+      return 1;
+    }
+    std::printf("%d board views %dx%d (%dx%d inner corners, %.3f m squares) and camera.yaml in "
+                "%s; true camera %s\n",
+                board.views, board.width, board.height, board.board.cols, board.board.rows,
+                board.board.square_m, board.out_dir.c_str(), camera->ToString().c_str());
     return 0;
   }
   if (full) {
