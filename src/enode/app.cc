@@ -1,6 +1,8 @@
 #include "enode/app.h"
 
 #include <chrono>
+#include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -10,9 +12,13 @@
 #include "common/core/logging.h"
 #include "common/wire/messages.h"
 #include "enode/app_collab.h"
+#include "enode/app_input.h"
 #include "enode/pipeline/backend_stages.h"
 #include "enode/pipeline/map_store.h"
 #include "enode/pipeline/outputs.h"
+#include "enode/pipeline/record_stage.h"
+#include "enode/pipeline/status_line.h"
+#include "enode/stop_signal.h"
 #include "enode/viewer/ar_window.h"
 #include "enode/viewer/map_visuals.h"
 
@@ -57,8 +63,28 @@ struct StopArWindowOnExit {
 }  // namespace
 
 common::Status AppOptions::Check() const {
-  if (dataset.empty()) return common::Status::Error("--dataset is required");
-  if (format.empty()) return common::Status::Error("--format is required");
+  const int inputs = !dataset.empty() + !camera.empty() + !camera_emulate.empty();
+  if (inputs == 0) return common::Status::Error("--dataset (or --camera, --camera-emulate) is required");
+  if (inputs > 1)
+    return common::Status::Error("--dataset, --camera and --camera-emulate are mutually exclusive: give one");
+  if (!camera.empty() && !format.empty())
+    return common::Status::Error("--camera replaces --dataset and --format: drop --format");
+  if (camera.empty() && format.empty()) return common::Status::Error("--format is required");
+  if (!camera.empty()) {
+    int width = 0, height = 0;
+    DSLAM_RETURN_IF_ERROR(ParseImageSize(camera_size, &width, &height));
+    if (!(camera_fps >= 0)) return common::Status::Error("--camera-fps must be >= 0 (0 = the camera's default)");
+  }
+  if (!(camera_emulate_fps >= 0))
+    return common::Status::Error("--camera-emulate-fps must be >= 0 (0 = the recorded timestamps)");
+  if (camera_emulate_vanish_after < -1)
+    return common::Status::Error("--camera-emulate-vanish-after must be -1 (never) or >= 0");
+  if (!record.empty() && !live())
+    return common::Status::Error("--record saves a live camera's frames: it needs --camera or --camera-emulate");
+  if (live() && (ar || !ar_out.empty()))
+    return common::Status::Error("--ar and --ar-out draw the frames after the run from the input, which a "
+                                 "camera cannot give again: use --ar-window, or --record and replay the "
+                                 "recording with --ar");
   if (calib.empty()) return common::Status::Error("--calib is required");
   if (out.empty()) return common::Status::Error("--out is required");
   if (node_id < 0) return common::Status::Error("--node-id must be >= 0");
@@ -86,6 +112,21 @@ int RunApp(const AppOptions& options) {
     return kExitError;
   }
   common::SetLogNodeId(options.node_id);
+  // Outputs are checked before any work: a run that could not write them refuses to start.
+  {
+    common::Status s = CheckOutputDir(options.out, "--out");
+    if (s.ok() && !options.save_map.empty()) {
+      const std::string dir = std::filesystem::path(options.save_map).parent_path().string();
+      s = CheckOutputDir(dir.empty() ? "." : dir, "--save-map");
+    }
+    if (s.ok() && !options.record.empty()) s = CheckOutputDir(options.record, "--record");
+    if (!s.ok()) {
+      DSLAM_LOG(ERROR, "app") << s.message();
+      return kExitError;
+    }
+  }
+  const bool live = options.live();
+  const bool deterministic = options.deterministic && !live;  // a camera does not wait
   // TLS files are checked before anything else is read: a bad one stops the node at once.
   std::shared_ptr<common::TlsContext> tls;
   if (options.tls.enabled()) {
@@ -98,12 +139,16 @@ int RunApp(const AppOptions& options) {
     if (options.mnode.empty())
       DSLAM_LOG(WARNING, "app") << "--tls-* without --mnode: standalone, no links to protect";
   }
-  auto reader = common::OpenSequence({options.format, options.dataset, options.first, options.last});
-  if (!reader.ok()) {
-    DSLAM_LOG(ERROR, "app") << "cannot open dataset: " << reader.message();
+  common::Result<AppInput> opened = OpenAppInput(options);
+  if (!opened.ok()) {
+    DSLAM_LOG(ERROR, "app") << (!options.camera.empty()           ? "cannot use the camera: "
+                                : !options.camera_emulate.empty() ? "cannot open the emulated camera: "
+                                                                  : "cannot open dataset: ")
+                            << opened.message();
     return kExitError;
   }
-  const cv::Size size = (*reader)->image_size();
+  AppInput source = std::move(opened).value();
+  const cv::Size size = source.reader->image_size();
   common::Result<common::PinholeCamera> camera =
       common::LoadCalibration(options.calib, size.width, size.height);
   if (!camera.ok()) {
@@ -112,7 +157,8 @@ int RunApp(const AppOptions& options) {
   }
   if (camera->width != size.width || camera->height != size.height) {
     DSLAM_LOG(ERROR, "app") << "calibration is for " << camera->width << "x" << camera->height
-                            << " but the images are " << size.width << "x" << size.height;
+                            << (live ? " but the camera delivers " : " but the images are ")
+                            << size.width << "x" << size.height;
     return kExitError;
   }
   if (const common::Status s = camera->Check(); !s.ok()) {
@@ -121,9 +167,26 @@ int RunApp(const AppOptions& options) {
   }
   const common::PinholeCamera slam_camera = camera->Undistorted();
   DSLAM_LOG(INFO, "app") << "camera " << camera->ToString() << ", "
-                         << ((*reader)->size() >= 0 ? std::to_string((*reader)->size()) : "?")
-                         << " frames, " << (options.deterministic ? "deterministic" : "asynchronous")
-                         << " mapping";
+                         << (source.reader->size() >= 0 ? std::to_string(source.reader->size()) : "?")
+                         << " frames, " << (deterministic ? "deterministic" : "asynchronous")
+                         << " mapping" << (live ? ", live from " + source.name : std::string());
+  if (!options.camera.empty() && options.camera_fps > 0 && source.live->fps() > 0 &&
+      std::abs(source.live->fps() - options.camera_fps) > 0.5)
+    DSLAM_LOG(WARNING, "app") << "camera " << source.name << " runs at " << source.live->fps()
+                              << " fps, not the asked " << options.camera_fps;
+  // --record: every frame the camera delivers, before undistortion, with the calibration.
+  std::unique_ptr<RecordStage> record;
+  if (!options.record.empty()) {
+    RecordStageOptions r;
+    r.dir = options.record;
+    r.source = source.name;
+    auto started = RecordStage::Start(r, *camera);
+    if (!started.ok()) {
+      DSLAM_LOG(ERROR, "app") << started.message();
+      return kExitError;
+    }
+    record = std::move(started).value();
+  }
 
   std::optional<common::SavedMap> loaded;
   if (!options.load_map.empty()) {
@@ -137,15 +200,16 @@ int RunApp(const AppOptions& options) {
   }
 
   // Queues joining the threads.
-  common::BoundedQueue<FramePtr> frames(8);
-  common::BoundedQueue<MappingRequest> mapping_in(options.deterministic ? 2 : 4);
+  // Live: room for two frames only, so tracking works on the newest (drops, not latency).
+  common::BoundedQueue<FramePtr> frames(live ? 2 : 8);
+  common::BoundedQueue<MappingRequest> mapping_in(deterministic ? 2 : 4);
   common::BoundedQueue<MappingUpdate> updates(2);
   common::BoundedQueue<FinishedKeyframe> keyframes(16);
   common::BoundedQueue<FinishedKeyframe> constrained(16);
   RunRecorder recorder;
 
   TrackingStageOptions tracking_options = options.tracking;
-  tracking_options.deterministic = options.deterministic;
+  tracking_options.deterministic = deterministic;
   MappingStageOptions mapping_options = options.mapping;
   mapping_options.node_id = static_cast<uint32_t>(options.node_id);
   mapping_options.first_local_id = loaded ? NextLocalId(*loaded) : 0;
@@ -153,6 +217,7 @@ int RunApp(const AppOptions& options) {
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;
   input_options.realtime = options.realtime;
+  input_options.live = live;
 
   CollabHubOptions collab;
   collab.node_id = static_cast<uint32_t>(options.node_id);
@@ -222,7 +287,7 @@ int RunApp(const AppOptions& options) {
   }
   MapIndex map_index(search_options);
 
-  InputStage input(std::move(*reader), *camera, input_options, &frames);
+  InputStage input(std::move(source.reader), *camera, input_options, &frames, record.get());
   TrackingStage tracking(slam_camera, tracking_options, &frames, &mapping_in, &updates, &recorder,
                          options.relocalise ? &map_index : nullptr);
   MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
@@ -293,6 +358,32 @@ int RunApp(const AppOptions& options) {
   }
 
   const auto t0 = std::chrono::steady_clock::now();
+  // SIGINT / SIGTERM (handlers installed by main): the input stops, the pipeline drains, the
+  // outputs and the map are written and the mnode is told, as at the end of a replay.
+  const StopListener stop_listener([&input, &hub](int signal) {
+    DSLAM_LOG(WARNING, "app") << (signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "signal")
+                              << ": stopping the input; finishing the map and "
+                              << "writing the outputs (a second signal ends the process at once)";
+    input.RequestStop();
+    hub.EndLinger();
+  });
+  std::unique_ptr<StatusLine> status_line;
+  if (live)
+    status_line = std::make_unique<StatusLine>(
+        [&input, &recorder, &hub, &record, missed = source.live] {
+          const RunCounts run = recorder.Counts();
+          LiveCounts c;
+          c.delivered = input.delivered();
+          c.dropped = input.dropped();
+          c.missed = missed->missed();
+          c.tracked = run.frames;
+          c.keyframes = run.keyframes;
+          c.lost = run.tracking_lost;
+          c.merges = hub.merges();
+          c.not_recorded = record ? record->not_recorded() : 0;
+          return c;
+        },
+        std::chrono::seconds(1));
   common::Status input_status;
   std::thread input_thread([&] { input_status = input.Run(); });
   std::thread tracking_thread([&] {
@@ -306,10 +397,20 @@ int RunApp(const AppOptions& options) {
   std::thread constraint_thread([&] { constraints.Run(); });
   std::thread optimisation_thread([&] { optimisation.Run(); });
   input_thread.join();
+  std::string input_end = input.stop_requested() ? "signal" : "end";
+  if (live && !input_status.ok()) {
+    // Kept rather than waited for: a node that silently waits looks hung (docs/enode.md).
+    DSLAM_LOG(WARNING, "app") << "camera " << source.name << " went away: " << input_status.message()
+                              << "; keeping the map and writing the outputs";
+    input_end = "camera gone";
+  }
+  common::Status record_status;
+  if (record) record_status = record->Finish();
   tracking_thread.join();
   mapping_thread.join();
   constraint_thread.join();
-  if (options.ar_window && !ar_window.closed()) {
+  if (status_line) status_line->Stop();
+  if (options.ar_window && !ar_window.closed() && !input.stop_requested()) {
     // Cubes placed now still reach the peers; the outputs are written once it is closed.
     DSLAM_LOG(INFO, "app") << "replay finished: the AR window stays open on the last frame until "
                               "you close it (q)";
@@ -325,8 +426,13 @@ int RunApp(const AppOptions& options) {
   const RunSnapshot snapshot = recorder.Snapshot();
   RunSummary summary;
   summary.elapsed_s = elapsed;
+  summary.frames_delivered = input.delivered();
   summary.dropped_frames = input.dropped();
-  summary.deterministic = options.deterministic;
+  summary.camera_missed = source.live ? source.live->missed() : 0;
+  summary.recorded_frames = record ? record->recorded() : 0;
+  summary.unrecorded_frames = record ? record->not_recorded() : 0;
+  summary.input_end = input_end;
+  summary.deterministic = deterministic;
   const CollabStats link = hub.link_stats();
   summary.keyframe_bytes_median = Percentile(link.keyframe_bytes, 0.5);
   summary.keyframe_bytes_p95 = Percentile(link.keyframe_bytes, 0.95);
@@ -366,8 +472,12 @@ int RunApp(const AppOptions& options) {
   }
   if (const common::Status s = visuals.Finish(hub.FinalMap()); !s.ok())
     DSLAM_LOG(ERROR, "app") << s.message();
-  if (!input_status.ok()) {
+  if (!input_status.ok() && !live) {
     DSLAM_LOG(ERROR, "app") << "reading the dataset failed: " << input_status.message();
+    return kExitError;
+  }
+  if (!record_status.ok()) {
+    DSLAM_LOG(ERROR, "app") << record_status.message();
     return kExitError;
   }
   const std::vector<double>& ms = snapshot.tracking_ms;
@@ -377,7 +487,8 @@ int RunApp(const AppOptions& options) {
                          << " relocalised, " << summary.constraints << " constraints ("
                          << summary.loop_closures << " loop closures), tracking median "
                          << Percentile(ms, 0.5) << " ms, p95 " << Percentile(ms, 0.95)
-                         << " ms; outputs in " << options.out;
+                         << " ms, " << summary.dropped_frames << " frames dropped; outputs in "
+                         << options.out;
   if (!snapshot.initialised) {
     DSLAM_LOG(ERROR, "app") << "refusing to start: " << snapshot.init_message;
     return kExitNotInitialised;

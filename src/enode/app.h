@@ -19,10 +19,25 @@ struct AppOptions {
   std::string out;
   int first = 0;
   int last = -1;
+  int stride = 1;  // every stride-th frame (emulates a lower frame rate)
   int node_id = 0;
   bool realtime = false;
   bool deterministic = true;
   bool write_keyframes = false;
+  // Live input instead of --dataset (docs/enode.md, "Live camera"): a V4L2 device, or a
+  // recorded sequence (read with `format`, first/last/stride) played like a camera: at its
+  // frame rate (or `camera_emulate_fps`) from a thread of its own, vanishing after
+  // `camera_emulate_vanish_after` frames if >= 0. Live runs are real time: asynchronous
+  // mapping whatever `deterministic` says, frames tracking is not ready for are dropped.
+  std::string camera;
+  std::string camera_size = "640x480";
+  double camera_fps = 30;
+  std::string camera_emulate;
+  double camera_emulate_fps = 0;  // 0 = the recorded timestamps
+  int camera_emulate_vanish_after = -1;
+  // Saves every frame the live input delivered as a TUM sequence in this folder.
+  std::string record;
+  bool live() const { return !camera.empty() || !camera_emulate.empty(); }
   // Collaboration: the mnode to join (host:port; empty = standalone), where peers reach this
   // node's merge listener, and how long to wait after the replay for merges to complete.
   std::string mnode;

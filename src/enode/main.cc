@@ -1,10 +1,11 @@
-// enode: the exploring node (standalone mode): semi-dense direct monocular SLAM over a
-// recorded sequence. See docs/enode.md.
+// enode: the exploring node: semi-dense direct monocular SLAM over a recorded sequence or a
+// live camera, standalone or joined to an mnode. See docs/enode.md.
 #include <iostream>
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
 #include "enode/app.h"
+#include "enode/stop_signal.h"
 
 int main(int argc, char** argv) {
   using namespace dslam;
@@ -13,24 +14,52 @@ int main(int argc, char** argv) {
   bool deterministic = false, asynchronous = false;
   common::FlagParser flags(
       "enode",
-      "Exploring node, standalone: semi-dense direct monocular SLAM over a recorded sequence.\n"
+      "Exploring node: semi-dense direct monocular SLAM over a recorded sequence or a live\n"
+      "camera (--camera), standalone or joined to an mnode (--mnode).\n"
       "Writes to --out: frames.tum (every tracked frame, camera-to-world, TUM format),\n"
       "keyframes.tum, map.ply (semi-dense points in the world), stats.json.\n"
       "Mapping mode: dataset replay is deterministic by default (tracking waits for mapping\n"
       "after every frame, so the same input gives the same output); --realtime switches to\n"
       "asynchronous mapping (tracking never waits; mapping skips frames when behind) unless\n"
       "--deterministic is also given.\n"
-      "Exit codes: 0 ok, 1 error (bad arguments, dataset, calibration, output, --viewer or\n"
-      "--ar-window without a display), 3 refused to start: no two frames with enough parallax\n"
-      "(e.g. a static camera).");
+      "Live (--camera or --camera-emulate): real time, asynchronous mapping, frames tracking is\n"
+      "not ready for are dropped (stats.json dropped_frames), a status line every second; runs\n"
+      "until SIGINT/SIGTERM or the camera goes away, then writes everything and exits 0.\n"
+      "SIGINT/SIGTERM also end a replay early with all outputs written; a second signal ends\n"
+      "the process at once, writing nothing more.\n"
+      "Exit codes: 0 ok (also: stopped by a signal, a live camera that went away), 1 error\n"
+      "(bad arguments, dataset, camera, calibration, an output that cannot be written, checked\n"
+      "at the start; --viewer or --ar-window without a display), 3 refused to start: no two\n"
+      "frames with enough parallax (e.g. a static camera), 128 + N: a second signal N.");
   flags.Add("dataset", &o.dataset, "sequence directory (or video file)");
   flags.Add("format", &o.format, "tum | euroc | kitti | folder | video");
+  flags.Add("camera", &o.camera,
+            "live from this V4L2 device (e.g. /dev/video0) instead of --dataset/--format; "
+            "needs --calib for the camera's size");
+  flags.Add("camera-size", &o.camera_size, "with --camera: image size WIDTHxHEIGHT the camera must give");
+  flags.Add("camera-fps", &o.camera_fps,
+            "with --camera: frame rate asked of the camera (it picks the nearest it has; 0 = its default)");
+  flags.Add("camera-emulate", &o.camera_emulate,
+            "live from a recorded sequence (read with --format, --first/--last/--stride) played "
+            "like a camera: at its timestamps from a thread of its own, frames nobody takes in "
+            "time lost (for tests, and to try live mode without a camera)");
+  flags.Add("camera-emulate-fps", &o.camera_emulate_fps,
+            "with --camera-emulate: deliver at this rate instead of the recorded timestamps");
+  flags.Add("camera-emulate-vanish-after", &o.camera_emulate_vanish_after,
+            "with --camera-emulate: the camera goes away (read error) after this many frames "
+            "(-1 = never)");
+  flags.Add("record", &o.record,
+            "live: save every frame the camera delivered (before undistortion) as a TUM sequence "
+            "in this folder (rgb.txt, rgb/, camera.yaml) that replays with --format tum");
   flags.Add("calib", &o.calib,
             "calibration: OpenCV YAML, KITTI calib.txt (P0) or EuRoC sensor.yaml; distorted "
             "input is undistorted");
   flags.Add("out", &o.out, "output directory (created)");
   flags.Add("first", &o.first, "first frame index");
   flags.Add("last", &o.last, "last frame index, inclusive (-1 = to the end)");
+  flags.Add("stride", &o.stride,
+            "use every N-th frame from --first on, timestamps kept (emulates a lower frame "
+            "rate: N times the motion per frame)");
   flags.Add("node-id", &o.node_id, "node id (high 32 bits of keyframe ids, log tag)");
   flags.AddSwitch("realtime", &o.realtime, "replay at the recorded frame rate (drops frames)");
   flags.AddSwitch("deterministic", &deterministic,
@@ -138,8 +167,16 @@ int main(int argc, char** argv) {
   o.tracking.tracker.estimate_affine = !no_affine;
   o.constraints = !no_constraints;
   o.relocalise = !no_relocalise;
+  if (deterministic && o.live()) {
+    std::cerr << "enode: --deterministic is for dataset replay: a live camera does not wait for mapping\n";
+    return enode::kExitError;
+  }
   o.deterministic = deterministic || (!o.realtime && !asynchronous);
   // Keyframes spread over time are what the mnode matches; alone, distance decides.
   if (!flags.WasSet("keyframe-interval") && o.mnode.empty()) o.tracking.keyframe_max_interval_s = 0;
+  if (const common::Status s = enode::InstallStopHandlers(); !s.ok()) {
+    std::cerr << "enode: " << s.message() << "\n";
+    return enode::kExitError;
+  }
   return enode::RunApp(o);
 }

@@ -19,6 +19,50 @@ const std::vector<LissajousPath>& Paths() {
   return paths;
 }
 
+// Pan angle at t: raised-cosine bursts away and back; the k-th burst turns about the
+// camera's y axis (yaw) for even k and its x axis (tilt) for odd k, alternating sides.
+Eigen::Matrix3d PanRotation(double t_s) {
+  if (t_s < kPanStartS) return Eigen::Matrix3d::Identity();
+  const int k = static_cast<int>((t_s - kPanStartS) / kPanPeriodS);
+  const double tau = t_s - kPanStartS - k * kPanPeriodS;
+  if (tau >= kPanDurationS) return Eigen::Matrix3d::Identity();
+  const double sign = (k / 2) % 2 == 0 ? 1.0 : -1.0;
+  const double angle = sign * kPanAmplitudeDeg * kPi / 180.0 * 0.5 *
+                       (1.0 - std::cos(2.0 * kPi * tau / kPanDurationS));
+  const Eigen::Vector3d axis = k % 2 == 0 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitX();
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
+
+// Hand shake: per axis a sum of sinusoids at incommensurate frequencies (1.3-7.1 Hz),
+// amplitudes falling with frequency; fixed phases, so the sequence is reproducible.
+struct Shake {
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation_m;
+};
+Shake HandShake(double t_s) {
+  constexpr double kFreqHz[4] = {1.3, 2.9, 4.7, 7.1};
+  constexpr double kRotDeg[4] = {1.2, 0.6, 0.3, 0.15};
+  constexpr double kTransM[4] = {0.003, 0.0015, 0.0006, 0.0003};
+  Eigen::Vector3d w = Eigen::Vector3d::Zero(), d = Eigen::Vector3d::Zero();
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int f = 0; f < 4; ++f) {
+      const double phase = 0.7 * axis + 1.9 * f + 0.3 * axis * f;
+      const double freq = kFreqHz[f] * (1.0 + 0.11 * axis);
+      const double s = std::sin(2.0 * kPi * freq * t_s + phase);
+      w(axis) += kRotDeg[f] * kPi / 180.0 * s;
+      d(axis) += kTransM[f] * std::sin(2.0 * kPi * freq * t_s + phase + 1.0);
+    }
+  }
+  // A shake that starts gently: the first second lets the map initialise.
+  const double ramp = std::min(1.0, t_s / 1.0);
+  w *= ramp;
+  d *= ramp;
+  const double angle = w.norm();
+  const Eigen::Matrix3d R = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                      : Eigen::Matrix3d::Identity();
+  return {R, d};
+}
+
 }  // namespace
 
 const std::vector<SequenceSpec>& Sequences() {
@@ -30,12 +74,21 @@ const std::vector<SequenceSpec>& Sequences() {
   return sequences;
 }
 
+const std::vector<SequenceSpec>& MotionSequences() {
+  static const std::vector<SequenceSpec> sequences = {
+      {"S01-A-PAN", 'A', 0.0, 6000.0, CameraMotion::kFastPans},
+      {"S01-B-HAND", 'B', 0.0, 7000.0, CameraMotion::kHandheld},
+  };
+  return sequences;
+}
+
 common::Result<SequenceSpec> FindSequence(const std::string& name) {
-  for (const SequenceSpec& s : Sequences()) {
-    if (s.name == name) return s;
-  }
+  for (const auto* set : {&Sequences(), &MotionSequences()})
+    for (const SequenceSpec& s : *set)
+      if (s.name == name) return s;
   std::string known;
-  for (const SequenceSpec& s : Sequences()) known += " " + s.name;
+  for (const auto* set : {&Sequences(), &MotionSequences()})
+    for (const SequenceSpec& s : *set) known += " " + s.name;
   return common::Status::Error("unknown sequence '" + name + "'; known:" + known);
 }
 
@@ -76,7 +129,16 @@ common::Rigid3d WorldFromCam(const SequenceSpec& sequence, double t_s) {
   const Eigen::Matrix3d roll =
       Eigen::AngleAxisd(sequence.roll_deg * kPi / 180.0, Eigen::Vector3d::UnitZ())
           .toRotationMatrix();
-  return common::Rigid3d(Eigen::Quaterniond(world_from_cam_rotation * roll), position);
+  Eigen::Matrix3d cam_motion = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d shake_m = Eigen::Vector3d::Zero();
+  if (sequence.motion == CameraMotion::kFastPans) cam_motion = PanRotation(t_s);
+  if (sequence.motion == CameraMotion::kHandheld) {
+    const Shake shake = HandShake(t_s);
+    cam_motion = shake.rotation;
+    shake_m = world_from_cam_rotation * shake.translation_m;
+  }
+  return common::Rigid3d(Eigen::Quaterniond(world_from_cam_rotation * cam_motion * roll),
+                         position + shake_m);
 }
 
 }  // namespace dslam::tools

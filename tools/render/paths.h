@@ -27,6 +27,13 @@ struct LissajousPath {
   double phase_u_rad = 0, phase_v_rad = 0;
 };
 
+// What the camera does on top of the carriage's path.
+enum class CameraMotion {
+  kCnc,       // orientation fixed (the DIST-Mono sequences)
+  kFastPans,  // quick pans away and back (yaw, then tilt), peaking at ~5 deg per 30 fps frame
+  kHandheld,  // hand shake: band-limited rotation (~2 deg) and translation (~4 mm) jitter
+};
+
 struct SequenceSpec {
   std::string name;  // e.g. "S01-A-P20"
   char path = 'A';
@@ -36,10 +43,21 @@ struct SequenceSpec {
   // Clock of the recording: each sequence starts at its own offset, so trajectories of
   // several sequences can be scored against one concatenated ground-truth file.
   double time_offset_s = 0.0;
+  CameraMotion motion = CameraMotion::kCnc;
 };
 
-// S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0.
+// S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0: the DIST-Mono-like set.
 const std::vector<SequenceSpec>& Sequences();
+// Harder motion over the same scene and paths, for tracking tests (docs/dataset.md):
+// S01-A-PAN (fast pans), S01-B-HAND (handheld shake; render it with --blur).
+const std::vector<SequenceSpec>& MotionSequences();
+// Pans: the first starts here (after a smooth start that lets the map initialise), one
+// every kPanPeriodS, each lasting kPanDurationS, kPanAmplitudeDeg away and back.
+constexpr double kPanStartS = 2.0;
+constexpr double kPanPeriodS = 2.0;
+constexpr double kPanDurationS = 0.6;
+constexpr double kPanAmplitudeDeg = 30.0;
+// Looks in both sets.
 common::Result<SequenceSpec> FindSequence(const std::string& name);
 const LissajousPath& PathFor(char name);
 

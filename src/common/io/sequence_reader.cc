@@ -20,6 +20,7 @@ namespace {
 struct ImageEntry {
   double timestamp_s;
   std::string path;
+  int index = 0;  // position in the sequence after --first (kept under --stride)
 };
 
 cv::Mat ToGrey(const cv::Mat& image) {
@@ -45,8 +46,9 @@ class ImageListReader : public SequenceReader {
     image = ToGrey(image);
     if (image.size() != size_)
       return Status::Error("image " + e.path + " has a different size than the first frame");
+    ++next_;
     Frame f;
-    f.index = static_cast<int>(next_++);
+    f.index = e.index;
     f.timestamp_s = e.timestamp_s;
     f.image = image;
     return std::optional<Frame>(std::move(f));
@@ -62,16 +64,19 @@ class ImageListReader : public SequenceReader {
 
 class VideoReader : public SequenceReader {
  public:
-  VideoReader(cv::VideoCapture capture, int first, int last, cv::Size size, double fps)
-      : capture_(std::move(capture)), first_(first), last_(last), size_(size), fps_(fps) {}
+  VideoReader(cv::VideoCapture capture, int first, int last, int stride, cv::Size size, double fps)
+      : capture_(std::move(capture)), first_(first), last_(last), stride_(stride), size_(size),
+        fps_(fps) {}
 
   Result<std::optional<Frame>> Next() override {
-    if (last_ >= 0 && index_ > last_) return std::optional<Frame>();
     cv::Mat image;
-    while (index_ < first_) {
+    // Skip to --first, then to the next multiple of --stride after it.
+    while (index_ < first_ || (index_ - first_) % stride_ != 0) {
+      if (last_ >= 0 && index_ > last_) return std::optional<Frame>();
       if (!capture_.read(image)) return std::optional<Frame>();
       ++index_;
     }
+    if (last_ >= 0 && index_ > last_) return std::optional<Frame>();
     if (!capture_.read(image) || image.empty()) return std::optional<Frame>();
     Frame f;
     f.index = index_ - first_;
@@ -86,7 +91,7 @@ class VideoReader : public SequenceReader {
 
  private:
   cv::VideoCapture capture_;
-  int first_, last_;
+  int first_, last_, stride_;
   cv::Size size_;
   double fps_;
   int index_ = 0;
@@ -178,6 +183,7 @@ Result<std::vector<ImageEntry>> ListFolder(const fs::path& dir, double fps) {
 Result<std::unique_ptr<SequenceReader>> OpenSequence(const SequenceOptions& o) {
   if (o.first < 0) return Status::Error("--first must be >= 0");
   if (o.last >= 0 && o.last < o.first) return Status::Error("--last is before --first");
+  if (o.stride < 1) return Status::Error("--stride must be >= 1");
   if (!fs::exists(o.path)) return Status::Error("dataset not found: " + o.path);
 
   if (o.format == "video") {
@@ -188,7 +194,7 @@ Result<std::unique_ptr<SequenceReader>> OpenSequence(const SequenceOptions& o) {
     double fps = capture.get(cv::CAP_PROP_FPS);
     if (!(fps > 0)) fps = 30.0;
     return std::unique_ptr<SequenceReader>(
-        new VideoReader(std::move(capture), o.first, o.last, size, fps));
+        new VideoReader(std::move(capture), o.first, o.last, o.stride, size, fps));
   }
 
   if (!fs::is_directory(o.path)) return Status::Error("dataset is not a folder: " + o.path);
@@ -207,6 +213,12 @@ Result<std::unique_ptr<SequenceReader>> OpenSequence(const SequenceOptions& o) {
   if (static_cast<size_t>(o.first) >= list.size())
     return Status::Error("dataset " + o.path + " has no frames in the requested range");
   list.erase(list.begin(), list.begin() + o.first);
+  std::vector<ImageEntry> used;
+  for (size_t i = 0; i < list.size(); i += static_cast<size_t>(o.stride)) {
+    used.push_back(std::move(list[i]));
+    used.back().index = static_cast<int>(i);
+  }
+  list = std::move(used);
 
   const cv::Mat first = cv::imread(list.front().path, cv::IMREAD_UNCHANGED);
   if (first.empty()) return Status::Error("cannot read image " + list.front().path);

@@ -14,7 +14,7 @@
 namespace dslam::common {
 
 struct Frame {
-  int index = 0;             // position in the sequence (after --first)
+  int index = 0;             // position in the sequence (after --first; gaps under a stride)
   double timestamp_s = 0.0;  // recorded time
   cv::Mat image;             // CV_8UC1
 };
@@ -24,6 +24,9 @@ struct SequenceOptions {
   std::string path;
   int first = 0;   // first frame index to deliver
   int last = -1;   // last frame index (inclusive); -1 = to the end
+  // Every stride-th frame from `first` on (timestamps kept): a lower frame rate, i.e.
+  // faster motion per frame. Frame::index stays the position after `first`.
+  int stride = 1;
   double folder_fps = 30.0;  // timestamps for image folders
 };
 

@@ -67,7 +67,7 @@ void CollabHub::NotifyLinger() {
 }
 
 void CollabHub::Linger() {
-  if (link_ && options_.linger_s > 0) {
+  if (link_ && options_.linger_s > 0 && !end_linger_.load()) {
     // Wait for merges to complete (a map from every linked peer) and a quiet link.
     const auto deadline = std::chrono::steady_clock::now() +
                           std::chrono::milliseconds(static_cast<int64_t>(options_.linger_s * 1000));
@@ -75,7 +75,7 @@ void CollabHub::Linger() {
                              << " s for merges to complete";
     constexpr int64_t kQuietNs = 1'500'000'000;
     std::unique_lock<std::mutex> lock(linger_mutex_);
-    while (std::chrono::steady_clock::now() < deadline) {
+    while (!end_linger_.load() && std::chrono::steady_clock::now() < deadline) {
       const int64_t since_event = NowNs() - last_event_ns_.load();
       const bool complete = merges_.load() > 0 && maps_received_.load() >= merges_.load();
       if (complete && since_event > kQuietNs) break;
@@ -86,6 +86,11 @@ void CollabHub::Linger() {
       linger_cv_.wait_until(lock, std::min(wake, deadline));
     }
   }
+}
+
+void CollabHub::EndLinger() {
+  end_linger_.store(true);
+  NotifyLinger();
 }
 
 void CollabHub::Finish() {

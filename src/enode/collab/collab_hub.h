@@ -53,6 +53,8 @@ class CollabHub {
   // After the replay: waits (up to options.linger_s) for merges to complete while the
   // pipeline's optimisation thread still takes loop edges.
   void Linger();
+  // Any thread: Linger() returns now, and at once if called later (a stop signal).
+  void EndLinger();
   // Processes what is queued, stops the thread and the network.
   void Finish();
 
@@ -99,6 +101,7 @@ class CollabHub {
   std::unique_ptr<CollabLink> link_;
   std::thread thread_;
   std::atomic<int64_t> last_event_ns_{0};
+  std::atomic<bool> end_linger_{false};
   std::mutex linger_mutex_;               // with linger_cv_: Linger() waits for events
   std::condition_variable linger_cv_;
   // Owned by the hub thread (read by the accessors only after Finish):

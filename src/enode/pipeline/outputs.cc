@@ -74,6 +74,24 @@ double Percentile(std::vector<double> values, double q) {
   return values[i];
 }
 
+common::Status CheckOutputDir(const std::string& dir, const std::string& what) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return common::Status::Error(what + " " + dir + ": cannot create the folder: " + ec.message());
+  const std::string probe = dir + "/.dslam-write-test";
+  {
+    std::ofstream out(probe);
+    out << "dslam\n";
+    out.close();
+    if (!out) {
+      std::filesystem::remove(probe, ec);
+      return common::Status::Error(what + " " + dir + ": cannot write in the folder");
+    }
+  }
+  std::filesystem::remove(probe, ec);
+  return common::Status::Ok();
+}
+
 common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& summary,
                                const std::string& out_dir) {
   std::error_code ec;
@@ -147,7 +165,14 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"loop_closures\": " << summary.loop_closures << ",\n"
      << "  \"initialised\": " << (snapshot.initialised ? "true" : "false") << ",\n"
      << "  \"init_message\": \"" << JsonEscape(snapshot.init_message) << "\",\n"
+     << "  \"last_submap_initialised\": " << (snapshot.submap_not_initialised.empty() ? "true" : "false") << ",\n"
+     << "  \"last_submap_message\": \"" << JsonEscape(snapshot.submap_not_initialised) << "\",\n"
+     << "  \"frames_delivered\": " << summary.frames_delivered << ",\n"
      << "  \"dropped_frames\": " << summary.dropped_frames << ",\n"
+     << "  \"camera_missed\": " << summary.camera_missed << ",\n"
+     << "  \"recorded_frames\": " << summary.recorded_frames << ",\n"
+     << "  \"unrecorded_frames\": " << summary.unrecorded_frames << ",\n"
+     << "  \"input_end\": \"" << JsonEscape(summary.input_end) << "\",\n"
      << "  \"deterministic\": " << (summary.deterministic ? "true" : "false") << ",\n"
      << "  \"keyframe_bytes_median\": " << summary.keyframe_bytes_median << ",\n"
      << "  \"keyframe_bytes_p95\": " << summary.keyframe_bytes_p95 << ",\n"

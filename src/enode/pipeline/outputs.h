@@ -12,7 +12,15 @@ namespace dslam::enode {
 
 struct RunSummary {
   double elapsed_s = 0.0;
+  // Frames the input delivered; of those, frames tracking was not ready for (realtime and
+  // live input): frames_delivered = frames_in + dropped_frames.
+  int frames_delivered = 0;
   int dropped_frames = 0;
+  // Live input: frames lost at the camera before delivery; --record: frames recorded / not.
+  int camera_missed = 0;
+  int recorded_frames = 0, unrecorded_frames = 0;
+  // Why the input ended: "end" (of the sequence), "signal" (SIGINT / SIGTERM), "camera gone".
+  std::string input_end = "end";
   bool deterministic = true;
   // Also write keyframes/<local id>_{image.png,inv_depth.tiff,variance.tiff}.
   bool write_keyframes = false;
@@ -36,6 +44,10 @@ common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot, uint32_t part
 
 // Median / 95th percentile (0 for an empty list).
 double Percentile(std::vector<double> values, double q);
+
+// Creates `dir` and writes and removes a file in it: a run refuses to start rather than
+// fail at the end.
+common::Status CheckOutputDir(const std::string& dir, const std::string& what);
 
 common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& summary,
                                const std::string& out_dir);

@@ -43,8 +43,19 @@ struct RunSnapshot {
   // Keyframes whose pose is not in the node's first map's frame: the map id of the part of
   // the pose graph they are in (a sub-map not joined to the rest yet).
   std::map<common::KeyframeId, uint32_t> detached;
-  bool initialised = false;
+  bool initialised = false;  // a map was built (two-view start or the loaded map continued)
   std::string init_message;
+  // A sub-map started after a tracking loss that never initialised before the end: the
+  // run still built a map (initialised stays true); this says why the last part did not.
+  std::string submap_not_initialised;
+};
+
+// The running totals of a RunSnapshot, cheap to read while the run goes on (status line).
+struct RunCounts {
+  int frames_in = 0;
+  int frames = 0;  // tracked
+  int keyframes = 0;
+  int tracking_lost = 0;
 };
 
 class RunRecorder {
@@ -65,6 +76,10 @@ class RunRecorder {
     data_.initialised = ok;
     data_.init_message = message;
   }
+  void SetSubmapNotInitialised(const std::string& message) {
+    std::lock_guard<std::mutex> l(mutex_);
+    data_.submap_not_initialised = message;
+  }
   void AddKeyframe(std::shared_ptr<const common::Keyframe> kf) {
     std::lock_guard<std::mutex> l(mutex_);
     data_.world_from_kf[kf->id] = kf->map_from_kf;
@@ -75,6 +90,11 @@ class RunRecorder {
     data_.world_from_kf[id] = pose;
   }
   RunSnapshot Snapshot() const { std::lock_guard<std::mutex> l(mutex_); return data_; }
+  RunCounts Counts() const {
+    std::lock_guard<std::mutex> l(mutex_);
+    return {data_.frames_in, static_cast<int>(data_.frames.size()), static_cast<int>(data_.keyframes.size()),
+            data_.tracking_lost};
+  }
   // The latest tracked frame (tracking thread writes; the viewer and the AR window poll).
   // Cheap: shared pointers only.
   void SetCurrentView(TrackedView view) {

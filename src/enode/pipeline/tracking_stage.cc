@@ -19,7 +19,7 @@ void TrackingStage::Run() {
       HandleUninitialised(*frame);
     } else {
       if (!options_.deterministic) ReceiveUpdates(false);
-      TrackFrame(*frame, nullptr);
+      TrackFrame(*frame, nullptr, /*replaying=*/false);
     }
     if (options_.progress_every > 0 && ((*frame)->index + 1) % options_.progress_every == 0) {
       const RunSnapshot s = recorder_->Snapshot();
@@ -36,7 +36,14 @@ void TrackingStage::Run() {
         << initializer_.best_parallax_deg() << " deg, need "
         << options_.initializer.min_parallax_deg << " deg; last: " << initializer_.last_reason()
         << ")";
-    recorder_->SetInitialised(false, msg.str());
+    if (map_built_) {
+      // The map before the loss stands: only the sub-map started after it is missing.
+      DSLAM_LOG(WARNING, "tracking") << "the last sub-map was " << msg.str()
+                                     << "; the map built before the loss is kept";
+      recorder_->SetSubmapNotInitialised("sub-map " + msg.str());
+    } else {
+      recorder_->SetInitialised(false, msg.str());
+    }
   }
   mapping_->Close();
 }
@@ -46,6 +53,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     ++start_relocalise_tried_;
     if (TryRelocalise(frame)) {
       DSLAM_LOG(INFO, "tracking") << "continuing the loaded map from frame " << frame->index;
+      map_built_ = true;
       recorder_->SetInitialised(true, "relocalised into the loaded map at frame " +
                                           std::to_string(frame->index));
       return;
@@ -90,6 +98,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   if (!up || !up->reference) return;
   const Rigid3d second_from_kf = up->second_from_kf.value_or(unit_second_from_kf);
   SwitchReference(up->reference);
+  map_built_ = true;
   if (!starts_submap)
     recorder_->SetInitialised(true, "initialised from frames " + std::to_string(tv->reference_id) +
                                         " and " + std::to_string(tv->second_id));
@@ -103,9 +112,12 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   last_from_kf_ = Rigid3d();
   have_prev_ = false;
   const Eigen::Matrix<double, 6, 1> xi = second_from_kf.Log();
+  const common::KeyframeId first_kf = ref_->id;
   for (int i = 1; i <= n; ++i) {
+    // Interpolated along the two-view motion, in the first keyframe's coordinates (a
+    // keyframe made meanwhile has others: then constant velocity alone guesses).
     const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / n));
-    TrackFrame(init_buffer_[i], &guess);
+    TrackFrame(init_buffer_[i], ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
   init_buffer_.clear();
 }
@@ -177,7 +189,7 @@ void TrackingStage::StartSubmap(const FramePtr& frame) {
   have_prev_ = false;
   affine_a_ = 1.f;
   affine_b_ = 0.f;
-  last_good_fraction_ = 0.f;
+  last_inlier_fraction_ = 0.f;
   keyframe_pending_ = false;
   last_keyframe_request_s_ = -1.0;
   lost_run_ = 0;
@@ -219,10 +231,10 @@ void TrackingStage::HandleLost(const FramePtr& frame, bool may_recover, bool may
     StartSubmap(frame);
 }
 
-void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_override) {
+void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolated, bool replaying) {
   // A frame without texture (covered lens, darkness) cannot be aligned: a direct tracker
   // would still fit it with a brightness change, and a keyframe made from it ruins the map.
-  if (!guess_override && options_.min_textured_fraction > 0) {
+  if (!replaying && options_.min_textured_fraction > 0) {
     const float textured = TexturedFraction(*frame->pyramid, options_.textured_gradient);
     if (textured < options_.min_textured_fraction) {
       HandleLost(frame, false, true, "no texture: " + std::to_string(100 * textured) + " % of pixels");
@@ -231,27 +243,40 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
   }
   // Constant velocity: the motion last <- prev applied once more.
   const Rigid3d motion = have_prev_ ? last_from_kf_ * prev_from_kf_.Inverse() : Rigid3d();
-  const Rigid3d guess = guess_override ? *guess_override : motion * last_from_kf_;
-  std::vector<Rigid3d> alternatives = {last_from_kf_, motion * motion * last_from_kf_};
+  // Constant velocity guesses; other motions a real camera makes (stopping, slowing,
+  // speeding up) are the alternatives. A frame replayed after the two-view start is guessed
+  // by its pose interpolated along the two-view motion, constant velocity being one more
+  // alternative (a car accelerating from rest is far from the interpolation).
+  Rigid3d guess = motion * last_from_kf_;
+  std::vector<Rigid3d> alternatives = {last_from_kf_, motion * motion * last_from_kf_,
+                                       Rigid3d::Exp(0.5 * motion.Log()) * last_from_kf_};
+  if (interpolated) {
+    if (have_prev_) alternatives.push_back(guess);
+    guess = *interpolated;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const TrackResult res =
       tracker_.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_, alternatives,
-                     last_good_fraction_);
+                     last_inlier_fraction_);
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   recorder_->AddTrackingTime(ms);
   DSLAM_VLOG(1, "tracking") << "frame " << frame->index << " good " << res.good_fraction
-                            << " inside " << res.inside_fraction << " attempts " << res.attempts
+                            << " inside " << res.inside_fraction << " inliers "
+                            << res.inlier_fraction << " score " << res.score << " attempts " << res.attempts
                             << " " << ms << " ms";
   if (res.lost) {
-    HandleLost(frame, !guess_override, !guess_override, "good fraction " + std::to_string(res.good_fraction));
+    HandleLost(frame, !replaying, !replaying,
+               "inliers " + std::to_string(res.inlier_fraction) + " of the " +
+                   std::to_string(res.inside_fraction) + " of points inside");
     return;
   }
-  // A sudden drop of the good fraction (after the tracker's retries) means the camera jumped
-  // or the view changed: the pose may be a wrong local minimum. Try relocalising, and never
-  // make a keyframe from such a frame.
-  const bool suspect = !guess_override && last_good_fraction_ > 0.f &&
-                       res.good_fraction < options_.suspect_ratio * last_good_fraction_;
+  // A sudden drop of the inlier fraction among the points in view (after the tracker's
+  // hypotheses) means the camera jumped or the view changed: the pose may be a wrong local
+  // minimum. Try relocalising, and never make a keyframe from such a frame. (Points leaving
+  // the view in a turn lower the good fraction, not the inlier fraction.)
+  const bool suspect = !replaying && last_inlier_fraction_ > 0.f &&
+                       res.inlier_fraction < options_.suspect_ratio * last_inlier_fraction_;
   if (suspect && index_ && TryRelocalise(frame)) return;
   // The good fraction expected of the next frame follows trusted frames only, unless the
   // drop persists (the view really changed).
@@ -263,7 +288,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* guess_overr
   last_from_kf_ = res.frame_from_kf;
   affine_a_ = res.affine_a;
   affine_b_ = res.affine_b;
-  if (trust) last_good_fraction_ = res.good_fraction;
+  if (trust) last_inlier_fraction_ = res.inlier_fraction;
   ++tracked_;
   recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
   recorder_->SetCurrentView({frame, ref_, res.frame_from_kf});

@@ -38,10 +38,10 @@ struct TrackingStageOptions {
   // lost frame on, then on every relocalise_every-th one.
   int relocalise_after_lost = 2;
   int relocalise_every = 1;
-  // A tracked frame whose good fraction fell below this ratio of the previous frame's is
+  // A tracked frame whose inlier fraction fell below this ratio of the previous frame's is
   // suspect: relocalisation is tried, and it never becomes a keyframe.
   float suspect_ratio = 0.7f;
-  // After this many suspect frames in a row, the lower good fraction becomes the new normal.
+  // After this many suspect frames in a row, the lower inlier fraction becomes the new normal.
   int max_suspect_frames = 15;
   // Deterministic mode: how long to wait for constraint search to index the finished
   // keyframes before relocalising (so the result does not depend on thread timing).
@@ -78,7 +78,9 @@ class TrackingStage {
 
  private:
   void HandleUninitialised(const FramePtr& frame);
-  void TrackFrame(const FramePtr& frame, const common::Rigid3d* guess_override);
+  // `replaying`: a frame buffered before the two-view start, with its pose interpolated
+  // along the two-view motion (when still in the first keyframe's coordinates).
+  void TrackFrame(const FramePtr& frame, const common::Rigid3d* interpolated, bool replaying);
   // Applies the newest mapping update (waits for one when `wait`).
   bool ReceiveUpdates(bool wait);
   void SwitchReference(TrackingReferencePtr ref);
@@ -107,7 +109,7 @@ class TrackingStage {
   common::Rigid3d last_from_kf_, prev_from_kf_;
   bool have_prev_ = false;
   float affine_a_ = 1.f, affine_b_ = 0.f;
-  float last_good_fraction_ = 0.f;
+  float last_inlier_fraction_ = 0.f;  // of the last trusted frame
   bool keyframe_pending_ = false;
   double last_keyframe_request_s_ = -1.0;  // tracking thread
   int tracked_ = 0;
@@ -117,6 +119,7 @@ class TrackingStage {
   int start_relocalise_tried_ = 0;  // frames tried against the loaded map before initialising
   double lost_since_s_ = -1.0;      // timestamp of the first frame of the current loss
   bool submap_pending_ = false;     // the next initialisation starts a sub-map
+  bool map_built_ = false;          // a map was started (or the loaded one continued)
 };
 
 }  // namespace dslam::enode

@@ -5,6 +5,8 @@
 
 #include <Eigen/Cholesky>
 
+#include "common/core/logging.h"
+
 namespace dslam::enode {
 
 using common::Rigid3d;
@@ -131,11 +133,11 @@ DirectTracker::Accumulator DirectTracker::OptimiseLevel(const ReferenceLevel& re
 
 TrackResult DirectTracker::TrackFrom(const TrackingReference& ref,
                                      const common::ImagePyramid& frame, State start,
-                                     int finest_level) {
+                                     const State& prior, int finest_level, int coarsest_level) {
   const int num_levels = std::min<int>(frame.num_levels(), static_cast<int>(ref.levels.size()));
-  const int coarsest = std::min(options_.coarsest_level, num_levels - 1);
+  const int coarsest =
+      std::min(coarsest_level >= 0 ? coarsest_level : options_.coarsest_level, num_levels - 1);
   const int finest = std::min(finest_level, coarsest);
-  const State prior = start;
   State s = start;
   Accumulator acc;
   for (int l = coarsest; l >= finest; --l) {
@@ -149,53 +151,77 @@ TrackResult DirectTracker::TrackFrom(const TrackingReference& ref,
   res.points = acc.total;
   res.good_fraction = acc.total > 0 ? static_cast<float>(acc.good) / acc.total : 0.f;
   res.inside_fraction = acc.total > 0 ? static_cast<float>(acc.valid) / acc.total : 0.f;
+  res.inlier_fraction = acc.valid > 0 ? static_cast<float>(acc.good) / acc.valid : 0.f;
   res.mean_cost = static_cast<float>(acc.MeanCost());
-  res.lost = acc.valid < options_.min_points || res.good_fraction < options_.lost_good_fraction ||
+  const float k = options_.huber_k;
+  res.score = static_cast<float>(acc.Score(3.f * k * k));  // Huber cost of a 2k residual
+  res.lost = acc.valid < options_.min_points || acc.good < options_.min_good_points ||
+             res.inlier_fraction < options_.lost_inlier_fraction ||
              !s.pose.translation.allFinite();
   res.information = acc.H.topLeftCorner<6, 6>().cast<double>();
   return res;
 }
 
+namespace {
+
+// The 26 directions of a 3x3x3 neighbourhood: axes, their pairs and triples, unit length.
+std::vector<Eigen::Vector3d> RingDirections() {
+  std::vector<Eigen::Vector3d> dirs;
+  for (int x = -1; x <= 1; ++x)
+    for (int y = -1; y <= 1; ++y)
+      for (int z = -1; z <= 1; ++z)
+        if (x || y || z) dirs.push_back(Eigen::Vector3d(x, y, z).normalized());
+  return dirs;
+}
+
+}  // namespace
+
 TrackResult DirectTracker::Track(const TrackingReference& ref, const common::ImagePyramid& frame,
                                  const Rigid3d& guess, float a, float b,
-                                 const std::vector<Rigid3d>& alternatives, float expected_good) {
+                                 const std::vector<Rigid3d>& alternatives, float expected_inliers) {
   point_evaluations_ = 0;
-  TrackResult best = TrackFrom(ref, frame, State{guess, a, b}, options_.finest_level);
-  best.point_evaluations = point_evaluations_;
-  const float want = std::max(options_.lost_good_fraction, options_.retry_ratio * expected_good);
-  if (!best.lost && best.good_fraction >= want) return best;
-  // Perturbed starts: the given alternatives, then small rotations and translations around
-  // the guess (scaled with the scene depth). Each is aligned on the coarse levels only; the
-  // best of them is refined to the finest level and kept if it beats the first result.
+  const State prior{guess, a, b};
+  TrackResult first = TrackFrom(ref, frame, prior, prior, options_.finest_level);
+  first.point_evaluations = point_evaluations_;
+  const float want =
+      std::max(options_.lost_inlier_fraction, options_.retry_ratio * expected_inliers);
+  if (!first.lost && first.inlier_fraction >= want) return first;
+  // More hypotheses: the caller's alternatives, then rotations around the guess (a camera
+  // turning faster or slower than it did). Each is aligned on the coarse levels only.
   std::vector<Rigid3d> starts = alternatives;
-  const double step_t = 0.02 / std::max(ref.mean_inv_depth, 1e-3f);
-  const double step_r = 0.02;
-  for (int axis = 0; axis < 3; ++axis)
-    for (double sign : {-1.0, 1.0}) {
-      Eigen::Matrix<double, 6, 1> dt = Eigen::Matrix<double, 6, 1>::Zero();
-      dt(axis) = sign * step_t;
-      starts.push_back(Rigid3d::Exp(dt) * guess);
-      Eigen::Matrix<double, 6, 1> dr = Eigen::Matrix<double, 6, 1>::Zero();
-      dr(3 + axis) = sign * step_r;
-      starts.push_back(Rigid3d::Exp(dr) * guess);
+  static const std::vector<Eigen::Vector3d> kDirections = RingDirections();
+  for (double angle : options_.ring_rotations_rad)
+    for (const Eigen::Vector3d& dir : kDirections) {
+      Eigen::Matrix<double, 6, 1> xi = Eigen::Matrix<double, 6, 1>::Zero();
+      xi.tail<3>() = angle * dir;
+      // Rotation about the camera centre of the frame: frame_from_kf' = R * frame_from_kf.
+      starts.push_back(Rigid3d::Exp(xi) * guess);
     }
-  const int coarse_finest = std::min(options_.coarsest_level, 2);
-  float best_coarse_cost = 1e30f;
-  const Rigid3d* best_start = nullptr;
-  for (const Rigid3d& alt : starts) {
-    const TrackResult r = TrackFrom(ref, frame, State{alt, a, b}, coarse_finest);
-    if (!r.lost && r.mean_cost < best_coarse_cost) {
-      best_coarse_cost = r.mean_cost;
-      best_start = &alt;
-    }
+  const int coarse_finest = std::min(options_.coarsest_level, options_.hypothesis_finest_level);
+  std::vector<std::pair<float, State>> coarse;
+  coarse.reserve(starts.size());
+  for (const Rigid3d& start : starts) {
+    const TrackResult r = TrackFrom(ref, frame, State{start, a, b}, prior, coarse_finest);
+    if (r.inside_fraction > 0.f) coarse.push_back({r.score, State{r.frame_from_kf, r.affine_a, r.affine_b}});
   }
-  int attempts = 1 + static_cast<int>(starts.size());
-  if (best_start) {
-    const TrackResult r = TrackFrom(ref, frame, State{*best_start, a, b}, options_.finest_level);
-    if ((best.lost && !r.lost) || (r.lost == best.lost && r.good_fraction > best.good_fraction))
-      best = r;
+  std::sort(coarse.begin(), coarse.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  TrackResult best = first;
+  const int refine = std::min<int>(options_.refine_best, static_cast<int>(coarse.size()));
+  for (int i = 0; i < refine; ++i) {
+    const TrackResult r = TrackFrom(ref, frame, coarse[i].second, prior, options_.finest_level,
+                                    std::max(coarse_finest - 1, options_.finest_level));
+    // The photometric score decides; a result that is not lost beats a lost one.
+    if ((best.lost && !r.lost) || (r.lost == best.lost && r.score < best.score)) best = r;
   }
-  best.attempts = attempts;
+  const Rigid3d best_from_first = best.frame_from_kf * first.frame_from_kf.Inverse();
+  DSLAM_VLOG(2, "tracking") << "hypotheses: first inliers " << first.inlier_fraction << " score "
+                            << first.score << (first.lost ? " (lost)" : "") << ", want " << want
+                            << "; best of " << starts.size() << ": inliers " << best.inlier_fraction
+                            << " score " << best.score << ", "
+                            << common::RotationAngle(best_from_first.rotation) * 180 / M_PI
+                            << " deg from the first";
+  best.attempts = 1 + static_cast<int>(starts.size());
   best.point_evaluations = point_evaluations_;
   return best;
 }

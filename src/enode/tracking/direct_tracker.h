@@ -3,6 +3,7 @@
 // variance-normalised residuals with Huber weights (docs/enode.md, "Tracking").
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,11 +29,23 @@ struct TrackerOptions {
   // points with a 1-sigma residual.
   float affine_prior_a = 1.f;
   float affine_prior_b = 1e-4f;
-  // Perturbed starts are tried when the good fraction falls below this ratio of the
-  // expected one (the previous frame's).
-  float retry_ratio = 0.8f;
-  // Below this finest-level good fraction the frame is lost.
-  float lost_good_fraction = 0.25f;
+  // More starting hypotheses are tried when the first result is lost or its inlier
+  // fraction (points within the Huber threshold among those inside the frame) falls below
+  // this ratio of the expected one (the previous frame's).
+  float retry_ratio = 0.85f;
+  // Rotation hypotheses around the guess (radians): 26 directions (axes, their pairs and
+  // triples) at each of these angles. Fast turns put the constant-velocity guess degrees
+  // away; the coarse levels converge from a few pixels, so the ring spans that gap.
+  std::vector<double> ring_rotations_rad = {0.02, 0.05, 0.1};
+  // Hypotheses are aligned on the coarse levels down to this one, ranked by their cost
+  // there; the best `refine_best` are aligned to the finest level and the one with the
+  // lowest photometric cost wins.
+  int hypothesis_finest_level = 4;
+  int refine_best = 3;
+  // Lost: fewer than min_points inside, an inlier fraction below lost_inlier_fraction, or
+  // fewer than min_good_points inliers.
+  float lost_inlier_fraction = 0.25f;
+  int min_good_points = 100;
   int min_points = 50;
 };
 
@@ -41,10 +54,14 @@ struct TrackResult {
   float affine_a = 1.f, affine_b = 0.f;
   float good_fraction = 0.f;    // finest level: points inside and within the Huber threshold
   float inside_fraction = 0.f;  // finest level: points projecting inside the frame
+  float inlier_fraction = 0.f;  // finest level: good / inside (independent of the overlap)
   float mean_cost = 0.f;        // finest level, per valid point
+  // Finest level, per point, points outside the frame counted at a fixed penalty: what
+  // hypotheses are compared by (a pose that pushes points out of view gains nothing).
+  float score = 1e30f;
   int points = 0;
   bool lost = true;
-  int attempts = 1;
+  int attempts = 1;            // hypotheses tried
   int point_evaluations = 0;  // points evaluated over all levels and iterations
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Identity();
 };
@@ -54,13 +71,14 @@ class DirectTracker {
   explicit DirectTracker(TrackerOptions options) : options_(options) {}
 
   // Aligns `frame` to `ref` from the start `guess` (frame_from_kf) and brightness (a, b).
-  // When the result is poor (lost, or good fraction below retry_ratio * expected_good),
-  // retries from perturbed starts (`alternatives` are more guesses,
-  // e.g. zero motion) and keeps the best.
+  // When the result is poor (lost, or inlier fraction below retry_ratio *
+  // expected_inliers), tries more hypotheses: `alternatives` (e.g. zero, half and double
+  // motion) and a ring of rotations around the guess, each on the coarse levels; the best
+  // are refined to the finest level and the result with the lowest photometric score wins.
   TrackResult Track(const TrackingReference& ref, const common::ImagePyramid& frame,
                     const common::Rigid3d& guess, float a, float b,
                     const std::vector<common::Rigid3d>& alternatives = {},
-                    float expected_good = 0.f);
+                    float expected_inliers = 0.f);
 
   const TrackerOptions& options() const { return options_; }
 
@@ -73,14 +91,21 @@ class DirectTracker {
     int good = 0;
     int total = 0;
     double MeanCost() const { return valid > 0 ? cost / valid : 1e30; }
+    // Per point, those outside the frame at `outside_cost` each.
+    double Score(double outside_cost) const {
+      return total > 0 ? (cost + (total - valid) * outside_cost) / total : 1e30;
+    }
   };
   struct State {
     common::Rigid3d pose;
     float a = 1.f, b = 0.f;
   };
 
+  // Coarse to fine from `start` (affine prior `prior`), from `coarsest_level` (-1 = the
+  // options') to `finest_level`.
   TrackResult TrackFrom(const TrackingReference& ref, const common::ImagePyramid& frame,
-                        State start, int finest_level);
+                        State start, const State& prior, int finest_level,
+                        int coarsest_level = -1);
   // Runs LM at one level; returns the final evaluation there.
   Accumulator OptimiseLevel(const ReferenceLevel& ref, const common::ImageLevel& img,
                             State* state, const State& prior, int max_iterations);

@@ -10,6 +10,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "common/core/logging.h"
+
 namespace dslam::enode {
 namespace {
 
@@ -78,6 +80,7 @@ void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
   cv::goodFeaturesToTrack(image, reference_points_, options_.max_corners, options_.corner_quality,
                           options_.corner_min_distance_px);
   current_points_ = reference_points_;
+  reference_corners_ = reference_points_.size();
 }
 
 std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat& image) {
@@ -124,7 +127,11 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
     last_reason_ = s.str();
     return std::nullopt;
   }
-  return TryTwoView(id);
+  std::optional<TwoViewResult> res = TryTwoView(id);
+  DSLAM_VLOG(1, "tracking") << "two-view: frame " << id << " against " << reference_id_ << ": "
+                            << current_points_.size() << " corners tracked, median flow "
+                            << median_flow << " px: " << last_reason_;
+  return res;
 }
 
 std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
@@ -203,10 +210,13 @@ std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
   std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
   res.median_parallax_deg = angles[angles.size() / 2];
   best_parallax_deg_ = std::max(best_parallax_deg_, res.median_parallax_deg);
-  if (res.median_parallax_deg < options_.min_parallax_deg) {
+  const bool view_leaving = current_points_.size() <
+                            options_.fallback_tracked_fraction * static_cast<double>(reference_corners_);
+  const double need = view_leaving ? std::min(options_.min_parallax_deg, options_.fallback_parallax_deg)
+                                   : options_.min_parallax_deg;
+  if (res.median_parallax_deg < need) {
     std::ostringstream s;
-    s << "median parallax " << res.median_parallax_deg << " deg < " << options_.min_parallax_deg
-      << " deg";
+    s << "median parallax " << res.median_parallax_deg << " deg < " << need << " deg";
     last_reason_ = s.str();
     return std::nullopt;
   }

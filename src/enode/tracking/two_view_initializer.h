@@ -23,6 +23,12 @@ struct InitializerOptions {
   double corner_min_distance_px = 8.0;
   double min_median_flow_px = 6.0;    // below: do not even try the essential matrix
   double min_parallax_deg = 3.0;      // median triangulation angle of the inliers
+  // ... or this much once fewer than fallback_tracked_fraction of the reference's corners
+  // are still tracked: the view is leaving (a fast or turning camera, forward motion whose
+  // median parallax grows slowly), and waiting for min_parallax_deg would lose the
+  // reference and start over. A static camera reaches neither.
+  double fallback_parallax_deg = 2.0;
+  double fallback_tracked_fraction = 0.4;
   int min_inliers = 60;
   double ransac_threshold_px = 1.0;
   double max_reprojection_px = 2.0;
@@ -67,6 +73,7 @@ class TwoViewInitializer {
   InitializerOptions options_;
   int reference_id_ = -1;
   int frames_since_reference_ = 0;
+  size_t reference_corners_ = 0;  // corners found in the reference frame
   cv::Mat previous_;
   std::vector<cv::Point2f> reference_points_, current_points_;
   std::string last_reason_ = "no frames";

@@ -147,3 +147,30 @@ TEST(TrackingLoss, CoveredLensStartsASubMapThatJoinsTheMap) {
 
 }  // namespace
 }  // namespace dslam::enode
+
+namespace dslam::enode {
+namespace {
+
+// The lens is covered from 8 s to the end: the node starts a sub-map after 2 s of loss,
+// which cannot initialise on black frames. The map built before the cover stands, so the
+// run succeeds (exit 0, not 3) and stats.json says that only the last sub-map is missing.
+TEST(TrackingLoss, LateSubMapThatNeverInitialisesKeepsTheMap) {
+  const std::string seq = testing::GapSequence(Rendered(), kRoot + "/covered_to_end", 8.0, 60, 15.0, 1e9);
+  AppOptions o = Options(seq, kRoot + "/covered_to_end_out");
+  o.node_id = 1;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(JsonInt(stats, "submaps"), 1);
+  EXPECT_GE(JsonInt(stats, "frames"), 115);  // 120 frames before the cover, a few in the start
+  EXPECT_GE(JsonInt(stats, "keyframes"), 3);
+  const std::string text = testing::ReadText(stats);
+  EXPECT_NE(text.find("\"initialised\": true"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"last_submap_initialised\": false"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"last_submap_message\": \"sub-map not initialised"), std::string::npos) << text;
+  const Score s = ScoreFrames(seq, o.out);
+  EXPECT_GE(s.matched, 115);
+  EXPECT_LT(s.rmse, 0.005 * s.length) << "ATE " << s.rmse << " m over " << s.length << " m";
+}
+
+}  // namespace
+}  // namespace dslam::enode

@@ -3,3 +3,5 @@ dslam_test(enode_direct_tracker_test LABEL unit SOURCES direct_tracker_test.cc
 dslam_test(enode_depth_map_test LABEL unit SOURCES depth_map_test.cc DEPS dslam_enode_mapping)
 dslam_test(enode_two_view_initializer_test LABEL unit SOURCES two_view_initializer_test.cc
   DEPS dslam_enode_tracking)
+dslam_test(enode_live_input_test LABEL unit SOURCES live_input_test.cc
+  DEPS dslam_enode_pipeline dslam_io dslam_camera)

@@ -80,3 +80,36 @@ TEST(DirectTrackerTest, DetectsLossOnUnrelatedImage) {
 
 }  // namespace
 }  // namespace dslam::enode
+
+namespace dslam::enode {
+namespace {
+
+// A turn the constant-velocity guess did not foresee: the frame is rotated 6 degrees (and
+// moved) from the guess. The first alignment from the guess fails or falls short; the
+// rotation hypotheses find the true pose, judged by the photometric score.
+TEST(DirectTrackerTest, FastTurnIsFoundByTheRotationHypotheses) {
+  Scene s;
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.02, 0.0, 0.03, 0.03, 0.10, 0.0;  // 6 deg about y (a pan), small x tilt
+  const Rigid3d world_from_frame = Rigid3d::Exp(xi);
+  const common::ImagePyramid frame(s.plane.Render(s.cam, world_from_frame), 4);
+  const Rigid3d truth = world_from_frame.Inverse();
+  TrackerOptions opt;
+  opt.coarsest_level = 3;
+  DirectTracker tracker(opt);
+  const TrackResult r = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f, {}, 0.9f);
+  ASSERT_FALSE(r.lost);
+  EXPECT_GT(r.attempts, 1);
+  EXPECT_LT(common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+            0.1);
+  EXPECT_LT((r.frame_from_kf.translation - truth.translation).norm(), 0.005);
+  // Without the hypotheses the same start does not reach it.
+  opt.ring_rotations_rad.clear();
+  opt.retry_ratio = 0.f;
+  const TrackResult plain = DirectTracker(opt).Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  EXPECT_TRUE(plain.lost ||
+              common::RotationAngle(plain.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI > 1.0);
+}
+
+}  // namespace
+}  // namespace dslam::enode

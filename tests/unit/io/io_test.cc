@@ -106,6 +106,40 @@ TEST(SequenceReader, KittiFirstLastAndTimes) {
   EXPECT_EQ(n, 5);
 }
 
+// --stride 3 from frame 10 to 20: frames 10, 13, 16, 19 with their own timestamps; the
+// index stays the position after --first (0, 3, 6, 9), so outputs keyed by index still
+// find the frame in the whole sequence.
+TEST(SequenceReader, StrideKeepsTimestampsAndIndices) {
+  DSLAM_REQUIRE_SHARED_DATA("kitti07_0-99");
+  const std::string dir = testing::SharedDataDir() + "/kitti07_0-99";
+  SequenceOptions all{"kitti", dir, 10, 20};
+  SequenceOptions strided{"kitti", dir, 10, 20, 3};
+  auto a = OpenSequence(all);
+  auto s = OpenSequence(strided);
+  ASSERT_TRUE(a.ok() && s.ok());
+  EXPECT_EQ((*s)->size(), 4);
+  std::vector<Frame> every;
+  while (true) {
+    auto f = (*a)->Next();
+    ASSERT_TRUE(f.ok());
+    if (!f->has_value()) break;
+    every.push_back(**f);
+  }
+  ASSERT_EQ(every.size(), 11u);
+  int n = 0;
+  while (true) {
+    auto f = (*s)->Next();
+    ASSERT_TRUE(f.ok()) << f.message();
+    if (!f->has_value()) break;
+    EXPECT_EQ((*f)->index, 3 * n);
+    EXPECT_EQ((*f)->timestamp_s, every[3 * n].timestamp_s);
+    EXPECT_EQ(cv::norm((*f)->image, every[3 * n].image, cv::NORM_INF), 0.0);
+    ++n;
+  }
+  EXPECT_EQ(n, 4);
+  EXPECT_FALSE(OpenSequence({"kitti", dir, 0, -1, 0}).ok());
+}
+
 TEST(SequenceReader, EurocTumAndFolder) {
   DSLAM_REQUIRE_SHARED_DATA("euroc_v101_micro");
   auto e = OpenSequence({"euroc", testing::SharedDataDir() + "/euroc_v101_micro"});
@@ -175,6 +209,13 @@ TEST(V4l2Camera, MissingDeviceIsAClearError) {
   auto cam = V4l2Camera::Open({"/dev/dslam-no-such-camera"});
   ASSERT_FALSE(cam.ok());
   EXPECT_NE(cam.message().find("/dev/dslam-no-such-camera"), std::string::npos);
+}
+
+TEST(V4l2Camera, ADeviceThatIsNotACameraIsAClearError) {
+  if (!fs::exists("/dev/null")) GTEST_SKIP() << "no /dev/null";
+  auto cam = V4l2Camera::Open({"/dev/null"});
+  ASSERT_FALSE(cam.ok());
+  EXPECT_NE(cam.message().find("/dev/null is not a V4L2 camera"), std::string::npos) << cam.message();
 }
 
 TEST(V4l2Camera, StreamsFromARealDevice) {

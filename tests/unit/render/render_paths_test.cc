@@ -106,3 +106,45 @@ TEST(RenderPathsTest, SceneAlwaysFillsTheImage) {
 
 }  // namespace
 }  // namespace dslam::tools
+
+namespace dslam::tools {
+namespace {
+
+double MaxTurnDegPerFrame(const SequenceSpec& s, double from_s, double to_s, double fps) {
+  double max_deg = 0.0;
+  for (double t = from_s; t + 1.0 / fps <= to_s; t += 1.0 / fps) {
+    const Eigen::Quaterniond a = WorldFromCam(s, t).rotation, b = WorldFromCam(s, t + 1.0 / fps).rotation;
+    max_deg = std::max(max_deg, a.angularDistance(b) * 180.0 / kPi);
+  }
+  return max_deg;
+}
+
+// The harder-motion sequences: the carriage's path with pans or shake on top, a smooth
+// first second (so a monocular map can start), and the motion the names promise.
+TEST(RenderPathsTest, MotionSequencesTurnAsDocumented) {
+  const SequenceSpec pan = FindSequence("S01-A-PAN").value();
+  const SequenceSpec hand = FindSequence("S01-B-HAND").value();
+  EXPECT_LT(MaxTurnDegPerFrame(pan, 0.0, kPanStartS, 30.0), 1e-9);
+  EXPECT_GE(MaxTurnDegPerFrame(pan, kPanStartS, kPanStartS + kPanDurationS, 30.0), 4.0);
+  EXPECT_LT(MaxTurnDegPerFrame(pan, 0.0, 10.0, 30.0), 6.0);
+  EXPECT_LT(MaxTurnDegPerFrame(hand, 0.0, 0.2, 30.0), 0.5);
+  const double shake = MaxTurnDegPerFrame(hand, 1.0, 10.0, 30.0);
+  EXPECT_GT(shake, 0.8);
+  EXPECT_LT(shake, 3.0);
+  for (const SequenceSpec* s : {&pan, &hand}) {
+    const SequenceSpec& base = FindSequence(std::string("S01-") + s->path + "-0").value();
+    for (double t = 0.0; t <= 10.0; t += 0.25) {
+      // Same carriage path: the camera centre stays within the shake's few millimetres.
+      EXPECT_LT((WorldFromCam(*s, t).translation - WorldFromCam(base, t).translation).norm(), 0.01)
+          << s->name << " t=" << t;
+    }
+    // Pans come back: between bursts the view is the carriage's again.
+    if (s == &pan)
+      EXPECT_LT(WorldFromCam(*s, kPanStartS + kPanDurationS + 0.1).rotation.angularDistance(
+                    WorldFromCam(base, kPanStartS + kPanDurationS + 0.1).rotation),
+                1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace dslam::tools

@@ -1,0 +1,61 @@
+#include "enode/app_input.h"
+
+#include <cstdio>
+
+#include "common/io/paced_source.h"
+#include "common/io/v4l2_camera.h"
+
+namespace dslam::enode {
+
+common::Status ParseImageSize(const std::string& text, int* width, int* height) {
+  int w = 0, h = 0;
+  char end = 0;
+  if (std::sscanf(text.c_str(), "%dx%d%c", &w, &h, &end) != 2 || w <= 0 || h <= 0)
+    return common::Status::Error("--camera-size '" + text +
+                                 "': expected WIDTHxHEIGHT, e.g. 640x480");
+  *width = w;
+  *height = h;
+  return common::Status::Ok();
+}
+
+common::Result<AppInput> OpenAppInput(const AppOptions& options) {
+  AppInput input;
+  if (!options.camera.empty()) {
+    common::V4l2Options v4l2;
+    v4l2.device = options.camera;
+    DSLAM_RETURN_IF_ERROR(ParseImageSize(options.camera_size, &v4l2.width, &v4l2.height));
+    v4l2.fps = options.camera_fps;
+    auto camera = common::V4l2Camera::Open(v4l2);
+    if (!camera.ok()) return camera.status();
+    input.live = camera->get();
+    input.reader = std::move(camera).value();
+    input.name = options.camera;
+    return input;
+  }
+  const std::string& path =
+      !options.camera_emulate.empty() ? options.camera_emulate : options.dataset;
+  common::SequenceOptions sequence;
+  sequence.format = options.format;
+  sequence.path = path;
+  sequence.first = options.first;
+  sequence.last = options.last;
+  sequence.stride = options.stride;
+  auto reader = common::OpenSequence(sequence);
+  if (!reader.ok()) return reader.status();
+  input.name = path;
+  if (options.camera_emulate.empty()) {
+    input.reader = std::move(reader).value();
+    return input;
+  }
+  common::PacedSourceOptions paced;
+  paced.fps = options.camera_emulate_fps;
+  paced.vanish_after = options.camera_emulate_vanish_after;
+  DSLAM_RETURN_IF_ERROR(paced.Check());
+  auto source = std::make_unique<common::PacedSource>(std::move(reader).value(), paced);
+  input.live = source.get();
+  input.reader = std::move(source);
+  input.name = path + " (emulated)";
+  return input;
+}
+
+}  // namespace dslam::enode

@@ -1,0 +1,25 @@
+// Where an enode run's frames come from (app.cc opens it once): a dataset replay, a V4L2
+// camera (--camera) or a recorded sequence played like a camera (--camera-emulate).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "common/core/status.h"
+#include "common/io/live_source.h"
+#include "enode/app.h"
+
+namespace dslam::enode {
+
+struct AppInput {
+  std::unique_ptr<common::SequenceReader> reader;
+  const common::LiveSource* live = nullptr;  // `reader`, when it is a live source
+  std::string name;                          // for log lines: the device or the folder
+};
+
+common::Result<AppInput> OpenAppInput(const AppOptions& options);
+
+// "640x480" -> 640, 480.
+common::Status ParseImageSize(const std::string& text, int* width, int* height);
+
+}  // namespace dslam::enode
