@@ -117,6 +117,9 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     // Interpolated along the two-view motion, in the first keyframe's coordinates (a
     // keyframe made meanwhile has others: then constant velocity alone guesses).
     const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / n));
+    // Asynchronous mode: keyframes made meanwhile are taken up here too, not only once the
+    // buffer is replayed (a live camera has moved on by then).
+    if (!options_.deterministic) ReceiveUpdates(false);
     TrackFrame(init_buffer_[i], ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
   init_buffer_.clear();
@@ -242,7 +245,18 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
     }
   }
   // Constant velocity: the motion last <- prev applied once more.
-  const Rigid3d motion = have_prev_ ? last_from_kf_ * prev_from_kf_.Inverse() : Rigid3d();
+  // The motion between the last two tracked frames, scaled to the time since the last one:
+  // frames lost or dropped in between (a live camera tracking cannot keep up with, a turn
+  // that lost a frame) do not stop the camera.
+  Rigid3d motion = have_prev_ ? last_from_kf_ * prev_from_kf_.Inverse() : Rigid3d();
+  const Rigid3d frame_motion = motion;
+  bool extrapolated = false;
+  if (have_prev_ && last_ts_ > prev_ts_ && frame->timestamp_s > last_ts_) {
+    const double steps = std::min((frame->timestamp_s - last_ts_) / (last_ts_ - prev_ts_),
+                                  options_.max_extrapolation_steps);
+    extrapolated = steps > 1.5;
+    if (extrapolated) motion = Rigid3d::Exp(steps * motion.Log());
+  }
   // Constant velocity guesses; other motions a real camera makes (stopping, slowing,
   // speeding up) are the alternatives. A frame replayed after the two-view start is guessed
   // by its pose interpolated along the two-view motion, constant velocity being one more
@@ -250,14 +264,15 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   Rigid3d guess = motion * last_from_kf_;
   std::vector<Rigid3d> alternatives = {last_from_kf_, motion * motion * last_from_kf_,
                                        Rigid3d::Exp(0.5 * motion.Log()) * last_from_kf_};
+  if (extrapolated) alternatives.push_back(frame_motion * last_from_kf_);
   if (interpolated) {
     if (have_prev_) alternatives.push_back(guess);
     guess = *interpolated;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const TrackResult res =
-      tracker_.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_, alternatives,
-                     last_inlier_fraction_);
+  DirectTracker& tracker = replaying && !options_.deterministic ? replay_tracker_ : tracker_;
+  const TrackResult res = tracker.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_,
+                                        alternatives, last_inlier_fraction_);
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   recorder_->AddTrackingTime(ms);
@@ -286,6 +301,8 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   prev_from_kf_ = last_from_kf_;
   have_prev_ = true;
   last_from_kf_ = res.frame_from_kf;
+  prev_ts_ = last_ts_;
+  last_ts_ = frame->timestamp_s;
   affine_a_ = res.affine_a;
   affine_b_ = res.affine_b;
   if (trust) last_inlier_fraction_ = res.inlier_fraction;

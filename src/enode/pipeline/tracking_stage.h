@@ -57,6 +57,9 @@ struct TrackingStageOptions {
   // A frame with fewer than this fraction of pixels (pyramid level 1) whose gradient
   // reaches textured_gradient grey levels per pixel is lost without being tracked.
   float min_textured_fraction = 0.01f;
+  // The constant-velocity guess is scaled to the time since the last tracked frame (lost
+  // or dropped frames in between), up to this many frame intervals.
+  double max_extrapolation_steps = 8.0;
   float textured_gradient = 6.f;
 };
 
@@ -71,6 +74,7 @@ class TrackingStage {
                 const MapIndex* index = nullptr)
       : camera_(camera), options_(options), frames_(frames), mapping_(mapping),
         updates_(updates), recorder_(recorder), index_(index), tracker_(options.tracker),
+        replay_tracker_(WithoutRotationRing(options.tracker)),
         initializer_(camera, options.initializer) {}
 
   // Runs until the frame queue is closed and drained; then closes the mapping queue.
@@ -101,12 +105,21 @@ class TrackingStage {
   RunRecorder* recorder_;
   const MapIndex* index_;
   DirectTracker tracker_;
+  // Asynchronous mode, frames buffered before the two-view start: their guesses (the
+  // interpolation, constant velocity) are tried without the rotation ring, so the replay
+  // ends before a live camera has moved far on.
+  DirectTracker replay_tracker_;
+  static TrackerOptions WithoutRotationRing(TrackerOptions o) {
+    o.ring_rotations_rad.clear();
+    return o;
+  }
   TwoViewInitializer initializer_;
 
   // Tracking-thread state.
   std::deque<FramePtr> init_buffer_;
   TrackingReferencePtr ref_;
   common::Rigid3d last_from_kf_, prev_from_kf_;
+  double last_ts_ = 0.0, prev_ts_ = 0.0;  // timestamps of those two frames
   bool have_prev_ = false;
   float affine_a_ = 1.f, affine_b_ = 0.f;
   float last_inlier_fraction_ = 0.f;  // of the last trusted frame

@@ -31,6 +31,31 @@ void BM_TrackFrame640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackFrame640x480)->Arg(12000)->Arg(6000)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// A frame the first alignment does not reach (a 6 deg pan the guess did not foresee): the
+// cost of the motion hypotheses, paid only on such frames.
+void BM_TrackFastTurn640x480(benchmark::State& state) {
+  const common::PinholeCamera cam = testing::TexturedPlane::Camera(640, 480);
+  testing::TexturedPlane plane(Eigen::Vector3d(0.1, -0.2, 1.0), 2.0);
+  const common::ImagePyramid kf(plane.Render(cam, common::Rigid3d()), 5);
+  std::vector<float> d = plane.InvDepth(cam, common::Rigid3d());
+  std::vector<float> v(d.size(), 1e-4f);
+  for (size_t i = 0; i < d.size(); ++i)
+    if (kf.level(0).gradient_sq[i] < 36.f) d[i] = v[i] = 0.f;
+  const TrackingReferencePtr ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, kf, d, v, 6000);
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.02, 0.0, 0.03, 0.03, 0.10, 0.0;
+  const common::ImagePyramid frame(plane.Render(cam, common::Rigid3d::Exp(xi)), 5);
+  DirectTracker tracker(TrackerOptions{});
+  TrackResult last;
+  for (auto _ : state) {
+    last = tracker.Track(*ref, frame, common::Rigid3d(), 1.f, 0.f, {}, 0.9f);
+    benchmark::DoNotOptimize(last);
+  }
+  state.counters["hypotheses"] = last.attempts;
+  state.counters["lost"] = last.lost;
+}
+BENCHMARK(BM_TrackFastTurn640x480)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace dslam::enode
 
