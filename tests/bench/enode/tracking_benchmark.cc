@@ -8,19 +8,31 @@
 namespace dslam::enode {
 namespace {
 
+// The textured plane seen from the origin as a semi-dense keyframe (gradient >= 6 grey/px),
+// and a frame rendered at exp(xi).
+struct PlaneScene {
+  common::PinholeCamera cam = testing::TexturedPlane::Camera(640, 480);
+  testing::TexturedPlane plane{Eigen::Vector3d(0.1, -0.2, 1.0), 2.0};
+  TrackingReferencePtr ref;
+  explicit PlaneScene(int max_points) {
+    const common::ImagePyramid kf(plane.Render(cam, common::Rigid3d()), 5);
+    std::vector<float> d = plane.InvDepth(cam, common::Rigid3d());
+    std::vector<float> v(d.size(), 1e-4f);
+    for (size_t i = 0; i < d.size(); ++i)
+      if (kf.level(0).gradient_sq[i] < 36.f) d[i] = v[i] = 0.f;
+    ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, kf, d, v, max_points);
+  }
+  common::ImagePyramid Frame(const Eigen::Matrix<double, 6, 1>& xi) const {
+    return common::ImagePyramid(plane.Render(cam, common::Rigid3d::Exp(xi)), 5);
+  }
+};
+
 void BM_TrackFrame640x480(benchmark::State& state) {
-  const common::PinholeCamera cam = testing::TexturedPlane::Camera(640, 480);
-  testing::TexturedPlane plane(Eigen::Vector3d(0.1, -0.2, 1.0), 2.0);
-  const common::ImagePyramid kf(plane.Render(cam, common::Rigid3d()), 5);
-  std::vector<float> d = plane.InvDepth(cam, common::Rigid3d());
-  std::vector<float> v(d.size(), 1e-4f);
-  for (size_t i = 0; i < d.size(); ++i)
-    if (kf.level(0).gradient_sq[i] < 36.f) d[i] = v[i] = 0.f;
-  const TrackingReferencePtr ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, kf, d, v,
-                                                          static_cast<int>(state.range(0)));
+  const PlaneScene scene(static_cast<int>(state.range(0)));
+  const TrackingReferencePtr& ref = scene.ref;
   Eigen::Matrix<double, 6, 1> xi;
   xi << 0.02, -0.01, 0.03, 0.005, -0.004, 0.002;
-  const common::ImagePyramid frame(plane.Render(cam, common::Rigid3d::Exp(xi)), 5);
+  const common::ImagePyramid frame = scene.Frame(xi);
   DirectTracker tracker(TrackerOptions{});
   for (auto _ : state) {
     TrackResult r = tracker.Track(*ref, frame, common::Rigid3d(), 1.f, 0.f);
@@ -34,17 +46,11 @@ BENCHMARK(BM_TrackFrame640x480)->Arg(12000)->Arg(6000)->Arg(0)->Unit(benchmark::
 // A frame the first alignment does not reach (a 6 deg pan the guess did not foresee): the
 // cost of the motion hypotheses, paid only on such frames.
 void BM_TrackFastTurn640x480(benchmark::State& state) {
-  const common::PinholeCamera cam = testing::TexturedPlane::Camera(640, 480);
-  testing::TexturedPlane plane(Eigen::Vector3d(0.1, -0.2, 1.0), 2.0);
-  const common::ImagePyramid kf(plane.Render(cam, common::Rigid3d()), 5);
-  std::vector<float> d = plane.InvDepth(cam, common::Rigid3d());
-  std::vector<float> v(d.size(), 1e-4f);
-  for (size_t i = 0; i < d.size(); ++i)
-    if (kf.level(0).gradient_sq[i] < 36.f) d[i] = v[i] = 0.f;
-  const TrackingReferencePtr ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, kf, d, v, 6000);
+  const PlaneScene scene(6000);
+  const TrackingReferencePtr& ref = scene.ref;
   Eigen::Matrix<double, 6, 1> xi;
   xi << 0.02, 0.0, 0.03, 0.03, 0.10, 0.0;
-  const common::ImagePyramid frame(plane.Render(cam, common::Rigid3d::Exp(xi)), 5);
+  const common::ImagePyramid frame = scene.Frame(xi);
   DirectTracker tracker(TrackerOptions{});
   TrackResult last;
   for (auto _ : state) {
