@@ -8,6 +8,8 @@
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
+#include "support/output_files.h"
+#include "support/rendered_sequence.h"
 
 namespace dslam::enode {
 namespace {
@@ -62,6 +64,59 @@ TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
     length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
   // The bar is 2% of the path length (about 15 m).
   EXPECT_LT(rmse, 0.02 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+}
+
+// Every third frame (3.3 Hz): the first turn at 4-6 deg and 1.7 m per frame. Every used
+// frame is tracked, in one map, within 1.5 % of the path (DSO does not initialise here).
+TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
+  const std::string seq = kData + "/kitti07_0-99";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o;
+  o.dataset = seq;
+  o.format = "kitti";
+  o.calib = seq + "/calib.txt";
+  o.out = TempDir("kitti_stride3");
+  o.stride = 3;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(testing::JsonInt(stats, "frames_in"), 34);
+  EXPECT_EQ(testing::JsonInt(stats, "frames"), 34);
+  EXPECT_EQ(testing::JsonInt(stats, "submaps"), 0);
+  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, 34);
+  double length = 0.0;
+  for (size_t i = 1; i < gt->size(); ++i)
+    length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+}
+
+// Fast pans (30 deg away and back in 0.6 s, up to 5.2 deg per frame at 30 fps): no frame
+// lost, ATE within 0.2 % of the path.
+TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
+  const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0);
+  AppOptions o;
+  o.dataset = seq;
+  o.format = "tum";
+  o.calib = seq + "/camera.yaml";
+  o.out = TempDir("fast_pans");
+  ASSERT_EQ(RunApp(o), kExitOk);
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
+  EXPECT_EQ(testing::JsonInt(stats, "tracking_lost"), 0);
+  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, 300);
+  double length = 0.0;
+  for (size_t i = 1; i < gt->size(); ++i)
+    length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
 }
 
 TEST(EnodeReplayTest, StaticEurocRefusesToStart) {
