@@ -8,6 +8,7 @@
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
+#include "experiment/collab_run.h"
 #include "support/output_files.h"
 #include "support/rendered_sequence.h"
 
@@ -39,14 +40,21 @@ double AlignedRmse(const common::Trajectory& gt, const common::Trajectory& est, 
   return std::sqrt(s / src.size());
 }
 
+// A replay of `seq` with the defaults, outputs in test_out/`out`.
+AppOptions Replay(const std::string& seq, const std::string& format, const std::string& calib,
+                  const std::string& out) {
+  AppOptions o;
+  o.dataset = seq;
+  o.format = format;
+  o.calib = seq + "/" + calib;
+  o.out = TempDir(out);
+  return o;
+}
+
 TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
   const std::string seq = kData + "/kitti07_0-99";
   if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
-  AppOptions o;
-  o.dataset = seq;
-  o.format = "kitti";
-  o.calib = seq + "/calib.txt";
-  o.out = TempDir("kitti45");
+  AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti45");
   o.last = 44;
   ASSERT_EQ(RunApp(o), kExitOk);
   for (const char* f : {"frames.tum", "keyframes.tum", "map.ply", "stats.json"})
@@ -71,11 +79,7 @@ TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
 TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
   const std::string seq = kData + "/kitti07_0-99";
   if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
-  AppOptions o;
-  o.dataset = seq;
-  o.format = "kitti";
-  o.calib = seq + "/calib.txt";
-  o.out = TempDir("kitti_stride3");
+  AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti_stride3");
   o.stride = 3;
   ASSERT_EQ(RunApp(o), kExitOk);
   const std::string stats = o.out + "/stats.json";
@@ -88,9 +92,7 @@ TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
   int matched = 0;
   const double rmse = AlignedRmse(*gt, *est, &matched);
   EXPECT_EQ(matched, 34);
-  double length = 0.0;
-  for (size_t i = 1; i < gt->size(); ++i)
-    length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  const double length = tools::PathLength(*gt);
   EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
 }
 
@@ -98,11 +100,7 @@ TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
 // lost, ATE within 0.2 % of the path.
 TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0);
-  AppOptions o;
-  o.dataset = seq;
-  o.format = "tum";
-  o.calib = seq + "/camera.yaml";
-  o.out = TempDir("fast_pans");
+  const AppOptions o = Replay(seq, "tum", "camera.yaml", "fast_pans");
   ASSERT_EQ(RunApp(o), kExitOk);
   const std::string stats = o.out + "/stats.json";
   EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
@@ -113,9 +111,7 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   int matched = 0;
   const double rmse = AlignedRmse(*gt, *est, &matched);
   EXPECT_EQ(matched, 300);
-  double length = 0.0;
-  for (size_t i = 1; i < gt->size(); ++i)
-    length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
+  const double length = tools::PathLength(*gt);
   EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
 }
 
