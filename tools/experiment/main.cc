@@ -3,6 +3,9 @@
 //       Experiment I: merge success rate and the merged relative transform's error.
 //   dslam-experiment ate [--runs 5] [--pairs A,B;C,D] [--out DIR]
 //       Experiment II: each node's merged keyframe trajectory against ground truth.
+//   dslam-experiment recall [--pairs 600] [--disjoint 1000] [--out DIR]
+//       Recall of the mnode's overlap test over viewpoint angle, roll and distance ratio,
+//       and false positives on disjoint pairs (recall_benchmark.h, docs/backend.md).
 // Each trial renders its own scene (--seed base + trial), so trials differ by scene.
 #include <unistd.h>
 
@@ -23,6 +26,7 @@
 #include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
 #include "experiment/process.h"
+#include "experiment/recall_benchmark.h"
 #include "experiment/report_plot.h"
 
 namespace fs = std::filesystem;
@@ -365,6 +369,64 @@ int RunAteExperiment(const Options& o) {
   return 0;
 }
 
+// The overlap recall benchmark: recall.md (tables), recall_pairs.csv (every pair),
+// recall.png (recall grid and roll bars).
+int RunRecallExperiment(const std::string& out, const RecallBenchmarkOptions& options) {
+  auto result = RunRecallBenchmark(options);
+  if (!result.ok()) {
+    std::cerr << "dslam-experiment recall: " << result.message() << "\n";
+    return 1;
+  }
+  std::ofstream csv(out + "/recall_pairs.csv");
+  csv << "kind,view_a,view_b,angle_deg,roll_deg,distance_ratio,shared_ab,shared_ba,detected,matches,"
+         "inliers,rotation_error_deg,point_error_rel\n";
+  for (const RecallPair& p : result->pairs)
+    csv << PairKindName(p.kind) << "," << p.view_a << "," << p.view_b << "," << p.angle_deg << ","
+        << p.roll_deg << "," << p.distance_ratio << "," << p.shared_ab << "," << p.shared_ba << ","
+        << p.detected << "," << p.matches << "," << p.inliers << "," << p.rotation_error_deg << ","
+        << p.translation_error_rel << "\n";
+  const std::string report = FormatRecallReport(*result, options);
+  std::ofstream(out + "/recall.md") << report;
+  std::cout << report;
+
+  const RecallTable t = TabulateRecall(*result, options.min_shared);
+  RecallFigure f;
+  f.title = "mnode overlap recall, pairs sharing >= " + std::to_string(static_cast<int>(100 * options.min_shared)) +
+            " %; false positives " +
+            std::to_string(t.disjoint_other_scene.detected + t.disjoint_same_scene.detected) + " of " +
+            std::to_string(t.disjoint_other_scene.pairs + t.disjoint_same_scene.pairs) + " disjoint pairs";
+  auto label = [](const std::vector<double>& e, size_t i, const char* unit) {
+    std::ostringstream s;
+    s.precision(3);
+    s << e[i] << "-" << e[i + 1] << unit;
+    return s.str();
+  };
+  for (size_t a = 0; a + 1 < kRecallAngleEdgesDeg.size(); ++a) {
+    f.row_labels.push_back(label(kRecallAngleEdgesDeg, a, " deg"));
+    f.detected.emplace_back();
+    f.pairs.emplace_back();
+    for (const RecallCount& c : t.angle_ratio[a]) {
+      f.detected.back().push_back(c.detected);
+      f.pairs.back().push_back(c.pairs);
+    }
+  }
+  for (size_t r = 0; r + 1 < kRecallRatioEdges.size(); ++r)
+    f.column_labels.push_back("ratio " + label(kRecallRatioEdges, r, ""));
+  for (size_t r = 0; r + 1 < kRecallRollEdgesDeg.size(); ++r) {
+    f.roll_labels.push_back(label(kRecallRollEdgesDeg, r, " deg"));
+    int detected = 0, pairs = 0;
+    for (const RecallCount& c : t.roll_angle[r]) {
+      detected += c.detected;
+      pairs += c.pairs;
+    }
+    f.roll_detected.push_back(detected);
+    f.roll_pairs.push_back(pairs);
+  }
+  if (auto s = PlotRecall(f, out + "/recall.png"); !s.ok()) std::cerr << s.message() << "\n";
+  std::cout << "outputs: " << out << "/recall.md, recall_pairs.csv, recall.png\n";
+  return 0;
+}
+
 }  // namespace
 }  // namespace dslam::tools
 
@@ -372,14 +434,16 @@ int main(int argc, char** argv) {
   using namespace dslam;
   common::InitLogging(argv[0]);
   const std::string command = argc > 1 ? argv[1] : "";
-  if (command != "merge" && command != "ate" && command != "demo") {
-    std::cout << "Usage: dslam-experiment demo|merge|ate [flags] (--help for the flags)\n"
+  if (command != "merge" && command != "ate" && command != "demo" && command != "recall") {
+    std::cout << "Usage: dslam-experiment demo|merge|ate|recall [flags] (--help for the flags)\n"
                  "  demo   one collaborative run (the main job), scored and explained\n"
                  "  merge  Experiment I: merge success and the merged transform's error\n"
-                 "  ate    Experiment II: merged keyframe trajectories against ground truth\n";
+                 "  ate    Experiment II: merged keyframe trajectories against ground truth\n"
+                 "  recall the mnode's overlap recall over viewpoint and scale, false positives\n";
     return command == "--help" || command == "-h" ? 0 : 1;
   }
   tools::Options o;
+  tools::RecallBenchmarkOptions recall;
   o.bin = fs::path(fs::read_symlink("/proc/self/exe")).parent_path().string();
   common::FlagParser flags("dslam-experiment " + command, "Runs mnode + two enodes per trial and reports.");
   flags.Add("out", &o.out, "output folder (report, per-trial outputs, rendered data cache)");
@@ -400,6 +464,22 @@ int main(int argc, char** argv) {
     flags.Add("pair", &o.pair, "two sequences, comma separated");
     flags.Add("ok-translation", &o.ok_translation_m, "a correct merge is within this, metres");
     flags.Add("ok-rotation", &o.ok_rotation_deg, "... and within this, degrees");
+  } else if (command == "recall") {
+    o.out = "out/recall";
+    flags.Add("pairs", &recall.shared_pairs, "pairs of views sharing a table region");
+    flags.Add("disjoint", &recall.disjoint_pairs,
+              "disjoint pairs of each kind (across two scenes; within one scene)");
+    flags.Add("threads", &recall.threads, "worker threads (rendering, decisions)");
+    flags.Add("min-shared", &recall.min_shared, "shared fraction of the pairs in the tables");
+    flags.Add("texture-dir", &recall.texture_dir, "photographs as scene textures (dslam-render's)");
+    flags.Add("max-features", &recall.features.max_features,
+              "SIFT features per keyframe before the wire (enode --max-features)");
+    // Alternatives to measure against the defaults (docs/backend.md).
+    flags.Add("wire-features", &recall.codec.depth.max_features,
+              "features a keyframe keeps on the wire (0 = all)");
+    flags.Add("descriptor-bits", &recall.codec.depth.descriptor_bits, "SIFT bits per component on the wire");
+    flags.Add("ratio", &recall.detector.database.ratio, "the mnode database's ratio test");
+    flags.Add("min-inliers", &recall.detector.min_inliers, "RANSAC inliers the mnode needs (more than)");
   } else {
     flags.Add("runs", &o.runs, "runs per pair (the median is reported)");
     flags.Add("pairs", &o.pairs, "pairs 'A,B;C,D'");
@@ -414,6 +494,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   fs::create_directories(o.out);
+  if (command == "recall") {
+    recall.seed = static_cast<uint32_t>(o.seed);
+    recall.features.max_detections = 4 * recall.features.max_features;
+    return tools::RunRecallExperiment(o.out, recall);
+  }
   if (command == "demo") return tools::RunDemo(o);
   return command == "merge" ? tools::RunMergeExperiment(o) : tools::RunAteExperiment(o);
 }

@@ -61,4 +61,61 @@ common::Status PlotTrialErrors(const std::vector<TrialErrors>& trials, double ba
   return common::Status::Ok();
 }
 
+namespace {
+
+cv::Scalar RecallColour(double recall) {  // BGR, red (0) -> yellow -> green (1)
+  const double r = std::clamp(recall, 0.0, 1.0);
+  return r < 0.5 ? cv::Scalar(80, 80 + 320 * r, 230) : cv::Scalar(80, 230, 230 - 300 * (r - 0.5));
+}
+
+void Text(cv::Mat& img, const std::string& s, cv::Point at, double size = 0.42) {
+  cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, size, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+}
+
+}  // namespace
+
+common::Status PlotRecall(const RecallFigure& f, const std::string& png_path) {
+  const size_t rows = f.row_labels.size(), cols = f.column_labels.size();
+  if (rows == 0 || cols == 0 || f.detected.size() != rows || f.pairs.size() != rows ||
+      f.roll_detected.size() != f.roll_labels.size() || f.roll_pairs.size() != f.roll_labels.size())
+    return common::Status::Error("plot: inconsistent recall figure");
+  const int cell_w = 120, cell_h = 44, x0 = 100, y0 = 80;
+  const int grid_w = static_cast<int>(cols) * cell_w, grid_h = static_cast<int>(rows) * cell_h;
+  const int bars_x0 = x0 + grid_w + 120, bar_h = 26, bars_w = 240;
+  const int width = bars_x0 + bars_w + 80;
+  const int height = std::max(y0 + grid_h, y0 + static_cast<int>(f.roll_labels.size()) * bar_h) + 60;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  Text(img, f.title, {10, 24}, 0.55);
+  Text(img, "viewpoint angle (rows) x distance ratio (columns)", {x0, y0 - 30});
+  for (size_t c = 0; c < cols; ++c) Text(img, f.column_labels[c], {x0 + static_cast<int>(c) * cell_w + 8, y0 - 8});
+  for (size_t r = 0; r < rows; ++r) {
+    const int y = y0 + static_cast<int>(r) * cell_h;
+    Text(img, f.row_labels[r], {8, y + cell_h / 2 + 5});
+    if (f.detected[r].size() != cols || f.pairs[r].size() != cols)
+      return common::Status::Error("plot: inconsistent recall row");
+    for (size_t c = 0; c < cols; ++c) {
+      const int x = x0 + static_cast<int>(c) * cell_w;
+      const int n = f.pairs[r][c];
+      const double recall = n > 0 ? static_cast<double>(f.detected[r][c]) / n : 0.0;
+      cv::rectangle(img, {x, y}, {x + cell_w, y + cell_h}, n > 0 ? RecallColour(recall) : cv::Scalar(235, 235, 235),
+                    cv::FILLED);
+      cv::rectangle(img, {x, y}, {x + cell_w, y + cell_h}, cv::Scalar(255, 255, 255), 1);
+      Text(img, n > 0 ? Fixed(100 * recall, 0) + " % of " + std::to_string(n) : "-", {x + 10, y + cell_h / 2 + 5});
+    }
+  }
+  Text(img, "recall by roll (all angles)", {bars_x0 - 60, y0 - 30});
+  for (size_t i = 0; i < f.roll_labels.size(); ++i) {
+    const int y = y0 + static_cast<int>(i) * bar_h;
+    const int n = f.roll_pairs[i];
+    const double recall = n > 0 ? static_cast<double>(f.roll_detected[i]) / n : 0.0;
+    Text(img, f.roll_labels[i], {bars_x0 - 110, y + bar_h / 2 + 5});
+    cv::rectangle(img, {bars_x0, y + 3}, {bars_x0 + bars_w, y + bar_h - 3}, cv::Scalar(225, 225, 225), cv::FILLED);
+    cv::rectangle(img, {bars_x0, y + 3}, {bars_x0 + static_cast<int>(recall * bars_w), y + bar_h - 3},
+                  RecallColour(recall), cv::FILLED);
+    Text(img, n > 0 ? Fixed(100 * recall, 0) + " %" : "-", {bars_x0 + bars_w + 6, y + bar_h / 2 + 5});
+  }
+  if (!cv::imwrite(png_path, img)) return common::Status::Error("cannot write plot " + png_path);
+  return common::Status::Ok();
+}
+
 }  // namespace dslam::tools

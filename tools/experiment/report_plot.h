@@ -20,4 +20,16 @@ struct TrialErrors {
 common::Status PlotTrialErrors(const std::vector<TrialErrors>& trials, double bar_cm, double bar_deg,
                                const std::string& title, const std::string& png_path);
 
+// The overlap recall benchmark (dslam-experiment recall): a grid of recall per viewpoint
+// angle (rows) and distance ratio (columns), each cell coloured from red (0) to green (1)
+// and labelled with its recall and pair count, and bars of recall per roll bin.
+struct RecallFigure {
+  std::string title;
+  std::vector<std::string> row_labels, column_labels;
+  std::vector<std::vector<int>> detected, pairs;  // [row][column]
+  std::vector<std::string> roll_labels;
+  std::vector<int> roll_detected, roll_pairs;
+};
+common::Status PlotRecall(const RecallFigure& figure, const std::string& png_path);
+
 }  // namespace dslam::tools

@@ -19,6 +19,16 @@
 
 namespace dslam::mnode {
 
+// The mnode's databases: the ratio test at 0.9 (the enode's constraint search keeps 0.8).
+// On the overlap recall benchmark (dslam-experiment recall, docs/backend.md) 0.9 raised
+// recall at 30-60 deg viewpoint difference from 50 % to about 60 % with 0 false positives
+// on 2000 disjoint pairs; RANSAC over the 3D points keeps the looser matches honest.
+inline common::KeyframeDatabaseOptions OverlapDatabaseOptions() {
+  common::KeyframeDatabaseOptions o;
+  o.ratio = 0.9;
+  return o;
+}
+
 struct OverlapDetectorOptions {
   int threads = 1;         // M worker threads (0 = match on the caller's thread)
   int min_matches = 10;    // "more than 10 good matches"
@@ -26,7 +36,7 @@ struct OverlapDetectorOptions {
   int candidates_per_database = 3;  // best-matching keyframes verified by RANSAC per database
   int loop_min_gap = 20;   // same node: keyframes closer than this in local id are neighbours
   common::KeyframeMatchOptions match;
-  common::KeyframeDatabaseOptions database;
+  common::KeyframeDatabaseOptions database = OverlapDatabaseOptions();
   common::Status Check() const;
 };
 

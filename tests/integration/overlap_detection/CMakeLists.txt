@@ -1,2 +1,4 @@
 dslam_test(overlap_detector_test LABEL integration SOURCES overlap_detector_test.cc
   DEPS dslam_overlap_detection dslam_render dslam_features)
+dslam_test(overlap_recall_benchmark_test LABEL integration SOURCES overlap_recall_benchmark_test.cc
+  DEPS dslam_recall)
