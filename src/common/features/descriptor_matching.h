@@ -37,4 +37,16 @@ Result<std::vector<FeatureMatch>> MatchDescriptors(const cv::Mat& query, const c
                                                    DescriptorType type,
                                                    const MatchOptions& options);
 
+// MatchDescriptors(query, train) and MatchDescriptors(train, query) at once, from one
+// distance matrix (the L2 and Hamming distances are symmetric): the same matches, in the
+// same order, as the two calls, at a quarter of the distance computations (each call
+// computes the matrix twice when `mutual` is set).
+struct BidirectionalMatches {
+  std::vector<FeatureMatch> query_to_train;  // query = query rows, train = train rows
+  std::vector<FeatureMatch> train_to_query;  // query = train rows, train = query rows
+};
+Result<BidirectionalMatches> MatchDescriptorsBothWays(const cv::Mat& query, const cv::Mat& train,
+                                                      DescriptorType type,
+                                                      const MatchOptions& options);
+
 }  // namespace dslam::common

@@ -111,9 +111,19 @@ Result<KeyframeSim3> EstimateKeyframeSim3(const Keyframe& a, const Keyframe& b,
 
 Result<KeyframeSim3> EstimateKeyframeSim3Bidirectional(const Keyframe& a, const Keyframe& b,
                                                        const KeyframeMatchOptions& options) {
-  Result<KeyframeSim3> ab = EstimateKeyframeSim3(a, b, options);
+  // Both directions' matches from one distance matrix; a direction whose matches are empty
+  // goes through EstimateKeyframeSim3's own matching (the same empty result and message).
+  DSLAM_RETURN_IF_ERROR(options.Check());
+  DSLAM_RETURN_IF_ERROR(CheckKeyframe(a));
+  DSLAM_RETURN_IF_ERROR(CheckKeyframe(b));
+  if (a.descriptor_type != b.descriptor_type)
+    return Status::Error("keyframe match: descriptor types differ");
+  Result<BidirectionalMatches> both =
+      MatchDescriptorsBothWays(a.descriptors, b.descriptors, a.descriptor_type, options.match);
+  if (!both.ok()) return both.status();
+  Result<KeyframeSim3> ab = EstimateKeyframeSim3(a, b, options, both->query_to_train);
   if (!ab.ok()) return ab.status();
-  Result<KeyframeSim3> ba = EstimateKeyframeSim3(b, a, options);
+  Result<KeyframeSim3> ba = EstimateKeyframeSim3(b, a, options, both->train_to_query);
   if (!ba.ok()) return ba.status();
 
   // b_from_a * a_from_b must be the identity, up to noise.

@@ -6,6 +6,14 @@
 
 namespace dslam::common {
 
+// The lookups below sit in the innermost loops of tracking and stereo: always inlined (GCC
+// otherwise keeps an out-of-line call per sample). Inlining changes no arithmetic.
+#if defined(__GNUC__)
+#define DSLAM_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define DSLAM_ALWAYS_INLINE inline
+#endif
+
 // Intensity and its gradient at one pixel, interleaved so that one bilinear lookup reads
 // all three values from the same cache lines (tracking interpolates them together).
 struct alignas(16) Texel {
@@ -19,7 +27,7 @@ inline bool InsideForInterpolation(float x, float y, int width, int height, floa
   return x >= border && y >= border && x < width - 1.f - border && y < height - 1.f - border;
 }
 
-inline float InterpolateBilinear(const float* data, int width, float x, float y) {
+DSLAM_ALWAYS_INLINE float InterpolateBilinear(const float* data, int width, float x, float y) {
   const int ix = static_cast<int>(x);
   const int iy = static_cast<int>(y);
   const float dx = x - ix, dy = y - iy;
@@ -28,7 +36,7 @@ inline float InterpolateBilinear(const float* data, int width, float x, float y)
          dy * ((1.f - dx) * p[width] + dx * p[width + 1]);
 }
 
-inline Texel InterpolateBilinear(const Texel* data, int width, float x, float y) {
+DSLAM_ALWAYS_INLINE Texel InterpolateBilinear(const Texel* data, int width, float x, float y) {
   const int ix = static_cast<int>(x);
   const int iy = static_cast<int>(y);
   const float dx = x - ix, dy = y - iy;

@@ -1,6 +1,10 @@
 #include "enode/mapping/depth_map.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+
+#include <opencv2/core.hpp>
 
 #include <glog/logging.h>
 
@@ -32,6 +36,48 @@ void DepthMap::SetHypothesis(int x, int y, float inv_depth, float variance, int 
   p.valid = inv_depth > 0.f && variance > 0.f;
 }
 
+void DepthMap::ObservePixel(int i, const EpipolarStereo& stereo, float n2, float mean_id,
+                            bool create, ObserveStats* stats) {
+  DepthPixel& p = pixels_[i];
+  const int x = i % width_, y = i / width_;
+  if (p.valid) {
+    const float sd = std::sqrt(p.variance);
+    const float lo = std::max(p.inv_depth - 2.f * sd, options_.min_inv_depth * 0.5f);
+    const float hi = p.inv_depth + 2.f * sd;
+    const StereoResult r = stereo.Search(x, y, lo, hi);
+    if (r.status == StereoStatus::kOk) {
+      const float prior_var = p.variance * options_.prediction_var_growth;
+      const float diff = r.inv_depth - p.inv_depth;
+      if (diff * diff > n2 * (prior_var + r.variance)) {
+        p.variance = prior_var * 1.1f;
+        if (--p.validity <= 0) p.valid = false;
+        ++stats->failed;
+        return;
+      }
+      p.inv_depth = (r.variance * p.inv_depth + prior_var * r.inv_depth) / (prior_var + r.variance);
+      p.variance = prior_var * r.variance / (prior_var + r.variance);
+      p.validity = std::min(p.validity + 1, options_.validity_max);
+      ++stats->updated;
+    } else if (r.status == StereoStatus::kBadMatch || r.status == StereoStatus::kAmbiguous) {
+      if (r.status == StereoStatus::kBadMatch && --p.validity <= 0) p.valid = false;
+      ++stats->failed;
+    } else {
+      ++stats->skipped;
+    }
+  } else if (create) {
+    const StereoResult r =
+        stereo.Search(x, y, options_.min_inv_depth, options_.max_inv_depth * mean_id);
+    if (r.status != StereoStatus::kOk || r.variance > options_.max_initial_variance * mean_id * mean_id)
+      return;
+    p.inv_depth = r.inv_depth;
+    p.variance = r.variance;
+    p.validity = options_.validity_initial;
+    p.valid = true;
+    p.smoothed = 0.f;
+    ++stats->created;
+  }
+}
+
 ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
                                const common::Rigid3d& frame_from_kf, float affine_a,
                                float affine_b, bool create) {
@@ -43,54 +89,32 @@ ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
   EpipolarStereo stereo(camera_, pyramid_->level(0), frame.level(0), frame_from_kf, affine_a,
                         affine_b, options_.stereo);
   const float n2 = options_.outlier_sigmas * options_.outlier_sigmas;
-  for (int i : candidates_) {
-    DepthPixel& p = pixels_[i];
-    const int x = i % width_, y = i / width_;
-    if (p.valid) {
-      const float sd = std::sqrt(p.variance);
-      const float lo = std::max(p.inv_depth - 2.f * sd, options_.min_inv_depth * 0.5f);
-      const float hi = p.inv_depth + 2.f * sd;
-      const StereoResult r = stereo.Search(x, y, lo, hi);
-      if (r.status == StereoStatus::kOk) {
-        const float prior_var = p.variance * options_.prediction_var_growth;
-        const float diff = r.inv_depth - p.inv_depth;
-        if (diff * diff > n2 * (prior_var + r.variance)) {
-          p.variance = prior_var * 1.1f;
-          if (--p.validity <= 0) p.valid = false;
-          ++stats.failed;
-          continue;
-        }
-        p.inv_depth = (r.variance * p.inv_depth + prior_var * r.inv_depth) / (prior_var + r.variance);
-        p.variance = prior_var * r.variance / (prior_var + r.variance);
-        p.validity = std::min(p.validity + 1, options_.validity_max);
-        ++stats.updated;
-      } else if (r.status == StereoStatus::kBadMatch || r.status == StereoStatus::kAmbiguous) {
-        if (r.status == StereoStatus::kBadMatch && --p.validity <= 0) p.valid = false;
-        ++stats.failed;
-      } else {
-        ++stats.skipped;
-      }
-    } else if (create) {
-      const StereoResult r =
-          stereo.Search(x, y, options_.min_inv_depth, options_.max_inv_depth * mean_id);
-      if (r.status != StereoStatus::kOk || r.variance > options_.max_initial_variance * mean_id * mean_id)
-        continue;
-      p.inv_depth = r.inv_depth;
-      p.variance = r.variance;
-      p.validity = options_.validity_initial;
-      p.valid = true;
-      p.smoothed = 0.f;
-      ++stats.created;
+  // Every pixel's update reads the images and writes that pixel only, so the candidates are
+  // searched in parallel chunks (a fixed split: the same result on any number of threads);
+  // the counts are summed afterwards.
+  const int num_candidates = static_cast<int>(candidates_.size());
+  const int chunks = std::max(1, std::min(kObserveChunks, num_candidates / 256));
+  std::vector<ObserveStats> chunk_stats(chunks);
+  cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
+    for (int c = range.start; c < range.end; ++c) {
+      ObserveStats& st = chunk_stats[c];
+      const int begin = static_cast<int>(static_cast<int64_t>(num_candidates) * c / chunks);
+      const int end = static_cast<int>(static_cast<int64_t>(num_candidates) * (c + 1) / chunks);
+      for (int k = begin; k < end; ++k) ObservePixel(candidates_[k], stereo, n2, mean_id, create, &st);
     }
+  }, chunks);
+  for (const ObserveStats& st : chunk_stats) {
+    stats.updated += st.updated;
+    stats.created += st.created;
+    stats.failed += st.failed;
+    stats.skipped += st.skipped;
   }
   return stats;
 }
 
-void DepthMap::Regularise() {
+void DepthMap::RegulariseRows(int y0, int y1, float* smoothed, char* keep) const {
   const int rad = options_.regularise_radius;
-  std::vector<float> smoothed(pixels_.size(), 0.f);
-  std::vector<char> keep(pixels_.size(), 0);
-  for (int y = rad; y < height_ - rad; ++y)
+  for (int y = std::max(y0, rad); y < std::min(y1, height_ - rad); ++y)
     for (int x = rad; x < width_ - rad; ++x) {
       const size_t i = static_cast<size_t>(y) * width_ + x;
       const DepthPixel& p = pixels_[i];
@@ -113,6 +137,18 @@ void DepthMap::Regularise() {
       smoothed[i] = swd / sw;
       keep[i] = 1;
     }
+}
+
+void DepthMap::Regularise() {
+  std::vector<float> smoothed(pixels_.size(), 0.f);
+  std::vector<char> keep(pixels_.size(), 0);
+  // Bands of rows in parallel: each reads pixels_ and writes its own pixels' smoothed/keep,
+  // so the result does not depend on the split or the number of threads.
+  const int bands = std::max(1, std::min(kObserveChunks, height_ / 16));
+  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b)
+      RegulariseRows(height_ * b / bands, height_ * (b + 1) / bands, smoothed.data(), keep.data());
+  }, bands);
   for (size_t i = 0; i < pixels_.size(); ++i) {
     if (!pixels_[i].valid) continue;
     if (!keep[i]) {

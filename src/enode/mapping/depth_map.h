@@ -83,6 +83,14 @@ class DepthMap {
   void Export(std::vector<float>* inv_depth, std::vector<float>* variance) const;
 
  private:
+  // Observe's candidates are split into at most this many chunks run in parallel.
+  static constexpr int kObserveChunks = 16;
+  // One candidate pixel's stereo search and filter update (writes pixels_[i] only).
+  void ObservePixel(int i, const EpipolarStereo& stereo, float n2, float mean_id, bool create,
+                    ObserveStats* stats);
+  // Regularise's smoothing of rows [y0, y1): smoothed[i] and keep[i] of every pixel there.
+  void RegulariseRows(int y0, int y1, float* smoothed, char* keep) const;
+
   common::PinholeCamera camera_;
   std::shared_ptr<const common::ImagePyramid> pyramid_;
   DepthMapOptions options_;

@@ -88,5 +88,66 @@ TEST_F(KeyframeMatchTest, FeatureDepthSigmaFollowsTheVarianceAtTheFeature) {
   EXPECT_EQ(FeatureDepthSigma(a_, static_cast<int>(a_.features.size())), 0.0);
 }
 
+
+// MatchDescriptorsBothWays must give exactly what the two MatchDescriptors calls give (the
+// constraint search relies on it for bit-identical results), ties included.
+void ExpectSameMatches(const std::vector<FeatureMatch>& got, const std::vector<FeatureMatch>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].query, want[i].query) << i;
+    EXPECT_EQ(got[i].train, want[i].train) << i;
+    EXPECT_EQ(got[i].distance, want[i].distance) << i;  // bitwise: same kernel
+  }
+}
+
+void ExpectBothWaysEqualsTwoCalls(const cv::Mat& q, const cv::Mat& t, DescriptorType type,
+                                  const MatchOptions& mo) {
+  const Result<BidirectionalMatches> both = MatchDescriptorsBothWays(q, t, type, mo);
+  const Result<std::vector<FeatureMatch>> qt = MatchDescriptors(q, t, type, mo);
+  const Result<std::vector<FeatureMatch>> tq = MatchDescriptors(t, q, type, mo);
+  ASSERT_TRUE(both.ok() && qt.ok() && tq.ok());
+  ExpectSameMatches(both->query_to_train, *qt);
+  ExpectSameMatches(both->train_to_query, *tq);
+}
+
+TEST_F(KeyframeMatchTest, BothWaysMatchingEqualsTwoCalls) {
+  for (bool mutual : {true, false})
+    for (double max_distance : {0.0, 250.0}) {
+      MatchOptions mo;
+      mo.mutual = mutual;
+      mo.max_distance = max_distance;
+      ExpectBothWaysEqualsTwoCalls(a_.descriptors, b_.descriptors, DescriptorType::kSift, mo);
+    }
+  // Ties and duplicates: rows repeated, few distinct values.
+  cv::RNG rng(7);
+  cv::Mat q8(60, 128, CV_8U), t8(45, 128, CV_8U);
+  rng.fill(q8, cv::RNG::UNIFORM, 0, 3);
+  rng.fill(t8, cv::RNG::UNIFORM, 0, 3);
+  q8.row(0).copyTo(q8.row(5));
+  t8.row(3).copyTo(t8.row(9));
+  q8.row(1).copyTo(t8.row(2));
+  q8.row(1).copyTo(t8.row(4));
+  cv::Mat q, t;
+  q8.convertTo(q, CV_32F);
+  t8.convertTo(t, CV_32F);
+  for (bool mutual : {true, false}) {
+    MatchOptions mo;
+    mo.mutual = mutual;
+    mo.ratio = 1.0;
+    ExpectBothWaysEqualsTwoCalls(q, t, DescriptorType::kSift, mo);
+    ExpectBothWaysEqualsTwoCalls(t.rowRange(0, 1), q, DescriptorType::kSift, mo);
+  }
+  cv::Mat qo(80, 32, CV_8U), to(70, 32, CV_8U);
+  rng.fill(qo, cv::RNG::UNIFORM, 0, 256);
+  rng.fill(to, cv::RNG::UNIFORM, 0, 256);
+  qo.row(2).copyTo(to.row(6));
+  qo.row(2).copyTo(to.row(8));
+  for (bool mutual : {true, false}) {
+    MatchOptions mo;
+    mo.mutual = mutual;
+    ExpectBothWaysEqualsTwoCalls(qo, to, DescriptorType::kOrb, mo);
+  }
+}
+
 }  // namespace
 }  // namespace dslam::common
