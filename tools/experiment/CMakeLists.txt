@@ -1,4 +1,5 @@
 dslam_library(dslam_experiment SOURCES process.cc collab_run.cc ar_score.cc report_plot.cc
+  real_score.cc real_run.cc
   DEPS dslam_render dslam_eval dslam_io dslam_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dslam_experiment PUBLIC ${PROJECT_SOURCE_DIR}/tools)
 # The overlap recall benchmark (dslam-experiment recall; tests/integration/overlap_detection).

@@ -35,14 +35,6 @@ std::vector<double> NumberArray(const std::string& line, const std::string& key,
   return out;
 }
 
-std::optional<double> Number(const std::string& line, const std::string& key, size_t from = 0) {
-  const auto k = line.find("\"" + key + "\"", from);
-  if (k == std::string::npos) return std::nullopt;
-  const auto colon = line.find(':', k);
-  if (colon == std::string::npos) return std::nullopt;
-  return std::strtod(line.c_str() + colon + 1, nullptr);
-}
-
 common::Status Render(const CollabRunOptions& o, const std::string& sequence, const std::string& dir) {
   if (fs::exists(dir + "/groundtruth.txt")) return common::Status::Ok();
   auto pid = Spawn({o.bin_dir + "/dslam-render", "--sequence", sequence, "--out", dir, "--seed",
@@ -55,29 +47,79 @@ common::Status Render(const CollabRunOptions& o, const std::string& sequence, co
 
 }  // namespace
 
-common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& path) {
+std::optional<double> JsonNumber(const std::string& line, const std::string& key, size_t from) {
+  const auto k = line.find("\"" + key + "\"", from);
+  if (k == std::string::npos) return std::nullopt;
+  const auto colon = line.find(':', k);
+  if (colon == std::string::npos) return std::nullopt;
+  return std::strtod(line.c_str() + colon + 1, nullptr);
+}
+
+common::Result<std::vector<MergeEvent>> ReadMergeEvents(const std::string& path) {
   std::ifstream in(path);
   if (!in) return common::Status::Error("no event log " + path);
+  std::vector<MergeEvent> events;
   std::string line;
   while (std::getline(in, line)) {
     if (line.find("\"event\": \"merge\"") == std::string::npos) continue;
     MergeEvent e;
-    e.t_s = Number(line, "t").value_or(0);
-    e.node_a = static_cast<uint32_t>(Number(line, "node_a").value_or(0));
-    e.node_b = static_cast<uint32_t>(Number(line, "node_b").value_or(0));
+    e.t_s = JsonNumber(line, "t").value_or(0);
+    e.node_a = static_cast<uint32_t>(JsonNumber(line, "node_a").value_or(0));
+    e.node_b = static_cast<uint32_t>(JsonNumber(line, "node_b").value_or(0));
+    e.keyframe_pairs = static_cast<int>(JsonNumber(line, "keyframe_pairs").value_or(0));
+    e.inlier_points = static_cast<int>(JsonNumber(line, "inlier_points").value_or(0));
     const auto at = line.find("\"map_a_from_map_b\"");
     const auto t = NumberArray(line, "t", at);
     const auto q = NumberArray(line, "q_xyzw", at);
-    const auto s = Number(line, "s", at);
+    const auto s = JsonNumber(line, "s", at);
     if (at == std::string::npos || t.size() != 3 || q.size() != 4 || !s)
       return common::Status::Error(path + ": merge event without a readable transform");
     e.map_a_from_map_b = common::Sim3d(Eigen::Quaterniond(q[3], q[0], q[1], q[2]),
                                        Eigen::Vector3d(t[0], t[1], t[2]), *s);
     e.timestamps_a = NumberArray(line, "timestamps_a");
     e.timestamps_b = NumberArray(line, "timestamps_b");
-    return std::optional<MergeEvent>(e);
+    events.push_back(e);
   }
-  return std::optional<MergeEvent>();
+  return events;
+}
+
+common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& path) {
+  auto events = ReadMergeEvents(path);
+  if (!events.ok()) return events.status();
+  if (events->empty()) return std::optional<MergeEvent>();
+  return std::optional<MergeEvent>(events->front());
+}
+
+common::Result<ProcessRun> RunMnodeAndEnodes(const std::string& bin_dir, const std::string& mnode_out,
+                                             const std::vector<std::string>& mnode_args,
+                                             const std::vector<EnodeLaunch>& enodes,
+                                             const std::string& mnode_log) {
+  const int port = FreePort();
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  std::vector<std::string> mnode_argv = {bin_dir + "/mnode", "--listen", address, "--out", mnode_out};
+  mnode_argv.insert(mnode_argv.end(), mnode_args.begin(), mnode_args.end());
+  auto mnode = Spawn(mnode_argv, mnode_log);
+  if (!mnode.ok()) return mnode.status();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let it bind
+  std::vector<pid_t> pids;
+  int node = 1;
+  for (const EnodeLaunch& e : enodes) {
+    std::vector<std::string> argv = {bin_dir + "/enode", "--node-id", std::to_string(node), "--mnode", address};
+    argv.insert(argv.end(), e.args.begin(), e.args.end());
+    auto pid = Spawn(argv, e.log);
+    if (!pid.ok()) {
+      Terminate(*mnode);
+      for (pid_t p : pids) Terminate(p);
+      return pid.status();
+    }
+    pids.push_back(*pid);
+    ++node;
+  }
+  ProcessRun r;
+  for (pid_t p : pids) r.exit_enodes.push_back(WaitFor(p));
+  kill(*mnode, SIGTERM);
+  r.exit_mnode = WaitFor(*mnode);
+  return r;
 }
 
 common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
@@ -103,37 +145,25 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
     nodes.emplace_back(data_c, r.out_c);
   }
   r.events = o.out_dir + "/mnode/events.jsonl";
-  const int port = FreePort();
-  const std::string address = "127.0.0.1:" + std::to_string(port);
-  std::vector<std::string> mnode_argv = {o.bin_dir + "/mnode", "--listen", address, "--out",
-                                         o.out_dir + "/mnode"};
-  mnode_argv.insert(mnode_argv.end(), o.mnode_extra_args.begin(), o.mnode_extra_args.end());
-  auto mnode = Spawn(mnode_argv, o.out_dir + "/mnode.log");
-  if (!mnode.ok()) return mnode.status();
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let it bind
-  std::vector<pid_t> enodes;
+  std::vector<EnodeLaunch> launches;
   int node = 1;
   for (const auto& [data, out] : nodes) {
-    std::vector<std::string> argv = {o.bin_dir + "/enode", "--node-id", std::to_string(node),
-                                     "--mnode", address, "--dataset", data, "--format", "tum",
-                                     "--calib", data + "/camera.yaml", "--out", out};
-    argv.insert(argv.end(), o.enode_extra_args.begin(), o.enode_extra_args.end());
+    EnodeLaunch e;
+    e.args = {"--dataset", data, "--format", "tum", "--calib", data + "/camera.yaml", "--out", out};
+    e.args.insert(e.args.end(), o.enode_extra_args.begin(), o.enode_extra_args.end());
     if (static_cast<size_t>(node - 1) < o.per_node_args.size())
-      argv.insert(argv.end(), o.per_node_args[node - 1].begin(), o.per_node_args[node - 1].end());
-    auto pid = Spawn(argv, o.out_dir + "/enode" + std::to_string(node) + ".log");
-    if (!pid.ok()) {
-      Terminate(*mnode);
-      for (pid_t p : enodes) Terminate(p);
-      return pid.status();
-    }
-    enodes.push_back(*pid);
+      e.args.insert(e.args.end(), o.per_node_args[node - 1].begin(), o.per_node_args[node - 1].end());
+    e.log = o.out_dir + "/enode" + std::to_string(node) + ".log";
+    launches.push_back(std::move(e));
     ++node;
   }
-  r.exit_a = WaitFor(enodes[0]);
-  r.exit_b = WaitFor(enodes[1]);
-  if (enodes.size() > 2) r.exit_c = WaitFor(enodes[2]);
-  kill(*mnode, SIGTERM);
-  r.exit_mnode = WaitFor(*mnode);
+  auto processes = RunMnodeAndEnodes(o.bin_dir, o.out_dir + "/mnode", o.mnode_extra_args, launches,
+                                     o.out_dir + "/mnode.log");
+  if (!processes.ok()) return processes.status();
+  r.exit_mnode = processes->exit_mnode;
+  r.exit_a = processes->exit_enodes[0];
+  r.exit_b = processes->exit_enodes[1];
+  if (processes->exit_enodes.size() > 2) r.exit_c = processes->exit_enodes[2];
   auto merge = ReadMergeEvent(r.events);
   if (merge.ok()) r.merge = *merge;
   return r;
@@ -142,18 +172,20 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& o) {
 }  // namespace dslam::tools
 
 namespace dslam::tools {
-namespace {
 
-std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times) {
+std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times,
+                                         double max_dt_s) {
   std::vector<Eigen::Vector3d> out;
   for (double t : times) {
     const common::StampedPose* best = nullptr;
     for (const auto& p : gt)
       if (!best || std::abs(p.timestamp_s - t) < std::abs(best->timestamp_s - t)) best = &p;
-    if (best && std::abs(best->timestamp_s - t) < 0.05) out.push_back(best->world_from_cam.translation);
+    if (best && std::abs(best->timestamp_s - t) < max_dt_s) out.push_back(best->world_from_cam.translation);
   }
   return out;
 }
+
+namespace {
 
 double AteOf(const common::Trajectory& gt, const std::string& est_path, double max_dt) {
   auto est = common::ReadTumTrajectory(est_path);

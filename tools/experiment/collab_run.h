@@ -35,7 +35,26 @@ struct MergeEvent {
   uint32_t node_a = 0, node_b = 0;
   common::Sim3d map_a_from_map_b;
   std::vector<double> timestamps_a, timestamps_b;  // keyframes behind the merge
+  int keyframe_pairs = 0, inlier_points = 0;       // the evidence the mnode merged on
 };
+
+// One enode process of a run: its flags after `enode --node-id N --mnode ADDR` (dataset,
+// format, calibration, --out, ...).
+struct EnodeLaunch {
+  std::vector<std::string> args;
+  std::string log;  // its stdout/stderr
+};
+
+// Starts an mnode on a free 127.0.0.1 port (--out mnode_out, plus mnode_args), then the
+// enodes as nodes 1..N; waits for every enode, then stops the mnode. Exit codes in order.
+struct ProcessRun {
+  int exit_mnode = 0;
+  std::vector<int> exit_enodes;
+};
+common::Result<ProcessRun> RunMnodeAndEnodes(const std::string& bin_dir, const std::string& mnode_out,
+                                             const std::vector<std::string>& mnode_args,
+                                             const std::vector<EnodeLaunch>& enodes,
+                                             const std::string& mnode_log);
 
 struct CollabRunResult {
   int exit_mnode = 0, exit_a = 0, exit_b = 0, exit_c = 0;
@@ -59,6 +78,10 @@ struct RunScore {
 };
 common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt_s = 0.01);
 
+// Ground-truth positions nearest each timestamp (those within max_dt_s).
+std::vector<Eigen::Vector3d> PositionsAt(const common::Trajectory& gt, const std::vector<double>& times,
+                                         double max_dt_s = 0.05);
+
 // Length of a trajectory's path (sum of the steps between consecutive poses), metres.
 double PathLength(const common::Trajectory& t);
 // Both nodes' ground truth in one trajectory (each sequence has its own clock offset), as
@@ -67,5 +90,11 @@ common::Result<common::Trajectory> CombinedGroundTruth(const CollabRunResult& ru
 
 // Reads the first merge event of an events.jsonl file.
 common::Result<std::optional<MergeEvent>> ReadMergeEvent(const std::string& events_path);
+// Every merge event, in order.
+common::Result<std::vector<MergeEvent>> ReadMergeEvents(const std::string& events_path);
+
+// The number after "key": in one line of our own JSON output (events.jsonl, stats.json,
+// status.json), searched from `from`.
+std::optional<double> JsonNumber(const std::string& line, const std::string& key, size_t from = 0);
 
 }  // namespace dslam::tools

@@ -3,6 +3,10 @@
 //       Experiment I: merge success rate and the merged relative transform's error.
 //   dslam-experiment ate [--runs 5] [--pairs A,B;C,D] [--out DIR]
 //       Experiment II: each node's merged keyframe trajectory against ground truth.
+//   dslam-experiment real --dataset DIR --format kitti|tum|euroc --calib FILE --segments 0-59,40-99
+//   dslam-experiment real --agent DIR[:format[:groundtruth]] --agent ... [--runs N] [--realtime]
+//       Experiment III: the same on recorded sequences, scored against their ground truth
+//       (real_run.h, docs/merge.md).
 //   dslam-experiment recall [--pairs 600] [--disjoint 1000] [--out DIR]
 //       Recall of the mnode's overlap test over viewpoint angle, roll and distance ratio,
 //       and false positives on disjoint pairs (recall_benchmark.h, docs/backend.md).
@@ -15,6 +19,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "common/core/flags.h"
@@ -26,6 +31,7 @@
 #include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
 #include "experiment/process.h"
+#include "experiment/real_run.h"
 #include "experiment/recall_benchmark.h"
 #include "experiment/report_plot.h"
 
@@ -48,6 +54,10 @@ struct Options {
   std::string ar_script_dir;
   std::string enode_args, mnode_args;  // extra flags for every enode / the mnode
   bool resume = false;                 // merge: reuse the trials already in merge_trials.csv
+  // real: the agents, as segments of one sequence or as sequences of their own
+  std::string dataset, format, calib, groundtruth, segments;
+  std::vector<std::string> agents;
+  bool realtime = false;
 };
 
 std::vector<std::string> SplitWords(const std::string& s) {
@@ -242,6 +252,15 @@ void ShowArAccuracy(const Options& o, const CollabRunResult& run) {
   }
 }
 
+// Time (since the mnode started) of the first overlap between two nodes in an event log.
+std::optional<double> FirstOverlapTime(const std::string& events) {
+  std::ifstream in(events);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.find("\"event\": \"overlap\"") != std::string::npos) return JsonNumber(line, "t");
+  return std::nullopt;
+}
+
 // The main job: one collaborative run, explained as it goes.
 int RunDemo(const Options& o) {
   const auto [a, b] = SplitPair(o.pair);
@@ -272,6 +291,9 @@ int RunDemo(const Options& o) {
   if (score->merged) {
     std::printf("merge: nodes %u and %u merged %.2f s after the mnode started\n", run->merge->node_a,
                 run->merge->node_b, score->merge_time_s);
+    if (const auto first = FirstOverlapTime(run->events))
+      std::printf("first overlap between the nodes %.2f s after the mnode started, merge command %.2f s "
+                  "later\n", *first, score->merge_time_s - *first);
     std::printf("merged maps' relative transform error: %.2f cm, %.3f deg, scale %.4f\n",
                 100 * score->translation_m, score->rotation_deg, score->scale_error);
   } else {
@@ -427,6 +449,52 @@ int RunRecallExperiment(const std::string& out, const RecallBenchmarkOptions& op
   return 0;
 }
 
+int RunReal(const Options& o) {
+  RealExperimentOptions r;
+  r.bin_dir = o.bin;
+  r.out_dir = o.out;
+  r.runs = o.runs;
+  r.realtime = o.realtime;
+  r.enode_args = SplitWords(o.enode_args);
+  r.mnode_args = SplitWords(o.mnode_args);
+  if (o.dataset.empty() == o.agents.empty()) {
+    std::cerr << "dslam-experiment real: give either --dataset with --segments, or --agent (twice or more)\n";
+    return 1;
+  }
+  if (!o.dataset.empty()) {
+    auto segments = ParseSegments(o.segments);
+    if (!segments.ok()) {
+      std::cerr << "dslam-experiment real: " << segments.message() << "\n";
+      return 1;
+    }
+    for (const auto& [first, last] : *segments) {
+      RealAgent a;
+      a.dataset = o.dataset;
+      a.format = o.format;
+      a.calib = o.calib;
+      a.groundtruth = o.groundtruth;
+      a.first = first;
+      a.last = last;
+      r.agents.push_back(a);
+    }
+  }
+  for (const std::string& spec : o.agents) {
+    auto a = ParseAgentSpec(spec);
+    if (!a.ok()) {
+      std::cerr << "dslam-experiment real: " << a.message() << "\n";
+      return 1;
+    }
+    a->calib = o.calib;
+    r.agents.push_back(*a);
+  }
+  for (RealAgent& a : r.agents)
+    if (auto s = ResolveAgent(&a); !s.ok()) {
+      std::cerr << "dslam-experiment real: " << s.message() << "\n";
+      return 1;
+    }
+  return RunRealExperiment(r);
+}
+
 }  // namespace
 }  // namespace dslam::tools
 
@@ -434,11 +502,12 @@ int main(int argc, char** argv) {
   using namespace dslam;
   common::InitLogging(argv[0]);
   const std::string command = argc > 1 ? argv[1] : "";
-  if (command != "merge" && command != "ate" && command != "demo" && command != "recall") {
-    std::cout << "Usage: dslam-experiment demo|merge|ate|recall [flags] (--help for the flags)\n"
+  if (command != "merge" && command != "ate" && command != "demo" && command != "recall" && command != "real") {
+    std::cout << "Usage: dslam-experiment demo|merge|ate|real|recall [flags] (--help for the flags)\n"
                  "  demo   one collaborative run (the main job), scored and explained\n"
                  "  merge  Experiment I: merge success and the merged transform's error\n"
                  "  ate    Experiment II: merged keyframe trajectories against ground truth\n"
+                 "  real   Experiment III: collaborative runs on recorded sequences, scored\n"
                  "  recall the mnode's overlap recall over viewpoint and scale, false positives\n";
     return command == "--help" || command == "-h" ? 0 : 1;
   }
@@ -464,6 +533,20 @@ int main(int argc, char** argv) {
     flags.Add("pair", &o.pair, "two sequences, comma separated");
     flags.Add("ok-translation", &o.ok_translation_m, "a correct merge is within this, metres");
     flags.Add("ok-rotation", &o.ok_rotation_deg, "... and within this, degrees");
+  } else if (command == "real") {
+    o.out = "out/experiment3";
+    o.runs = 1;
+    flags.Add("dataset", &o.dataset, "agents as segments of this one sequence (with --segments)");
+    flags.Add("format", &o.format, "kitti | euroc | tum (default: from the layout)");
+    flags.Add("calib", &o.calib,
+              "calibration for every agent (default: the layout's calib.txt, mav0/cam0/sensor.yaml, camera.yaml)");
+    flags.Add("groundtruth", &o.groundtruth, "with --dataset: ground-truth file (default: from the layout)");
+    flags.Add("segments", &o.segments, "frame ranges of --dataset, one agent each: 0-59,40-99[,...]");
+    flags.AddRepeated("agent", &o.agents,
+                      "an agent on a sequence of its own, DIR[:format[:groundtruth]]; all in one "
+                      "ground-truth frame");
+    flags.AddSwitch("realtime", &o.realtime, "enodes replay at the camera rate (enode --realtime)");
+    flags.Add("runs", &o.runs, "repetitions (medians and ranges are reported)");
   } else if (command == "recall") {
     o.out = "out/recall";
     flags.Add("pairs", &recall.shared_pairs, "pairs of views sharing a table region");
@@ -500,5 +583,6 @@ int main(int argc, char** argv) {
     return tools::RunRecallExperiment(o.out, recall);
   }
   if (command == "demo") return tools::RunDemo(o);
+  if (command == "real") return tools::RunReal(o);
   return command == "merge" ? tools::RunMergeExperiment(o) : tools::RunAteExperiment(o);
 }

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <utility>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -114,6 +116,47 @@ common::Status PlotRecall(const RecallFigure& f, const std::string& png_path) {
                   RecallColour(recall), cv::FILLED);
     Text(img, n > 0 ? Fixed(100 * recall, 0) + " %" : "-", {bars_x0 + bars_w + 6, y + bar_h / 2 + 5});
   }
+  if (!cv::imwrite(png_path, img)) return common::Status::Error("cannot write plot " + png_path);
+  return common::Status::Ok();
+}
+
+common::Status PlotMapFromAbove(const MapFigure& f, const std::string& png_path, int size_px) {
+  std::vector<Eigen::Vector3d> all;
+  for (const auto& path : f.ground_truth) all.insert(all.end(), path.begin(), path.end());
+  if (all.size() < 2) return common::Status::Error("map plot: needs ground truth");
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : all) mean += p;
+  mean /= static_cast<double>(all.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : all) cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d ax = eig.eigenvectors().col(2), ay = eig.eigenvectors().col(1);
+  auto to2d = [&](const Eigen::Vector3d& x) { return Eigen::Vector2d((x - mean).dot(ax), (x - mean).dot(ay)); };
+  Eigen::Vector2d lo(1e30, 1e30), hi(-1e30, -1e30);
+  for (const std::vector<Eigen::Vector3d>* points : {&std::as_const(all), &f.own, &f.peers})
+    for (const auto& p : *points) {
+      lo = lo.cwiseMin(to2d(p));
+      hi = hi.cwiseMax(to2d(p));
+    }
+  const int margin = 40;
+  const double scale = (size_px - 2 * margin) / std::max(1e-9, (hi - lo).maxCoeff());
+  // The shorter side centred.
+  const Eigen::Vector2d offset = 0.5 * (Eigen::Vector2d::Constant((hi - lo).maxCoeff()) - (hi - lo));
+  auto px = [&](const Eigen::Vector3d& x) {
+    const Eigen::Vector2d q = (to2d(x) - lo + offset) * scale;
+    return cv::Point(margin + static_cast<int>(q.x()), size_px - margin - static_cast<int>(q.y()));
+  };
+  const cv::Scalar grey(150, 150, 150), blue(220, 120, 20), orange(30, 140, 250), ink(0, 0, 0);
+  cv::Mat img(size_px, size_px, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (const auto& path : f.ground_truth)
+    for (size_t i = 1; i < path.size(); ++i) cv::line(img, px(path[i - 1]), px(path[i]), grey, 3, cv::LINE_AA);
+  for (const auto& p : f.own) cv::circle(img, px(p), 4, blue, cv::FILLED, cv::LINE_AA);
+  for (const auto& p : f.peers) cv::circle(img, px(p), 3, orange, cv::FILLED, cv::LINE_AA);
+  cv::putText(img, f.title, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, ink, 1, cv::LINE_AA);
+  cv::putText(img, "ground truth", {10, size_px - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, grey, 1, cv::LINE_AA);
+  cv::putText(img, "own keyframes", {140, size_px - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, blue, 1, cv::LINE_AA);
+  cv::putText(img, "peers' keyframes", {290, size_px - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, orange, 1,
+              cv::LINE_AA);
   if (!cv::imwrite(png_path, img)) return common::Status::Error("cannot write plot " + png_path);
   return common::Status::Ok();
 }

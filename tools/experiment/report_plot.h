@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "common/core/status.h"
 
 namespace dslam::tools {
@@ -31,5 +33,15 @@ struct RecallFigure {
   std::vector<int> roll_detected, roll_pairs;
 };
 common::Status PlotRecall(const RecallFigure& figure, const std::string& png_path);
+
+// Experiment III: one node's map from above (the ground truth's principal plane): every
+// agent's ground-truth path (grey), the node's own keyframes (blue) and the peers'
+// keyframes it holds after the merge (orange), Sim(3)-aligned to ground truth.
+struct MapFigure {
+  std::string title;
+  std::vector<std::vector<Eigen::Vector3d>> ground_truth;  // one path per agent
+  std::vector<Eigen::Vector3d> own, peers;
+};
+common::Status PlotMapFromAbove(const MapFigure& figure, const std::string& png_path, int size_px = 800);
 
 }  // namespace dslam::tools

@@ -45,6 +45,14 @@ void FlagParser::AddSwitch(const std::string& name, bool* value, const std::stri
                     }});
 }
 
+void FlagParser::AddRepeated(const std::string& name, std::vector<std::string>* values,
+                             const std::string& help) {
+  flags_.push_back({name, help + " (repeatable)", "", false, [values](const std::string& s) {
+                      values->push_back(s);
+                      return true;
+                    }});
+}
+
 FlagParser::Flag* FlagParser::Find(const std::string& name) {
   for (auto& f : flags_)
     if (f.name == name) return &f;

@@ -18,6 +18,8 @@ class FlagParser {
   void Add(const std::string& name, int* value, const std::string& help);
   void Add(const std::string& name, double* value, const std::string& help);
   void AddSwitch(const std::string& name, bool* value, const std::string& help);
+  // A flag that may be repeated: every occurrence appends its value.
+  void AddRepeated(const std::string& name, std::vector<std::string>* values, const std::string& help);
 
   // Parses argv[first..]. Returns an error for unknown flags, missing or malformed values.
   // Sets help_requested() on --help / -h. Arguments without "--" go to positional().

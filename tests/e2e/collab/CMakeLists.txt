@@ -8,3 +8,6 @@ dslam_test(submap_e2e_test LABEL e2e LABELS fault SOURCES submap_e2e_test.cc DEP
   dslam_render TIMEOUT 900)
 dslam_test(fault_e2e_test LABEL e2e LABELS fault SOURCES fault_e2e_test.cc DEPS dslam_experiment dslam_eval
   dslam_render dslam_fault_proxy dslam_wire TIMEOUT 900)
+# Experiment III's tool on a short rendered pair (dslam-experiment real).
+dslam_test(real_experiment_e2e_test LABEL e2e SOURCES real_e2e_test.cc DEPS dslam_experiment
+  TIMEOUT 600)

@@ -21,6 +21,15 @@ TEST(Status, CarriesMessageAndContext) {
   EXPECT_EQ(e.message(), "no");
 }
 
+TEST(FlagParser, RepeatedFlagCollectsEveryValue) {
+  std::vector<std::string> agents;
+  FlagParser p("prog", "test");
+  p.AddRepeated("agent", &agents, "an agent");
+  ASSERT_TRUE(p.Parse({"--agent", "a:euroc", "--agent=b"}).ok());
+  EXPECT_EQ(agents, (std::vector<std::string>{"a:euroc", "b"}));
+  EXPECT_FALSE(p.Parse({"--agent"}).ok());  // a value is needed
+}
+
 TEST(FlagParser, ParsesValuesSwitchesAndErrors) {
   std::string name = "x";
   int n = 1;
