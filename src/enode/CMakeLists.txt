@@ -1,6 +1,6 @@
 # One library per folder (STYLE.md "Layout"); each depends only on common/ and the folders
 # listed before it.
-foreach(lib optimisation constraint_search tracking mapping merge ar collab pipeline viewer)
+foreach(lib optimisation constraint_search tracking mapping window merge ar collab pipeline viewer)
   add_subdirectory(${lib})
 endforeach()
 

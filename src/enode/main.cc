@@ -149,6 +149,19 @@ int main(int argc, char** argv) {
             "depth filter: prior variance inflation per observation");
   double sigma_intensity = o.tracking.tracker.sigma_intensity;
   flags.Add("track-sigma", &sigma_intensity, "image noise assumed by tracking, grey levels");
+  flags.Add("window-keyframes", &o.mapping.window_keyframes,
+            "local photometric bundle adjustment over this many keyframes (0 = off)");
+  flags.Add("window-points", &o.mapping.window.points_per_keyframe,
+            "local window: points per keyframe");
+  flags.Add("window-iterations", &o.mapping.window.max_iterations,
+            "local window: Levenberg-Marquardt iterations per solve");
+  flags.Add("window-pending", &o.mapping.window_pending,
+            "local window: finished keyframes refined again before they are handed on");
+  flags.Add("window-prior-scale", &o.mapping.window.prior_variance_scale,
+            "local window: depth prior variance multiplier");
+  double window_max_sigma = o.mapping.window.max_relative_sigma;
+  flags.Add("window-max-sigma", &window_max_sigma,
+            "local window: points need inverse-depth sigma below this fraction of it");
   bool no_affine = false;
   flags.AddSwitch("no-affine", &no_affine, "do not estimate affine brightness in tracking");
   const common::Status st = flags.Parse(argc, argv);
@@ -165,6 +178,12 @@ int main(int argc, char** argv) {
   o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
+  o.mapping.window.max_relative_sigma = static_cast<float>(window_max_sigma);
+  if (!o.mapping.window.Check()) {
+    std::cerr << "enode: --window-points, --window-iterations and --window-max-sigma must be "
+                 "positive\n";
+    return enode::kExitError;
+  }
   o.constraints = !no_constraints;
   o.relocalise = !no_relocalise;
   if (deterministic && o.live()) {

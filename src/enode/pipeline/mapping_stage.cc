@@ -20,6 +20,7 @@ void MappingStage::Run() {
     }
   }
   if (current_) FinishCurrent();
+  EmitWindow(0, true);
   out_->Close();
 }
 
@@ -27,6 +28,7 @@ void MappingStage::HandleInit(const InitRequest& req) {
   if (req.new_submap) {
     // The lost map ends with its current keyframe; the new one has its own ids and frame.
     if (current_) FinishCurrent();
+    EmitWindow(0, true);
     map_id_ = common::SubmapId(options_.node_id, next_submap_++);
     next_local_id_ = 0;
     DSLAM_LOG(INFO, "mapping") << "sub-map " << common::MapName(map_id_) << " begins";
@@ -98,9 +100,15 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
     Publish(std::nullopt);
     return;
   }
-  // New keyframe at the tracked frame.
+  // New keyframe at the tracked frame, its pose refined in the window first.
+  double log_a = 0.0, b = 0.0;
+  std::optional<Eigen::Matrix<double, 6, 6>> window_information;
+  const Rigid3d frame_from_kf = RefineWindow(tf, &log_a, &b, &window_information);
   ActiveKeyframe next = StartKeyframe(*current_->depth, current_->id, current_->world_from_kf,
-                                      tf.frame, tf.frame_from_kf, tf.information);
+                                      tf.frame, frame_from_kf,
+                                      window_information ? *window_information : tf.information);
+  next.log_a = log_a;
+  next.b = b;
   DSLAM_VLOG(1, "mapping") << "keyframe " << next.id.ToString() << " at frame "
                            << tf.frame->index << ", " << next.depth->NumValid()
                            << " propagated depth pixels";
@@ -171,6 +179,7 @@ void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
     return;
   }
   if (current_) FinishCurrent();
+  EmitWindow(0, true);  // the window's chain ends here
   // A new keyframe at the frame, as if it had been made while tracking the old keyframe.
   ActiveKeyframe next =
       StartKeyframe(*depth, old.id, old.map_from_kf, req.frame, r.frame_from_kf, r.information);
@@ -200,6 +209,37 @@ void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<
   }
 }
 
+namespace {
+
+std::vector<float> MatToVector(const cv::Mat& m) {
+  std::vector<float> v(m.total());
+  for (int y = 0; y < m.rows; ++y) std::copy_n(m.ptr<float>(y), m.cols, v.data() + static_cast<size_t>(y) * m.cols);
+  return v;
+}
+
+// Median of refined / prior inverse depth over the refined points (1 when none).
+double ScaleChange(const std::vector<WindowPoint>& points) {
+  std::vector<double> r;
+  for (const WindowPoint& p : points)
+    if (p.refined) r.push_back(p.refined_inv_depth / p.inv_depth);
+  if (r.empty()) return 1.0;
+  std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+  return r[r.size() / 2];
+}
+
+WindowKeyframe MakeWindowKeyframe(std::shared_ptr<const common::ImagePyramid> pyramid,
+                                  const Sim3d& world_from_kf, double log_a, double b) {
+  WindowKeyframe w;
+  w.pyramid = std::move(pyramid);
+  w.world_from_kf = Rigid3d(world_from_kf.rotation, world_from_kf.translation);
+  w.scale = world_from_kf.scale;
+  w.log_a = log_a;
+  w.b = b;
+  return w;
+}
+
+}  // namespace
+
 void MappingStage::FinishCurrent() {
   current_->depth->Regularise();
   auto kf = std::make_shared<common::Keyframe>();
@@ -214,11 +254,140 @@ void MappingStage::FinishCurrent() {
   kf->variance = cv::Mat(camera_.height, camera_.width, CV_32FC1);
   std::copy(d.begin(), d.end(), kf->inv_depth.ptr<float>());
   std::copy(v.begin(), v.end(), kf->variance.ptr<float>());
-  FinishedKeyframe fk;
-  fk.keyframe = std::move(kf);
-  fk.edge_from_previous = current_->edge_from_previous;
-  out_->Push(std::move(fk));
+  WindowEntry entry{std::move(kf), current_->frame->pyramid, current_->edge_from_previous,
+                    current_->log_a, current_->b};
   current_.reset();
+  window_.push_back(std::move(entry));
+  EmitWindow(options_.window_keyframes > 1 ? static_cast<size_t>(options_.window_pending) : 0);
+}
+
+void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
+  const int max_anchors = std::max(0, options_.window_keyframes - 2 - options_.window_pending);
+  while (window_.size() > keep) {
+    WindowEntry& e = window_.front();
+    if (max_anchors > 0 && !chain_ends) {
+      WindowKeyframe a = MakeWindowKeyframe(e.pyramid, e.keyframe->map_from_kf, e.log_a, e.b);
+      a.points = SelectWindowPoints(*e.pyramid, MatToVector(e.keyframe->inv_depth),
+                                    MatToVector(e.keyframe->variance), options_.window);
+      a.fixed = true;
+      anchors_.emplace_back(e.keyframe->id, std::move(a));
+      while (static_cast<int>(anchors_.size()) > max_anchors) anchors_.pop_front();
+    }
+    FinishedKeyframe fk;
+    fk.edge_from_previous = e.edge_from_previous;
+    if (fk.edge_from_previous && last_emitted_ && fk.edge_from_previous->from == last_emitted_->first)
+      fk.edge_from_previous->from_from_to = last_emitted_->second.Inverse() * e.keyframe->map_from_kf;
+    last_emitted_ = std::make_pair(e.keyframe->id, e.keyframe->map_from_kf);
+    fk.keyframe = std::move(e.keyframe);
+    window_.pop_front();
+    out_->Push(std::move(fk));
+  }
+  if (chain_ends) anchors_.clear();
+}
+
+
+Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double* b,
+                                   std::optional<Eigen::Matrix<double, 6, 6>>* information) {
+  *log_a = current_->log_a + std::log(std::max(1e-3f, tf.affine_a));
+  *b = current_->b + std::exp(current_->log_a) * tf.affine_b;
+  if (options_.window_keyframes < 2) return tf.frame_from_kf;
+  // The window: anchors (fixed), pending keyframes, the current keyframe, the new frame.
+  std::vector<WindowKeyframe> kfs;
+  std::vector<std::optional<common::KeyframeId>> ids;  // none for the new frame
+  for (const auto& [id, a] : anchors_) {
+    kfs.push_back(a);
+    ids.push_back(id);
+  }
+  const size_t n_anchors = kfs.size();
+  for (const WindowEntry& e : window_) {
+    WindowKeyframe w = MakeWindowKeyframe(e.pyramid, e.keyframe->map_from_kf, e.log_a, e.b);
+    w.points = SelectWindowPoints(*e.pyramid, MatToVector(e.keyframe->inv_depth),
+                                  MatToVector(e.keyframe->variance), options_.window);
+    kfs.push_back(std::move(w));
+    ids.push_back(e.keyframe->id);
+  }
+  {
+    WindowKeyframe w = MakeWindowKeyframe(current_->frame->pyramid, current_->world_from_kf,
+                                          current_->log_a, current_->b);
+    std::vector<float> d, v;
+    current_->depth->Export(&d, &v);
+    w.points = SelectWindowPoints(*current_->frame->pyramid, d, v, options_.window);
+    kfs.push_back(std::move(w));
+    ids.push_back(current_->id);
+  }
+  const Sim3d world_from_frame = current_->world_from_kf * Sim3d(tf.frame_from_kf.Inverse());
+  // The frame's brightness relative to the keyframe: tracking's a * I_frame + b ~ I_kf.
+  kfs.push_back(MakeWindowKeyframe(tf.frame->pyramid, world_from_frame, *log_a, *b));
+  ids.push_back(std::nullopt);
+  kfs.front().fixed = true;  // an anchor, or the oldest keyframe at the start of a chain
+  const WindowSummary sum = OptimiseWindow(camera_, &kfs, options_.window);
+  const size_t n_finished = n_anchors + window_.size();  // kfs[n_finished] is the current
+  std::vector<double> scale_change(kfs.size(), 1.0);
+  bool keep = sum.points > 0 && sum.final_cost < sum.initial_cost;
+  for (size_t k = n_anchors; k < kfs.size() && keep; ++k) {
+    scale_change[k] = ScaleChange(kfs[k].points);
+    if (scale_change[k] > options_.window_max_scale_change ||
+        scale_change[k] < 1.0 / options_.window_max_scale_change)
+      keep = false;
+  }
+  DSLAM_VLOG(1, "mapping") << "window at frame " << tf.frame->index << ": " << sum.keyframes
+                           << " keyframes, " << sum.points << " points, " << sum.residual_blocks
+                           << " residual blocks, " << sum.iterations << " iterations, cost "
+                           << sum.initial_cost << " -> " << sum.final_cost << ", median |r| "
+                           << sum.initial_median_residual << " -> " << sum.final_median_residual
+                           << " sigma, "
+                           << sum.solve_ms << " ms, current depth x" << scale_change[n_finished]
+                           << (keep ? "" : " (not kept)");
+  if (!keep) return tf.frame_from_kf;
+  // Back into the keyframes: poses (scale kept), brightness, depth (refined points, the
+  // rest scaled by the keyframe's median change).
+  auto pose_of = [](const WindowKeyframe& w) {
+    return Sim3d(w.world_from_kf.rotation, w.world_from_kf.translation, w.scale);
+  };
+  for (size_t k = n_anchors; k < n_finished; ++k) {
+    WindowEntry& e = window_[k - n_anchors];
+    e.keyframe->map_from_kf = pose_of(kfs[k]);
+    e.log_a = kfs[k].log_a;
+    e.b = kfs[k].b;
+    const float f = static_cast<float>(scale_change[k]);
+    e.keyframe->inv_depth *= f;
+    e.keyframe->variance *= f * f;
+    for (const WindowPoint& p : kfs[k].points)
+      if (p.refined) {
+        e.keyframe->inv_depth.at<float>(p.y, p.x) = static_cast<float>(p.refined_inv_depth);
+        e.keyframe->variance.at<float>(p.y, p.x) = static_cast<float>(p.refined_variance);
+      }
+  }
+  const WindowKeyframe& cur = kfs[n_finished];
+  current_->world_from_kf = pose_of(cur);
+  current_->log_a = cur.log_a;
+  current_->b = cur.b;
+  current_->depth->ScaleInvDepth(static_cast<float>(scale_change[n_finished]));
+  for (const WindowPoint& p : cur.points)
+    if (p.refined)
+      current_->depth->SetHypothesis(p.x, p.y, static_cast<float>(p.refined_inv_depth),
+                                     static_cast<float>(p.refined_variance),
+                                     current_->depth->at(p.x, p.y).validity);
+  *log_a = kfs.back().log_a;
+  *b = kfs.back().b;
+  // The odometry edge into the window's first free keyframe from the fixed one before it:
+  // the window's information (the last solve with that pair: the keyframe is fixed next).
+  size_t f = 0;
+  while (f < kfs.size() && kfs[f].fixed) ++f;
+  if (f >= 1 && f < kfs.size() && kfs[f].has_covariance && ids[f - 1]) {
+    const Eigen::Matrix<double, 6, 6> info = RelativePoseInformation(kfs[f - 1], kfs[f]);
+    if (info.allFinite()) {
+      auto set = [&](std::optional<common::PoseGraphEdge>& edge) {
+        if (edge && edge->from == *ids[f - 1]) edge->information.topLeftCorner<6, 6>() = info;
+      };
+      if (f < n_finished) set(window_[f - n_anchors].edge_from_previous);
+      else if (f == n_finished) set(current_->edge_from_previous);
+      else *information = info;
+    }
+  }
+  // The frame's pose in the current keyframe's units.
+  const Sim3d kf_from_frame = current_->world_from_kf.Inverse() * pose_of(kfs.back());
+  return Rigid3d(kf_from_frame.rotation, kf_from_frame.translation).Inverse();
 }
 
 }  // namespace dslam::enode

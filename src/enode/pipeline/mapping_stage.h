@@ -7,6 +7,7 @@
 // keyframe there. After every request it publishes the keyframe snapshot tracking should use.
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <optional>
 
@@ -14,6 +15,7 @@
 #include "common/concurrency/bounded_queue.h"
 #include "enode/mapping/depth_map.h"
 #include "enode/tracking/direct_tracker.h"
+#include "enode/window/photometric_window.h"
 #include "enode/pipeline/messages.h"
 
 namespace dslam::enode {
@@ -39,6 +41,17 @@ struct MappingStageOptions {
   // Relocalisation is accepted when direct alignment against the old keyframe holds and
   // moves the relocaliser's camera centre by at most this (keyframe units: mean depth 1).
   double relocalisation_max_correction = 0.1;
+  // Local window (docs/enode.md, "Local window"): when a keyframe is made, a photometric
+  // bundle adjustment over the newest `window_keyframes` keyframes: handed-on keyframes held
+  // fixed (anchors), then `window_pending` finished keyframes not yet handed on, the current
+  // keyframe and the new frame, all free. A finished keyframe is handed on to constraint
+  // search after `window_pending` more keyframes. window_keyframes 0 or 1: no window.
+  int window_keyframes = 6;
+  int window_pending = 1;
+  WindowOptions window;
+  // A window solve is kept only when it lowers the cost and changes no keyframe's depth
+  // scale (median refined / prior inverse depth) by more than this factor.
+  double window_max_scale_change = 1.2;
 };
 
 class MappingStage {
@@ -60,6 +73,14 @@ class MappingStage {
     common::Sim3d world_from_kf;
     std::unique_ptr<DepthMap> depth;
     std::optional<common::PoseGraphEdge> edge_from_previous;
+    double log_a = 0.0, b = 0.0;  // brightness in the window (a = exp(log_a))
+  };
+  // A finished keyframe still in the local window (not handed on yet).
+  struct WindowEntry {
+    std::shared_ptr<common::Keyframe> keyframe;
+    std::shared_ptr<const common::ImagePyramid> pyramid;
+    std::optional<common::PoseGraphEdge> edge_from_previous;
+    double log_a = 0.0, b = 0.0;
   };
 
   void HandleInit(const InitRequest& req);
@@ -73,7 +94,18 @@ class MappingStage {
                                const Eigen::Matrix<double, 6, 6>& information);
   void Publish(std::optional<common::Rigid3d> second_from_kf,
                std::optional<bool> relocalised = std::nullopt);
+  // Finishes the current keyframe: into the window, or on to constraint search.
   void FinishCurrent();
+  // The window's photometric bundle adjustment when a keyframe is made at `tf`'s frame:
+  // refines the window's poses and depths (the current keyframe's included) and returns the
+  // frame's refined pose (tracking's when the solve is not kept) and brightness, and, when
+  // the current keyframe was the window's fixed anchor, the information of the frame's
+  // pose relative to it.
+  common::Rigid3d RefineWindow(const TrackedFrame& tf, double* log_a, double* b,
+                               std::optional<Eigen::Matrix<double, 6, 6>>* information);
+  // Hands the oldest pending keyframes on while more than `keep` are left (they stay in the
+  // window as anchors). keep = 0 with `chain_ends`: the anchors go too.
+  void EmitWindow(size_t keep, bool chain_ends = false);
   common::KeyframeId NextId() { return {map_id_, next_local_id_++}; }
 
   const common::PinholeCamera camera_;
@@ -84,6 +116,13 @@ class MappingStage {
 
   // Mapping-thread state.
   std::optional<ActiveKeyframe> current_;
+  std::deque<WindowEntry> window_;  // pending keyframes, oldest first
+  // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
+  // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
+  std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;
+  // The last keyframe handed on and its pose then: odometry edges from it are recomputed
+  // from the window's poses.
+  std::optional<std::pair<common::KeyframeId, common::Sim3d>> last_emitted_;
   uint32_t next_local_id_;
   uint32_t map_id_;       // the map new keyframes belong to (the node's, or a sub-map's)
   uint32_t next_submap_;

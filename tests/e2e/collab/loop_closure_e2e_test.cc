@@ -39,8 +39,13 @@ TEST(LoopClosure, MnodeCommandsLowerTheKeyframeAte) {
                       root + "/render.log");
   ASSERT_TRUE(render.ok()) << render.message();
   ASSERT_EQ(WaitFor(*render), 0);
+  // Without the local window: this test is about the loop-closure path (mnode command ->
+  // direct refinement -> pose graph). With the window the 24 s replay drifts by 0.19 mm
+  // (0.01 % of the path), below what the features' loop edges resolve: measured 0.186 mm
+  // alone, 0.188 mm with the loop closures (docs/enode.md, "Local window").
   const std::vector<std::string> replay = {"--dataset", data, "--format", "tum", "--calib",
-                                           data + "/camera.yaml", "--no-constraints"};
+                                           data + "/camera.yaml", "--no-constraints",
+                                           "--window-keyframes", "0"};
 
   // Alone, with the keyframe rate a node joined to an mnode uses.
   std::vector<std::string> alone = {kBin + "/enode", "--out", root + "/alone", "--keyframe-interval", "1"};

@@ -5,3 +5,5 @@ dslam_test(enode_two_view_initializer_test LABEL unit SOURCES two_view_initializ
   DEPS dslam_enode_tracking)
 dslam_test(enode_live_input_test LABEL unit SOURCES live_input_test.cc
   DEPS dslam_enode_pipeline dslam_io dslam_camera)
+dslam_test(enode_photometric_window_test LABEL unit SOURCES photometric_window_test.cc
+  DEPS dslam_enode_window)
