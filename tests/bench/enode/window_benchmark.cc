@@ -15,7 +15,7 @@ void BM_WindowSolve640x480(benchmark::State& state) {
   const testing::Scene scene =
       testing::MakeScene(static_cast<int>(state.range(0)), 1, 0.05, -1, 640, opt);
   WindowSummary last;
-  double iterations = 0.0, solves = 0.0;
+  double iterations = 0.0, solves = 0.0, solve_ms = 0.0;
   for (auto _ : state) {
     state.PauseTiming();
     testing::Scene s = scene;
@@ -26,12 +26,14 @@ void BM_WindowSolve640x480(benchmark::State& state) {
     last = OptimiseWindow(s.camera, &s.kfs, opt);
     iterations += last.iterations;
     solves += 1.0;
+    solve_ms += last.solve_ms;
   }
   state.counters["points"] = last.points;
   state.counters["residual_blocks"] = last.residual_blocks;
   state.counters["iterations"] = iterations / std::max(1.0, solves);
-  state.counters["ms_per_iteration"] = benchmark::Counter(
-      iterations * 1e-3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  // Wall time inside the solve per Levenberg-Marquardt iteration (the system built, solved
+  // and the step evaluated, rejected steps included).
+  state.counters["ms_per_iteration"] = solve_ms / std::max(1.0, iterations);
 }
 BENCHMARK(BM_WindowSolve640x480)
     ->Args({4, 300})
