@@ -10,6 +10,7 @@ packages=(
   libprotobuf-dev protobuf-compiler libv4l-dev libssl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-viz-dev libx11-dev libxtst-dev xvfb xauth
+  chromium tmux  # the mnode web view's screenshot and browser test; the terminal-status test
 )
 
 missing=()

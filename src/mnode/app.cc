@@ -23,6 +23,10 @@ common::Status AppOptions::Check() const {
     return common::Status::Error("--node-id must be 1.." + std::to_string(common::kMaxNodeId));
   if (out_dir.empty()) return common::Status::Error("--out must not be empty");
   if (max_messages_per_s < 0) return common::Status::Error("--max-msg-rate must be >= 0");
+  if (!http.empty()) {
+    auto web = common::ParseHostPort(http);
+    if (!web.ok()) return web.status().WithContext("--http");
+  }
   return common::Status::Ok();
 }
 
@@ -37,10 +41,12 @@ common::Status App::Start() {
     connection.max_messages_per_s = options_.max_messages_per_s;
     connection.max_messages_burst = 2 * options_.max_messages_per_s;
   }
+  std::string web_token;
   if (!options_.key_file.empty()) {
     auto key = common::LoadKeyFile(options_.key_file);
     if (!key.ok()) return key.status().WithContext("--key-file");
     connection.auth_key = std::move(key).value();
+    web_token = WebToken(connection.auth_key);
   } else {
     DSLAM_LOG(WARNING, kModule) << "no --key-file: enodes are not authenticated (trusted "
                                    "networks only, docs/faults.md)";
@@ -122,6 +128,26 @@ common::Status App::Start() {
   }
   started_ = true;
   started_at_ = std::chrono::steady_clock::now();
+  if (!options_.http.empty()) {
+    const auto web = common::ParseHostPort(options_.http).value();
+    WebServerOptions w;
+    w.host = web.host;
+    w.port = web.port;
+    w.token = web_token;
+    w.events_path = events_path_;
+    w.final_page = options_.out_dir + "/view.html";
+    http_host_ = web.host;  // before the web thread reads it
+    const common::Status serving = web_.Start(w, [this] { return CurrentView(); });
+    if (!serving.ok()) {
+      Stop();
+      return serving;
+    }
+    DSLAM_LOG(INFO, kModule) << "web view on http://" << http_address() << "/"
+                             << (web_token.empty() ? ""
+                                                   : " (asks for the token: mnode --key-file "
+                                                     "FILE --web-token prints it)");
+    events_.Write("web_view", JsonObject().Add("address", http_address()));
+  }
   if (!options_.status_file.empty() || options_.status_terminal) {
     const common::Status reporting =
         status_.Start({options_.status_file, options_.status_terminal, 1.0},
@@ -207,6 +233,7 @@ void App::Stop() {
   if (!started_) return;
   started_ = false;
   status_.Stop();  // writes the last status, before the modules go away
+  web_.Stop();     // and the web view's final page (DIR/view.html)
   server_.Stop();  // no more callbacks after this
   input_->Stop();
   overlap_->Stop();
@@ -232,6 +259,17 @@ common::Status App::SendLoopClosure(uint32_t node, const common::LoopClosureComm
 }
 
 common::Status App::SendMerge(uint32_t node, const common::MergeCommand& c) {
+  {  // each merge is sent to both nodes: the view keeps it once
+    std::lock_guard<std::mutex> lock(merges_mutex_);
+    const uint32_t a = std::min(node, c.peer_node), b = std::max(node, c.peer_node);
+    bool known = false;
+    for (const ViewMerge& m : merges_) known |= m.node_a == a && m.node_b == b;
+    const double t_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_at_).count();
+    if (!known)
+      merges_.push_back(
+          {t_s, a, b, a == node ? c.own_map_from_peer_map : c.own_map_from_peer_map.Inverse()});
+  }
   if (state_) {
     const common::Status recorded = state_->RecordMerge(node, c);
     if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();

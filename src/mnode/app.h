@@ -16,6 +16,7 @@
 #include "common/net/server.h"
 #include "mnode/command_channel.h"
 #include "mnode/commands/event_log.h"
+#include "mnode/http/web_server.h"
 #include "mnode/input/input_module.h"
 #include "mnode/input/keyframe_store.h"
 #include "mnode/overlap_module.h"
@@ -47,6 +48,9 @@ struct AppOptions {
   // redrawn on stdout when `status_terminal` (main sets it when stdout is a terminal).
   std::string status_file;
   bool status_terminal = false;
+  // Live web view (mnode/http/, docs/viewer.md): "" = off, else HOST:PORT to serve it on
+  // (port 0: any free port). With key_file set the browser must show WebToken(key).
+  std::string http;
 
   common::Status Check() const;
 };
@@ -72,6 +76,10 @@ class App : public CommandChannel {
   size_t restored_keyframes() const { return restored_keyframes_; }
   // What --status-file holds: nodes, keyframes, fusion-graph edges, commands, traffic.
   MnodeStatus CurrentStatus() const;
+  // What the web view shows: the status, every keyframe's position, the merges (any thread).
+  MnodeView CurrentView() const;
+  // Where the web view listens ("" without --http), e.g. "127.0.0.1:8080".
+  std::string http_address() const;
 
   common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) override;
   common::Status SendMerge(uint32_t node, const common::MergeCommand& c) override;
@@ -102,6 +110,10 @@ class App : public CommandChannel {
   mutable std::mutex traffic_mutex_;
   mutable std::map<uint32_t, Traffic> traffic_;  // guarded by traffic_mutex_
   StatusReporter status_;
+  mutable std::mutex merges_mutex_;
+  std::vector<ViewMerge> merges_;  // guarded by merges_mutex_: one per pair, from SendMerge
+  WebServer web_;
+  std::string http_host_;
 };
 
 }  // namespace dslam::mnode

@@ -11,6 +11,7 @@ MnodeStatus App::CurrentStatus() const {
   s.listen = options_.listen;
   if (const auto endpoint = common::ParseHostPort(options_.listen); endpoint.ok())
     s.listen = endpoint->host + ":" + std::to_string(server_.port());
+  s.web = http_address();
   s.merge_threshold = options_.merge_threshold;
   std::map<uint32_t, NodeStatus> nodes;
   for (uint32_t node : store_.Nodes()) {

@@ -5,6 +5,7 @@
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
+#include "common/net/auth.h"
 #include "mnode/app.h"
 
 int main(int argc, char** argv) {
@@ -37,6 +38,13 @@ int main(int argc, char** argv) {
   flags.Add("status-file", &options.status_file,
             "write the live status (nodes, keyframes, fusion-graph edges c_ij, merges, loop "
             "closures, bytes received) as JSON to this file, rewritten every second");
+  flags.Add("http", &options.http,
+            "serve the live web view (nodes, fusion graph, merged maps from above, event log) on "
+            "HOST:PORT, e.g. 127.0.0.1:8080; bind 0.0.0.0 only on a trusted network or with "
+            "--key-file (the page then asks for the token of --web-token)");
+  bool web_token = false;
+  flags.AddSwitch("web-token", &web_token,
+                  "print the token the web view asks for (derived from --key-file) and exit");
   bool no_status = false;
   flags.AddSwitch("no-status", &no_status,
                   "do not redraw the live status on stdout (shown by default when stdout is a "
@@ -49,6 +57,15 @@ int main(int argc, char** argv) {
   if (!parsed.ok()) {
     std::cerr << "mnode: " << parsed.message() << "\n\n" << flags.Help();
     return 2;
+  }
+  if (web_token) {
+    auto key = dslam::common::LoadKeyFile(options.key_file);
+    if (options.key_file.empty() || !key.ok()) {
+      std::cerr << "mnode: --web-token needs a readable --key-file\n";
+      return 2;
+    }
+    std::cout << dslam::mnode::WebToken(*key) << "\n";
+    return 0;
   }
   if (const auto check = options.Check(); !check.ok()) {
     std::cerr << "mnode: " << check.message() << "\n";

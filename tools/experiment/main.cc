@@ -261,6 +261,30 @@ std::optional<double> FirstOverlapTime(const std::string& events) {
   return std::nullopt;
 }
 
+// The mnode's web view as it was when the run ended (the mnode's DIR/view.html), as a
+// picture when chromium is installed.
+void ShowWebView(const Options& o) {
+  const std::string page = fs::absolute(o.out + "/mnode/view.html").string();
+  if (!fs::exists(page)) return;
+  const std::string png = o.out + "/mnode/view.png";
+  std::string chromium;
+  for (const char* candidate : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
+    if (access(candidate, X_OK) == 0) chromium = candidate;
+  if (!chromium.empty()) {
+    auto pid = Spawn({chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--hide-scrollbars",
+                      "--user-data-dir=" + fs::absolute(o.out + "/mnode/chromium-profile").string(),
+                      "--window-size=1400,1000", "--virtual-time-budget=2000", "--screenshot=" + fs::absolute(png).string(),
+                      "file://" + page},
+                     o.out + "/mnode/chromium.log");
+    if (pid.ok() && WaitFor(*pid) == 0 && fs::exists(png)) {
+      fs::remove_all(o.out + "/mnode/chromium-profile");
+      std::printf("the mnode's web view at the end: %s (page: %s)\n", png.c_str(), page.c_str());
+      return;
+    }
+  }
+  std::printf("the mnode's web view at the end: %s (no chromium for a screenshot)\n", page.c_str());
+}
+
 // The main job: one collaborative run, explained as it goes.
 int RunDemo(const Options& o) {
   const auto [a, b] = SplitPair(o.pair);
@@ -276,7 +300,11 @@ int RunDemo(const Options& o) {
     args.insert(args.end(), {"--map-snapshots", node_out + "/snapshots", "--dump-keyframes",
                              node_out + "/keyframes-dkf"});
   }
+  // The mnode's live web view (mnode --http; docs/viewer.md).
+  const std::string web = "127.0.0.1:" + std::to_string(FreePort());
+  r.mnode_extra_args.insert(r.mnode_extra_args.end(), {"--http", web});
   std::cout << "rendering " << a << " and " << b << " (" << o.seconds << " s each), then mnode + 2 enodes on 127.0.0.1 ..." << std::endl;
+  std::cout << "watch it live: http://" << web << "/ (the mnode's web view, while the run lasts)" << std::endl;
   auto run = RunCollaborative(r);
   if (!run.ok()) {
     std::cerr << "dslam-experiment: " << run.message() << "\n";
@@ -312,6 +340,7 @@ int RunDemo(const Options& o) {
   }
   if (score->merged) ShowMergePictures(o, *run);
   if (score->merged && !o.ar_script_dir.empty()) ShowArAccuracy(o, *run);
+  ShowWebView(o);
   std::printf("outputs: %s (AR frames in enode1/ar and enode2/ar, plots enode*/trajectory.png)\n", o.out.c_str());
   return run->exit_a == 0 && run->exit_b == 0 && score->merged ? 0 : 1;
 }

@@ -1,5 +1,9 @@
 #include "mnode/status/status_report.h"
 
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -22,6 +26,17 @@ std::string Bytes(uint64_t b) {
   else
     std::snprintf(buf, sizeof(buf), "%llu B", static_cast<unsigned long long>(b));
   return buf;
+}
+// One write() where the terminal allows it: a log line from another thread cannot land in
+// the middle of an escape sequence.
+void WriteAll(const std::string& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(STDOUT_FILENO, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return;
+    done += static_cast<size_t>(n);
+  }
 }
 }  // namespace
 
@@ -52,6 +67,7 @@ std::string StatusJson(const MnodeStatus& s) {
   return JsonObject()
              .Add("uptime_s", s.uptime_s)
              .Add("listen", s.listen)
+             .Add("web", s.web)
              .Add("merge_threshold", s.merge_threshold)
              .Add("keyframes_matched", static_cast<int64_t>(s.keyframes_matched))
              .Add("merges_issued", s.merges_issued)
@@ -70,6 +86,7 @@ std::string StatusText(const MnodeStatus& s) {
                 s.listen.c_str(), s.uptime_s, static_cast<unsigned long long>(s.keyframes_matched),
                 s.merges_issued, s.loop_closures_issued);
   out << head;
+  if (!s.web.empty()) out << "  web view http://" << s.web << "/\n";
   if (s.nodes.empty()) out << "  no enode yet\n";
   for (const NodeStatus& n : s.nodes) {
     char line[160];
@@ -123,6 +140,7 @@ void StatusReporter::Stop() {
   }
   cv_.notify_all();
   thread_.join();
+  if (options_.terminal) WriteAll(screen_.Finish());
 }
 
 void StatusReporter::Report() {
@@ -134,13 +152,14 @@ void StatusReporter::Report() {
   }
   if (options_.terminal) {
     const std::string text = StatusText(status);
+    winsize size{};
     std::string frame;
-    // Back over the previous status and clear it, then draw the new one.
-    for (int i = 0; i < lines_drawn_; ++i) frame += "\x1b[1A\x1b[2K";
-    frame += text;
-    lines_drawn_ = 0;
-    for (char c : text) lines_drawn_ += c == '\n';
-    std::cout << frame << std::flush;
+    if (ioctl(STDOUT_FILENO, TIOCGWINSZ, &size) == 0 && size.ws_row > 4 && size.ws_col > 10) {
+      frame = screen_.Draw(text, size.ws_row, size.ws_col);
+    } else {  // not a terminal after all: each status below the last
+      frame = text;
+    }
+    WriteAll(frame);
   }
 }
 

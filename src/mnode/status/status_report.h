@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/core/status.h"
+#include "mnode/status/status_screen.h"
 
 namespace dslam::mnode {
 
@@ -34,6 +35,7 @@ struct FusionEdgeStatus {
 struct MnodeStatus {
   double uptime_s = 0;
   std::string listen;
+  std::string web;  // the web view's HOST:PORT, "" without --http
   int merge_threshold = 0;
   uint64_t keyframes_matched = 0;
   int merges_issued = 0;
@@ -50,7 +52,7 @@ common::Status WriteStatusFile(const MnodeStatus& status, const std::string& pat
 
 struct StatusReporterOptions {
   std::string file;        // "" = no JSON file
-  bool terminal = false;   // redraw StatusText on stdout (meant for a tty)
+  bool terminal = false;   // StatusText on stdout, one block redrawn in place (StatusScreen)
   double period_s = 1.0;
 };
 
@@ -78,7 +80,7 @@ class StatusReporter {
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stop_ = false;     // guarded by mutex_
-  int lines_drawn_ = 0;   // reporter thread only: terminal lines to overwrite
+  StatusScreen screen_;   // reporter thread only (and Stop after the join)
   int write_failures_ = 0;
 };
 
