@@ -100,7 +100,9 @@ TEST(TrackingGtDepthTest, DepthFilterWithGroundTruthPoses) {
     if (errs.empty()) continue;
     std::cerr << i << " n " << errs.size() << " median_rel " << errs[errs.size() / 2] << " p90 "
               << errs[errs.size() * 9 / 10] << "\n";
-    if (i == n - 1) EXPECT_LT(errs[errs.size() / 2], 0.01);
+    if (i == n - 1) {
+      EXPECT_LT(errs[errs.size() / 2], 0.01);
+    }
   }
 }
 

@@ -116,7 +116,7 @@ TEST(FaultDelivery, MnodeRestartWithStateDirKeepsKeyframesAndDecisions) {
     ASSERT_TRUE(link.SendPoseGraph(common::testing::MakeTestPoseGraph(1, 5)));
     ASSERT_TRUE(Eventually([&] { return link.unacked_messages() == 0; }));
     // A merge of nodes 1 and 2 decided through the command channel (as the planner does).
-    first.SendMerge(1, common::testing::MakeTestMerge(2));
+    ASSERT_TRUE(first.SendMerge(1, common::testing::MakeTestMerge(2)).ok());
     first.Stop();
   }
   // While the mnode is down the enode keeps producing.
