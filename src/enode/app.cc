@@ -437,6 +437,8 @@ int RunApp(const AppOptions& options) {
   summary.keyframe_bytes_median = Percentile(link.keyframe_bytes, 0.5);
   summary.keyframe_bytes_p95 = Percentile(link.keyframe_bytes, 0.95);
   summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
+  summary.bytes_to_mnode = static_cast<double>(link.bytes_to_mnode);
+  summary.bytes_to_peers = static_cast<double>(link.bytes_to_peers);
   summary.merges = hub.merges();
   for (const JoinedKeyframePose& p : hub.PeerKeyframePoses()) summary.peer_keyframes += p.received;
   summary.constraints = constraints.constraints();

@@ -177,6 +177,8 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"keyframe_bytes_median\": " << summary.keyframe_bytes_median << ",\n"
      << "  \"keyframe_bytes_p95\": " << summary.keyframe_bytes_p95 << ",\n"
      << "  \"bytes_per_s\": " << summary.bytes_per_s << ",\n"
+     << "  \"bytes_to_mnode\": " << summary.bytes_to_mnode << ",\n"
+     << "  \"bytes_to_peers\": " << summary.bytes_to_peers << ",\n"
      << "  \"merges\": " << summary.merges << ",\n"
      << "  \"peer_keyframes\": " << summary.peer_keyframes << ",\n"
      << "  \"elapsed_s\": " << summary.elapsed_s << "\n"

@@ -27,6 +27,7 @@ struct RunSummary {
   // Collaboration (0 when standalone): encoded keyframe sizes and traffic.
   double keyframe_bytes_median = 0, keyframe_bytes_p95 = 0;
   double bytes_per_s = 0;  // to the mnode and peers, over the run
+  double bytes_to_mnode = 0, bytes_to_peers = 0;  // per link, over the run
   int merges = 0;
   size_t peer_keyframes = 0;
   // Constraint search: extra pose-graph edges (neighbours + loop closures), loop closures.
