@@ -360,7 +360,23 @@ TEST(FaultE2e, EnodeKilledWithSigkillAndRestartedFromItsJournalContinuesItsMapAn
       if (LogTime(line) >= restarted_at && std::regex_search(line, m, got)) map_again = std::max(map_again, std::stoi(m[1]));
   }
   EXPECT_EQ(map_again, JsonInt(stats1, "loaded_keyframes"));
-  EXPECT_EQ(CountLines(p.root() + "/enode2.log", "peer 1 is now at"), 1);
+  // The node that sends its map connects to the other. Which one sends depends on whose map
+  // was lighter when the merge was decided: node 2 finds the restarted node 1 at its new
+  // address, or the restarted node 1 connects to node 2 again.
+  int receiver = 0;
+  {
+    std::ifstream ev(events);
+    const std::regex merge_line("\"event\": \"merge\".*\"receiver\": ([0-9]+)");
+    std::smatch m;
+    for (std::string line; receiver == 0 && std::getline(ev, line);)
+      if (std::regex_search(line, m, merge_line)) receiver = std::stoi(m[1]);
+  }
+  ASSERT_TRUE(receiver == 1 || receiver == 2) << "no merge receiver in " << events;
+  if (receiver == 1) {
+    EXPECT_EQ(CountLines(p.root() + "/enode2.log", "peer 1 is now at"), 1);
+  } else {
+    EXPECT_GE(CountLines(log1b, "connected to peer 2"), 1);
+  }
   ExpectGoodMerge(p.Result("enode1_restarted", events));
   std::cout << "fault figures: enode 1 kill -9 after the merge at frame " << killed_at << ", restarted at frame "
             << killed_at + 30 << " on its journal: node 1 produced "
