@@ -133,17 +133,7 @@ std::string ViewJson(const MnodeView& view) {
                  .str();
   }
   nodes += "]";
-  std::string edges = "[";
-  for (const FusionEdgeStatus& e : s.edges) {
-    if (edges.size() > 1) edges += ", ";
-    edges += JsonObject()
-                 .Add("a", e.a)
-                 .Add("b", e.b)
-                 .Add("weight", e.weight)
-                 .AddRaw("merged", e.merged ? "true" : "false")
-                 .str();
-  }
-  edges += "]";
+  const std::string edges = FusionEdgesJson(s.edges);
   std::string merges = "[";
   for (const ViewMerge& m : view.merges) {
     if (merges.size() > 1) merges += ", ";

@@ -40,6 +40,20 @@ void WriteAll(const std::string& bytes) {
 }
 }  // namespace
 
+std::string FusionEdgesJson(const std::vector<FusionEdgeStatus>& edges) {
+  std::string out = "[";
+  for (const FusionEdgeStatus& e : edges) {
+    if (out.size() > 1) out += ", ";
+    out += JsonObject()
+               .Add("a", e.a)
+               .Add("b", e.b)
+               .Add("weight", e.weight)
+               .AddRaw("merged", e.merged ? "true" : "false")
+               .str();
+  }
+  return out + "]";
+}
+
 std::string StatusJson(const MnodeStatus& s) {
   std::string nodes = "[";
   for (const NodeStatus& n : s.nodes) {
@@ -53,17 +67,7 @@ std::string StatusJson(const MnodeStatus& s) {
                  .str();
   }
   nodes += "]";
-  std::string edges = "[";
-  for (const FusionEdgeStatus& e : s.edges) {
-    if (edges.size() > 1) edges += ", ";
-    edges += JsonObject()
-                 .Add("a", e.a)
-                 .Add("b", e.b)
-                 .Add("weight", e.weight)
-                 .AddRaw("merged", e.merged ? "true" : "false")
-                 .str();
-  }
-  edges += "]";
+  const std::string edges = FusionEdgesJson(s.edges);
   return JsonObject()
              .Add("uptime_s", s.uptime_s)
              .Add("listen", s.listen)

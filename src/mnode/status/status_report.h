@@ -45,6 +45,8 @@ struct MnodeStatus {
 };
 
 std::string StatusJson(const MnodeStatus& status);
+// The fusion graph's edges as a JSON array (status.json and the web view's state).
+std::string FusionEdgesJson(const std::vector<FusionEdgeStatus>& edges);
 // A few lines, at most ~100 columns, for a terminal.
 std::string StatusText(const MnodeStatus& status);
 // Writes `path`.tmp and renames it over `path`.
