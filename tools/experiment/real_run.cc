@@ -13,6 +13,7 @@
 
 #include <Eigen/Geometry>
 
+#include "common/core/json.h"
 #include "experiment/collab_run.h"
 #include "experiment/real_score.h"
 #include "experiment/report_plot.h"
@@ -49,16 +50,6 @@ std::string JsonString(const std::string& text, const std::string& key) {
   for (size_t i = open + 1; i < text.size() && text[i] != '"'; ++i) {
     if (text[i] == '\\' && i + 1 < text.size()) ++i;
     out += text[i];
-  }
-  return out;
-}
-
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    out += c;
   }
   return out;
 }
@@ -529,9 +520,9 @@ int RunRealExperiment(const RealExperimentOptions& o) {
   for (size_t k = 0; k < nf.size(); ++k) {
     const NodeFigures& f = nf[k];
     auto med = [](const Spread& s) { return Num(s.median, s.n > 0); };
-    js << (k ? ",\n" : "\n") << "    {\"node\": " << k + 1 << ", \"input\": \"" << JsonEscape(AgentLabel(o.agents[k]))
+    js << (k ? ",\n" : "\n") << "    {\"node\": " << k + 1 << ", \"input\": \"" << common::JsonEscape(AgentLabel(o.agents[k]))
        << "\", \"initialised\": " << (2 * f.initialised_runs > o.runs ? "true" : "false")
-       << ", \"initialised_runs\": " << f.initialised_runs << ", \"init_message\": \"" << JsonEscape(f.init_message)
+       << ", \"initialised_runs\": " << f.initialised_runs << ", \"init_message\": \"" << common::JsonEscape(f.init_message)
        << "\", \"own_path_m\": " << Num(runs.front().nodes[k].own_path_m) << ", \"own_ate_pct\": " << med(f.own_pct)
        << ", \"own_ate_m\": " << med(f.own_m) << ", \"merged_ate_pct\": " << med(f.merged_pct)
        << ", \"merged_ate_m\": " << med(f.merged_m) << ", \"keyframes\": " << med(f.keyframes)
@@ -564,7 +555,7 @@ int RunRealExperiment(const RealExperimentOptions& o) {
          << ", \"merged_ate_pct\": " << Num(x.merged_ate_pct, x.merged_ate_pct >= 0) << "}";
     }
     js << "], \"notes\": [";
-    for (size_t n = 0; n < r.notes.size(); ++n) js << (n ? ", " : "") << "\"" << JsonEscape(r.notes[n]) << "\"";
+    for (size_t n = 0; n < r.notes.size(); ++n) js << (n ? ", " : "") << "\"" << common::JsonEscape(r.notes[n]) << "\"";
     js << "]}";
   }
   js << "\n  ]\n}\n";

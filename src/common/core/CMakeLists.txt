@@ -1,1 +1,1 @@
-dslam_library(dslam_core SOURCES logging.cc flags.cc DEPS glog::glog Threads::Threads)
+dslam_library(dslam_core SOURCES logging.cc flags.cc json.cc DEPS glog::glog Threads::Threads)

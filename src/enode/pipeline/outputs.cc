@@ -9,22 +9,13 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/core/json.h"
 #include "common/io/ply_io.h"
 
 namespace dslam::enode {
 
 namespace {
 common::Rigid3d ToRigid(const common::Sim3d& s) { return common::Rigid3d(s.rotation, s.translation); }
-
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    out += c;
-  }
-  return out;
-}
 }  // namespace
 
 namespace {
@@ -164,15 +155,15 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"constraints\": " << summary.constraints << ",\n"
      << "  \"loop_closures\": " << summary.loop_closures << ",\n"
      << "  \"initialised\": " << (snapshot.initialised ? "true" : "false") << ",\n"
-     << "  \"init_message\": \"" << JsonEscape(snapshot.init_message) << "\",\n"
+     << "  \"init_message\": \"" << common::JsonEscape(snapshot.init_message) << "\",\n"
      << "  \"last_submap_initialised\": " << (snapshot.submap_not_initialised.empty() ? "true" : "false") << ",\n"
-     << "  \"last_submap_message\": \"" << JsonEscape(snapshot.submap_not_initialised) << "\",\n"
+     << "  \"last_submap_message\": \"" << common::JsonEscape(snapshot.submap_not_initialised) << "\",\n"
      << "  \"frames_delivered\": " << summary.frames_delivered << ",\n"
      << "  \"dropped_frames\": " << summary.dropped_frames << ",\n"
      << "  \"camera_missed\": " << summary.camera_missed << ",\n"
      << "  \"recorded_frames\": " << summary.recorded_frames << ",\n"
      << "  \"unrecorded_frames\": " << summary.unrecorded_frames << ",\n"
-     << "  \"input_end\": \"" << JsonEscape(summary.input_end) << "\",\n"
+     << "  \"input_end\": \"" << common::JsonEscape(summary.input_end) << "\",\n"
      << "  \"deterministic\": " << (summary.deterministic ? "true" : "false") << ",\n"
      << "  \"keyframe_bytes_median\": " << summary.keyframe_bytes_median << ",\n"
      << "  \"keyframe_bytes_p95\": " << summary.keyframe_bytes_p95 << ",\n"

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <string>
 
+#include "common/core/json.h"
 #include "common/core/status.h"
 #include "common/geometry/sim3.h"
 
@@ -30,7 +31,7 @@ class JsonObject {
   std::string body_;
 };
 
-std::string JsonEscape(const std::string& s);
+using common::JsonEscape;
 
 class EventLog {
  public:
