@@ -52,6 +52,7 @@ common::Status WriteArFrames(const RunSnapshot& snapshot, const CollabHub& hub,
     if (!anchor) continue;
     objects.push_back({o, *anchor * o.anchor_from_object});
   }
+  const std::map<int, common::Sim3d> frame_poses = FramePoses(snapshot);
   std::map<int, const FrameRecord*> by_index;
   for (const auto& f : snapshot.frames) by_index[f.index] = &f;
   std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> keyframes;
@@ -70,8 +71,9 @@ common::Status WriteArFrames(const RunSnapshot& snapshot, const CollabHub& hub,
     ar.index = f.index;
     ar.timestamp_s = f.timestamp_s;
     ar.grey = common::Undistort((*frame)->image, maps);
-    const common::Sim3d map_from_cam = kf_pose->second * common::Sim3d(f.frame_from_kf.Inverse());
-    ar.cam_from_map = map_from_cam.Inverse();
+    const auto map_from_cam = frame_poses.find(f.index);
+    if (map_from_cam == frame_poses.end()) continue;
+    ar.cam_from_map = map_from_cam->second.Inverse();
     // The keyframe's semi-dense points (every 4th), in the map.
     if (auto kf = keyframes.find(f.kf); kf != keyframes.end()) {
       const cv::Mat& d = kf->second->inv_depth;

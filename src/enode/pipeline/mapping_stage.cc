@@ -19,6 +19,14 @@ void MappingStage::Run() {
       HandleTracked(std::get<TrackedFrame>(*req));
     }
   }
+  // The stream's last frames were tracked against the current keyframe and never took part
+  // in a window solve: one more with the last of them refines the newest keyframes.
+  if (current_ && last_tracked_ && last_tracked_->kf == current_->id) {
+    double log_a = 0.0, b = 0.0;
+    std::optional<Eigen::Matrix<double, 6, 6>> information;
+    RefineWindow(*last_tracked_, &log_a, &b, &information);
+  }
+  last_tracked_.reset();
   if (current_) FinishCurrent();
   EmitWindow(0, true);
   out_->Close();
@@ -97,6 +105,7 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
                            /*create=*/true);
   current_->depth->Regularise();
   if (!tf.make_keyframe) {
+    last_tracked_ = tf;
     Publish(std::nullopt);
     return;
   }
@@ -114,6 +123,7 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
                            << " propagated depth pixels";
   FinishCurrent();
   current_ = std::move(next);
+  last_tracked_.reset();
   Publish(std::nullopt);
 }
 

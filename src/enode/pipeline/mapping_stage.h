@@ -117,6 +117,9 @@ class MappingStage {
   // Mapping-thread state.
   std::optional<ActiveKeyframe> current_;
   std::deque<WindowEntry> window_;  // pending keyframes, oldest first
+  // The last frame tracked against the current keyframe that made no keyframe: the
+  // closing window solve when the stream ends.
+  std::optional<TrackedFrame> last_tracked_;
   // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
   // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
   std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;

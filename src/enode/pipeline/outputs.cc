@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <set>
 
 #include <opencv2/imgcodecs.hpp>
@@ -27,15 +28,53 @@ uint32_t PartOf(const RunSnapshot& snapshot, common::KeyframeId id) {
 }
 }  // namespace
 
+std::map<int, common::Sim3d> FramePoses(const RunSnapshot& snapshot, uint32_t part) {
+  std::map<common::KeyframeId, double> kf_time;
+  std::map<double, common::KeyframeId> kf_at;
+  for (const auto& kf : snapshot.keyframes)
+    if (snapshot.world_from_kf.count(kf->id) && PartOf(snapshot, kf->id) == part) {
+      kf_time[kf->id] = kf->timestamp_s;
+      kf_at.emplace(kf->timestamp_s, kf->id);
+    }
+  // Each keyframe A whose successor B was made from a frame b tracked against A: the
+  // correction, in A's frame, that takes b's tracked pose onto B's optimised one.
+  struct Segment {
+    double t_from = 0.0, t_to = 0.0;
+    common::Rigid3d world_from_a, correction;
+  };
+  std::map<common::KeyframeId, Segment> segments;
+  for (const FrameRecord& f : snapshot.frames) {
+    const auto b = kf_at.find(f.timestamp_s);
+    if (b == kf_at.end() || b->second == f.kf || segments.count(f.kf) || !kf_time.count(f.kf)) continue;
+    const common::Sim3d& world_from_a = snapshot.world_from_kf.at(f.kf);
+    const common::Rigid3d tracked = ToRigid(world_from_a * common::Sim3d(f.frame_from_kf.Inverse()));
+    const common::Rigid3d a = ToRigid(world_from_a);
+    const common::Rigid3d optimised = ToRigid(snapshot.world_from_kf.at(b->second));
+    segments[f.kf] = {kf_time[f.kf], f.timestamp_s, a, a.Inverse() * optimised * tracked.Inverse() * a};
+  }
+  std::map<int, common::Sim3d> poses;
+  for (const FrameRecord& f : snapshot.frames) {
+    if (!kf_time.count(f.kf)) continue;
+    common::Sim3d world_from_cam = snapshot.world_from_kf.at(f.kf) * common::Sim3d(f.frame_from_kf.Inverse());
+    if (const auto s = segments.find(f.kf); s != segments.end() && s->second.t_to > s->second.t_from) {
+      const Segment& seg = s->second;
+      const double alpha = std::clamp((f.timestamp_s - seg.t_from) / (seg.t_to - seg.t_from), 0.0, 1.0);
+      const common::Rigid3d c =
+          seg.world_from_a * common::Rigid3d::Exp(alpha * seg.correction.Log()) * seg.world_from_a.Inverse();
+      world_from_cam = common::Sim3d(c) * world_from_cam;
+    }
+    poses[f.index] = world_from_cam;
+  }
+  return poses;
+}
+
 common::Trajectory FrameTrajectory(const RunSnapshot& snapshot, uint32_t part) {
   common::Trajectory traj;
-  for (const FrameRecord& f : snapshot.frames) {
-    if (PartOf(snapshot, f.kf) != part) continue;
-    auto it = snapshot.world_from_kf.find(f.kf);
-    if (it == snapshot.world_from_kf.end()) continue;
-    const common::Sim3d world_from_cam = it->second * common::Sim3d(f.frame_from_kf.Inverse());
-    traj.push_back({f.timestamp_s, ToRigid(world_from_cam)});
-  }
+  const std::map<int, common::Sim3d> poses = FramePoses(snapshot, part);
+  std::set<int> written;
+  for (const FrameRecord& f : snapshot.frames)
+    if (const auto p = poses.find(f.index); p != poses.end() && written.insert(f.index).second)
+      traj.push_back({f.timestamp_s, ToRigid(p->second)});
   std::sort(traj.begin(), traj.end(),
             [](const common::StampedPose& a, const common::StampedPose& b) {
               return a.timestamp_s < b.timestamp_s;

@@ -2,6 +2,7 @@
 // keyframes.tum, map.ply (semi-dense points in the world) and stats.json.
 #pragma once
 
+#include <map>
 #include <string>
 
 #include "common/core/status.h"
@@ -37,7 +38,13 @@ struct RunSummary {
   int loaded_keyframes = 0;
 };
 
-// Camera-to-world trajectory of the tracked frames, with the final keyframe poses.
+// World-from-camera of every tracked frame by frame index: its pose tracked against its
+// keyframe A, composed with A's final pose, plus a share of the correction the optimisation
+// made between A and the next keyframe B (the one made from a frame tracked against A),
+// growing linearly in time from none at A to all of it at B, so that a frame that became a
+// keyframe has that keyframe's pose and the frames between follow the optimised keyframes.
+std::map<int, common::Sim3d> FramePoses(const RunSnapshot& snapshot, uint32_t part = 0);
+// Camera-to-world trajectory of the tracked frames (FramePoses).
 // `part` 0: the node's first map and everything joined to it; a sub-map's map id: that
 // sub-map while it is not joined (its own frame).
 common::Trajectory FrameTrajectory(const RunSnapshot& snapshot, uint32_t part = 0);
