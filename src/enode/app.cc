@@ -212,6 +212,7 @@ int RunApp(const AppOptions& options) {
   tracking_options.deterministic = deterministic;
   MappingStageOptions mapping_options = options.mapping;
   mapping_options.node_id = static_cast<uint32_t>(options.node_id);
+  mapping_options.deterministic = deterministic;
   mapping_options.first_local_id = loaded ? NextLocalId(*loaded) : 0;
   mapping_options.first_submap = loaded ? NextSubmap(*loaded) : 1;
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;

@@ -10,15 +10,32 @@ using common::Rigid3d;
 using common::Sim3d;
 
 void MappingStage::Run() {
-  while (std::optional<MappingRequest> req = in_->Pop()) {
-    if (const auto* init = std::get_if<InitRequest>(&*req)) {
+  std::deque<MappingRequest> queued;
+  while (true) {
+    if (queued.empty()) {
+      std::optional<MappingRequest> req = in_->Pop();
+      if (!req) break;
+      queued.push_back(std::move(*req));
+    }
+    if (!options_.deterministic)
+      while (std::optional<MappingRequest> more = in_->TryPop()) queued.push_back(std::move(*more));
+    MappingRequest req = std::move(queued.front());
+    queued.pop_front();
+    if (!options_.deterministic && Superseded(req, queued)) {
+      ++skipped_frames_;
+      continue;
+    }
+    if (const auto* init = std::get_if<InitRequest>(&req)) {
       HandleInit(*init);
-    } else if (const auto* reloc = std::get_if<RelocaliseRequest>(&*req)) {
+    } else if (const auto* reloc = std::get_if<RelocaliseRequest>(&req)) {
       HandleRelocalise(*reloc);
     } else {
-      HandleTracked(std::get<TrackedFrame>(*req));
+      HandleTracked(std::get<TrackedFrame>(req));
     }
   }
+  if (skipped_frames_ > 0)
+    DSLAM_LOG(INFO, "mapping") << skipped_frames_
+                               << " tracked frames skipped while mapping was behind";
   // The stream's last frames were tracked against the current keyframe and never took part
   // in a window solve: one more with the last of them refines the newest keyframes.
   if (current_ && last_tracked_ && last_tracked_->kf == current_->id) {
@@ -30,6 +47,15 @@ void MappingStage::Run() {
   if (current_) FinishCurrent();
   EmitWindow(0, true);
   out_->Close();
+}
+
+bool MappingStage::Superseded(const MappingRequest& req,
+                              const std::deque<MappingRequest>& queued) const {
+  const auto* tf = std::get_if<TrackedFrame>(&req);
+  // Only by the next request, so that the order around an initialisation or a
+  // relocalisation stays.
+  return tf && !tf->make_keyframe && !queued.empty() &&
+         std::holds_alternative<TrackedFrame>(queued.front());
 }
 
 void MappingStage::HandleInit(const InitRequest& req) {

@@ -52,6 +52,10 @@ struct MappingStageOptions {
   // A window solve is kept only when it lowers the cost and changes no keyframe's depth
   // scale (median refined / prior inverse depth) by more than this factor.
   double window_max_scale_change = 1.2;
+  // Deterministic replay: every tracked frame is mapped, in order. Otherwise (live camera,
+  // --realtime) mapping that falls behind takes the newest frame and skips the frames queued
+  // before it, so that a keyframe request waits for no older frame.
+  bool deterministic = true;
 };
 
 class MappingStage {
@@ -83,6 +87,9 @@ class MappingStage {
     double log_a = 0.0, b = 0.0;
   };
 
+  // Asynchronous mode: `req` is a tracked frame that makes no keyframe and a newer tracked
+  // frame is already queued behind it (before any other request).
+  bool Superseded(const MappingRequest& req, const std::deque<MappingRequest>& queued) const;
   void HandleInit(const InitRequest& req);
   void HandleTracked(const TrackedFrame& tf);
   void HandleRelocalise(const RelocaliseRequest& req);
@@ -120,6 +127,7 @@ class MappingStage {
   // The last frame tracked against the current keyframe that made no keyframe: the
   // closing window solve when the stream ends.
   std::optional<TrackedFrame> last_tracked_;
+  uint64_t skipped_frames_ = 0;  // asynchronous mode: frames superseded before mapping
   // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
   // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
   std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;

@@ -19,6 +19,7 @@ void TrackingStage::Run() {
       HandleUninitialised(*frame);
     } else {
       if (!options_.deterministic) ReceiveUpdates(false);
+      WaitForKeyframe();
       TrackFrame(*frame, nullptr, /*replaying=*/false);
     }
     if (options_.progress_every > 0 && ((*frame)->index + 1) % options_.progress_every == 0) {
@@ -45,6 +46,9 @@ void TrackingStage::Run() {
       recorder_->SetInitialised(false, msg.str());
     }
   }
+  if (keyframe_waits_ > 0)
+    DSLAM_LOG(INFO, "tracking") << keyframe_waits_ << " times waited for a new keyframe "
+                                << "(the camera was leaving the keyframe's view)";
   mapping_->Close();
 }
 
@@ -120,6 +124,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     // Asynchronous mode: keyframes made meanwhile are taken up here too, not only once the
     // buffer is replayed (a live camera has moved on by then).
     if (!options_.deterministic) ReceiveUpdates(false);
+    WaitForKeyframe();
     TrackFrame(init_buffer_[i], ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
   init_buffer_.clear();
@@ -137,6 +142,7 @@ void TrackingStage::SwitchReference(TrackingReferencePtr ref) {
     last_from_kf_ = convert(last_from_kf_);
     prev_from_kf_ = convert(prev_from_kf_);
     keyframe_pending_ = false;
+    last_inside_fraction_ = 1.f;
     ++keyframes_finished_;
   }
   ref_ = std::move(ref);
@@ -198,6 +204,27 @@ void TrackingStage::StartSubmap(const FramePtr& frame) {
   lost_run_ = 0;
   suspect_run_ = 0;
   submap_pending_ = true;
+}
+
+bool TrackingStage::WaitForKeyframe(bool lost) {
+  if (options_.deterministic || !keyframe_pending_ || !ref_) return false;
+  const bool leaving = options_.wait_inside_fraction > 0 && last_inside_fraction_ < options_.wait_inside_fraction;
+  const bool late = options_.max_pending_frames > 0 && pending_frames_ >= options_.max_pending_frames;
+  if (!lost && !leaving && !late) return false;
+  ++keyframe_waits_;
+  const common::KeyframeId old = ref_->id;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(options_.keyframe_wait_s);
+  while (ref_->id == old) {
+    const auto left = deadline - std::chrono::steady_clock::now();
+    if (left <= std::chrono::steady_clock::duration::zero()) break;
+    std::optional<MappingUpdate> up = updates_->PopFor(left);
+    if (!up) break;
+    if (up->reference) SwitchReference(up->reference);
+  }
+  DSLAM_VLOG(1, "tracking") << "waited for a new keyframe: "
+                            << (ref_->id == old ? "none came" : "now " + ref_->id.ToString());
+  return ref_->id != old;
 }
 
 bool TrackingStage::ReceiveUpdates(bool wait) {
@@ -276,10 +303,17 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   recorder_->AddTrackingTime(ms);
-  DSLAM_VLOG(1, "tracking") << "frame " << frame->index << " good " << res.good_fraction
+  DSLAM_VLOG(1, "tracking") << "frame " << frame->index << " against " << ref_->id.ToString()
+                            << (keyframe_pending_ ? " (keyframe pending)" : "") << " good " << res.good_fraction
                             << " inside " << res.inside_fraction << " inliers "
                             << res.inlier_fraction << " score " << res.score << " attempts " << res.attempts
                             << " " << ms << " ms";
+  // Lost against the old keyframe while a new one is being made (the camera left the old
+  // one's view, or frames were dropped meanwhile): the same frame against the new one.
+  if (res.lost && WaitForKeyframe(/*lost=*/true)) {
+    TrackFrame(frame, nullptr, replaying);
+    return;
+  }
   if (res.lost) {
     HandleLost(frame, !replaying, !replaying,
                "inliers " + std::to_string(res.inlier_fraction) + " of the " +
@@ -306,6 +340,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   affine_a_ = res.affine_a;
   affine_b_ = res.affine_b;
   if (trust) last_inlier_fraction_ = res.inlier_fraction;
+  last_inside_fraction_ = res.inside_fraction;
   ++tracked_;
   recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
   recorder_->SetCurrentView({frame, ref_, res.frame_from_kf});
@@ -331,14 +366,21 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   tf.affine_b = res.affine_b;
   tf.make_keyframe = need_kf;
   tf.information = res.information;
-  if (need_kf) keyframe_pending_ = true;
+  if (need_kf) {
+    keyframe_pending_ = true;
+    pending_frames_ = 0;
+  } else if (keyframe_pending_) {
+    ++pending_frames_;
+  }
   if (options_.deterministic) {
     mapping_->Push(MappingRequest(std::move(tf)));
     ReceiveUpdates(true);
     keyframe_pending_ = false;
   } else if (need_kf) {
     mapping_->Push(MappingRequest(std::move(tf)));  // a keyframe request is never dropped
-  } else {
+  } else if (!keyframe_pending_) {
+    // (While a keyframe is being made, frames tracked against the old one come too late to
+    // refine its depth: they are not sent.)
     mapping_->TryPush(MappingRequest(std::move(tf)));  // mapping behind: skip this frame
   }
 }

@@ -33,6 +33,15 @@ struct TrackingStageOptions {
   double keyframe_max_interval_s = 1.0;
   float keyframe_rotation_deg = 15.f;
   float min_inside_fraction = 0.5f;
+  // Asynchronous mode (live camera, --realtime): while a keyframe is being made and the last
+  // frame saw fewer than this fraction of the keyframe's points inside, tracking waits (at
+  // most keyframe_wait_s) for the new keyframe before the next frame rather than follow the
+  // camera out of the old keyframe's view and lose it (a live camera's frames are dropped
+  // meanwhile). 0: never wait.
+  float wait_inside_fraction = 0.3f;
+  // ... and when a keyframe has been pending for this many tracked frames (0: no limit).
+  int max_pending_frames = 3;
+  double keyframe_wait_s = 1.0;
   int progress_every = 50;  // frames between progress lines
   // Relocalisation (needs a MapIndex): tried from the relocalise_after_lost-th consecutive
   // lost frame on, then on every relocalise_every-th one.
@@ -88,6 +97,9 @@ class TrackingStage {
   // Applies the newest mapping update (waits for one when `wait`).
   bool ReceiveUpdates(bool wait);
   void SwitchReference(TrackingReferencePtr ref);
+  // Asynchronous mode: waits (wait_inside_fraction, keyframe_wait_s) for the pending
+  // keyframe; `lost`: the last frame was lost, wait whatever it saw. True when it came.
+  bool WaitForKeyframe(bool lost = false);
   // After a loss: relocalises `frame` and continues from the keyframe mapping makes there.
   bool TryRelocalise(const FramePtr& frame);
   // A frame that could not be tracked: relocalisation (when `may_recover`), else counted
@@ -124,6 +136,9 @@ class TrackingStage {
   float affine_a_ = 1.f, affine_b_ = 0.f;
   float last_inlier_fraction_ = 0.f;  // of the last trusted frame
   bool keyframe_pending_ = false;
+  float last_inside_fraction_ = 1.f;  // of the last tracked frame, against the current keyframe
+  int keyframe_waits_ = 0;            // asynchronous mode: waits for a new keyframe
+  int pending_frames_ = 0;            // frames tracked since the pending keyframe's request
   double last_keyframe_request_s_ = -1.0;  // tracking thread
   int tracked_ = 0;
   int lost_run_ = 0;             // consecutive lost frames

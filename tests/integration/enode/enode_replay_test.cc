@@ -96,6 +96,29 @@ TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
   EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
 }
 
+// Asynchronous mapping with the frames as fast as tracking takes them (mapping always
+// behind, the hardest case of a live camera on a slow machine): tracking waits for the
+// keyframe it asked for instead of following the turn out of the old one's view. Every
+// frame tracked, one map, within 1.5 % of the path (before: 36 of 100 tracked, a sub-map).
+TEST(EnodeReplayTest, KittiAsynchronousEveryFrameTrackedInOneMap) {
+  const std::string seq = kData + "/kitti07_0-99";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti_async");
+  o.deterministic = false;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(testing::JsonInt(stats, "frames_in"), 100);
+  EXPECT_EQ(testing::JsonInt(stats, "frames"), 100);
+  EXPECT_EQ(testing::JsonInt(stats, "submaps"), 0);
+  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, 100);
+  EXPECT_LT(rmse, 0.015 * tools::PathLength(*gt)) << "ATE RMSE (m) over " << matched << " frames";
+}
+
 // Fast pans (30 deg away and back in 0.6 s, up to 5.2 deg per frame at 30 fps): no frame
 // lost, ATE within 0.2 % of the path.
 TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
