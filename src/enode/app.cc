@@ -10,6 +10,7 @@
 
 #include "common/camera/calibration_io.h"
 #include "common/core/logging.h"
+#include "common/core/percentile.h"
 #include "common/wire/messages.h"
 #include "enode/app_collab.h"
 #include "enode/app_input.h"
@@ -435,8 +436,8 @@ int RunApp(const AppOptions& options) {
   summary.input_end = input_end;
   summary.deterministic = deterministic;
   const CollabStats link = hub.link_stats();
-  summary.keyframe_bytes_median = Percentile(link.keyframe_bytes, 0.5);
-  summary.keyframe_bytes_p95 = Percentile(link.keyframe_bytes, 0.95);
+  summary.keyframe_bytes_median = common::Percentile(link.keyframe_bytes, 0.5);
+  summary.keyframe_bytes_p95 = common::Percentile(link.keyframe_bytes, 0.95);
   summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
   summary.bytes_to_mnode = static_cast<double>(link.bytes_to_mnode);
   summary.bytes_to_peers = static_cast<double>(link.bytes_to_peers);
@@ -489,7 +490,7 @@ int RunApp(const AppOptions& options) {
                          << " keyframes, " << snapshot.tracking_lost << " lost, " << snapshot.relocalisations
                          << " relocalised, " << summary.constraints << " constraints ("
                          << summary.loop_closures << " loop closures), tracking median "
-                         << Percentile(ms, 0.5) << " ms, p95 " << Percentile(ms, 0.95)
+                         << common::Percentile(ms, 0.5) << " ms, p95 " << common::Percentile(ms, 0.95)
                          << " ms, " << summary.dropped_frames << " frames dropped; outputs in "
                          << options.out;
   if (!snapshot.initialised) {

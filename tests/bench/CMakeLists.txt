@@ -2,3 +2,4 @@
 add_subdirectory(enode)
 add_subdirectory(features)
 add_subdirectory(net)
+add_subdirectory(wire)

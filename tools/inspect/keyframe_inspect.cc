@@ -8,6 +8,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "common/core/percentile.h"
+
 namespace dslam::tools {
 namespace {
 
@@ -32,9 +34,8 @@ PanelRange Percentiles(std::vector<float> v, bool log_scale) {
     for (float& x : v) x = std::log10(x);
   }
   if (v.empty()) return r;
-  std::sort(v.begin(), v.end());
-  r.lo = v[v.size() * 2 / 100];
-  r.hi = v[std::min(v.size() - 1, v.size() * 98 / 100)];
+  r.lo = common::Percentile(v, 0.02);
+  r.hi = common::Percentile(std::move(v), 0.98);
   if (r.hi <= r.lo) r.hi = r.lo + (log_scale ? 1.0 : std::max(1e-6, std::abs(r.lo) * 1e-3));
   return r;
 }

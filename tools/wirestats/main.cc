@@ -24,6 +24,7 @@
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
+#include "common/core/percentile.h"
 #include "common/wire/codec.h"
 #include "mnode/state/state_store.h"
 
@@ -43,12 +44,6 @@ double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
 bool LoadOriginal(const std::string& dir, common::Keyframe* kf, double t) {
@@ -159,15 +154,15 @@ int Run(const Options& o) {
   }
   std::cout << state->keyframes.size() << " keyframes (" << with_originals
             << " with the enode's original image/depth)\n"
-            << "median bytes: total " << Median(total) << " (p95 " << Percentile(total, 0.95)
+            << "median bytes: total " << Median(total) << " (p95 " << common::Percentile(total, 0.95)
             << "), image " << Median(image) << ", depth mask " << Median(mask) << ", inv_depth "
             << Median(inv_depth) << ", variance " << Median(variance) << ", features "
             << Median(features) << " (descriptors " << Median(descriptors) << ")\n"
             << "median semi-dense pixels " << Median(pixels) << ", features " << Median(nfeat)
             << "\n"
-            << "inv_depth relative error: max " << Percentile(d_rel_max, 1.0) << ", rms (median) "
-            << Median(d_rel_rms) << "; |error| / sigma max " << Percentile(sigma_max, 1.0)
-            << "; variance relative error max " << Percentile(v_rel_max, 1.0) << "\n";
+            << "inv_depth relative error: max " << common::Percentile(d_rel_max, 1.0) << ", rms (median) "
+            << Median(d_rel_rms) << "; |error| / sigma max " << common::Percentile(sigma_max, 1.0)
+            << "; variance relative error max " << common::Percentile(v_rel_max, 1.0) << "\n";
   return 0;
 }
 

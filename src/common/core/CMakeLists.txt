@@ -1,1 +1,2 @@
-dslam_library(dslam_core SOURCES logging.cc flags.cc json.cc DEPS glog::glog Threads::Threads)
+dslam_library(dslam_core SOURCES logging.cc flags.cc json.cc file_format.cc
+  DEPS glog::glog Threads::Threads)

@@ -243,12 +243,14 @@ void Client::ScheduleReconnect(const std::string& why) {
   });
 }
 
-Status Client::Send(const Message& message, Priority priority, uint64_t coalesce_key) {
+Status Client::Send(const Message& message, Priority priority, uint64_t coalesce_key,
+                    size_t* queued_bytes) {
   if (!queue_) return Status::Error("client not started");
   const uint64_t sequence = queue_->NextSequence();
   auto bytes = Encode(Envelope{kProtocolVersion, sequence, options_.node_id, message},
                       options_.connection.codec);
   if (!bytes.ok()) return bytes.status();
+  const size_t size = bytes->size();
   OutgoingMessage outgoing{std::move(bytes).value(), priority, sequence, MessageName(message),
                            coalesce_key};
   std::unique_lock<std::mutex> order;
@@ -279,7 +281,17 @@ Status Client::Send(const Message& message, Priority priority, uint64_t coalesce
     connection = connection_;
   }
   if (connection) connection->Notify();
+  if (queued_bytes) *queued_bytes = size;
   return Status::Ok();
+}
+
+void Client::Disconnect(const std::string& why) {
+  Connection::Ptr connection;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    connection = connection_;
+  }
+  if (connection) connection->Close(Status::Error(why));
 }
 
 bool Client::connected() const {

@@ -60,8 +60,11 @@ class Client {
 
   Status Start(const ClientOptions& options, ClientCallbacks callbacks);
   // Encodes on the calling thread and queues. Errors: encoding failed, queue full
-  // (LinkStats::bulk_dropped counts dropped bulk messages), stopped.
-  Status Send(const Message& message, Priority priority, uint64_t coalesce_key = 0);
+  // (LinkStats::bulk_dropped counts dropped bulk messages), stopped. When queued and
+  // `queued_bytes` is set, it gets the encoded envelope's size (what the message costs on
+  // the wire before framing): callers count bytes without encoding again.
+  Status Send(const Message& message, Priority priority, uint64_t coalesce_key = 0,
+              size_t* queued_bytes = nullptr);
   bool connected() const;
   // True after a permanent refusal: the client no longer reconnects.
   bool failed() const;
@@ -69,6 +72,9 @@ class Client {
   // Reliable clients: messages sent but not yet acknowledged, and their encoded bytes.
   size_t unacked_messages() const { return outbox_ ? outbox_->size() : 0; }
   size_t unacked_bytes() const { return outbox_ ? outbox_->bytes() : 0; }
+  // Closes the current connection, if any, with `why` in the log line; the client connects
+  // again after its backoff, as after any drop (e.g. the owner cannot take what it sends).
+  void Disconnect(const std::string& why);
   // Closes the link and joins the io thread. Idempotent.
   void Stop();
 

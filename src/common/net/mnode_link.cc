@@ -57,8 +57,8 @@ Status MnodeLink::Start(const std::string& host, uint16_t port, uint32_t node_id
 }
 
 bool MnodeLink::Queue(const Message& message, Priority priority, uint64_t coalesce_key,
-                      const std::string& what) {
-  const Status status = client_.Send(message, priority, coalesce_key);
+                      const std::string& what, size_t* queued_bytes) {
+  const Status status = client_.Send(message, priority, coalesce_key, queued_bytes);
   if (!status.ok()) {
     DSLAM_LOG(WARNING, kModule) << "dropped " << what << ": " << status.message() << " ("
                                 << client_.stats().bulk_dropped.load() << " dropped so far)";
@@ -67,17 +67,18 @@ bool MnodeLink::Queue(const Message& message, Priority priority, uint64_t coales
   return true;
 }
 
-bool MnodeLink::SendKeyframe(const Keyframe& keyframe) {
-  return Queue(keyframe, Priority::kBulk, 0, "keyframe " + keyframe.id.ToString());
+bool MnodeLink::SendKeyframe(const Keyframe& keyframe, size_t* queued_bytes) {
+  return Queue(keyframe, Priority::kBulk, 0, "keyframe " + keyframe.id.ToString(), queued_bytes);
 }
 
-bool MnodeLink::SendPoseGraph(const PoseGraph& pose_graph) {
+bool MnodeLink::SendPoseGraph(const PoseGraph& pose_graph, size_t* queued_bytes) {
   return Queue(pose_graph, Priority::kBulk, kPoseGraphCoalesceKey,
-               "pose graph revision " + std::to_string(pose_graph.revision));
+               "pose graph revision " + std::to_string(pose_graph.revision), queued_bytes);
 }
 
-bool MnodeLink::SendVirtualObject(const VirtualObject& object) {
-  return Queue(object, Priority::kControl, 0, "virtual object " + std::to_string(object.id));
+bool MnodeLink::SendVirtualObject(const VirtualObject& object, size_t* queued_bytes) {
+  return Queue(object, Priority::kControl, 0, "virtual object " + std::to_string(object.id),
+               queued_bytes);
 }
 
 }  // namespace dslam::common

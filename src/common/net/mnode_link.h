@@ -5,8 +5,8 @@
 //   handlers.on_loop_closure = [&](LoopClosureCommand c) { input_queue.Push(...); };
 //   handlers.on_merge = [&](MergeCommand c) { input_queue.Push(...); };
 //   Status s = link.Start("127.0.0.1", 5555, /*node_id=*/1, "10.0.0.5:6001", handlers);
-//   link.SendKeyframe(kf);     // from the mapping thread; returns at once
-//   link.SendPoseGraph(graph); // from the optimisation thread; newest graph replaces queued
+//   link.SendKeyframe(kf);     // returns at once (the enode calls it on its hub thread)
+//   link.SendPoseGraph(graph); // newest graph replaces a queued one
 //   link.Stop();               // joins the io thread
 //
 // Threads: Send* may be called from any thread; they encode the message (PNG, depth
@@ -59,21 +59,24 @@ class MnodeLink {
   Status Start(const std::string& host, uint16_t port, uint32_t node_id,
                const std::string& listen_address, Handlers handlers,
                const MnodeLinkOptions& options = {});
-  // False when the keyframe was not queued (queue full, not started, not encodable).
-  bool SendKeyframe(const Keyframe& keyframe);
-  bool SendPoseGraph(const PoseGraph& pose_graph);
-  bool SendVirtualObject(const VirtualObject& object);
+  // False when the message was not queued (queue full, not started, not encodable). When
+  // queued and `queued_bytes` is set, it gets the encoded size (Client::Send).
+  bool SendKeyframe(const Keyframe& keyframe, size_t* queued_bytes = nullptr);
+  bool SendPoseGraph(const PoseGraph& pose_graph, size_t* queued_bytes = nullptr);
+  bool SendVirtualObject(const VirtualObject& object, size_t* queued_bytes = nullptr);
   bool connected() const { return client_.connected(); }
   // True after a permanent refusal (wrong key, bad node id): the link no longer reconnects.
   bool failed() const { return client_.failed(); }
   size_t unacked_messages() const { return client_.unacked_messages(); }
   size_t unacked_bytes() const { return client_.unacked_bytes(); }
   const LinkStats& stats() const { return client_.stats(); }
+  // Closes the current connection (the link connects again; the mnode resends what it must).
+  void Disconnect(const std::string& why) { client_.Disconnect(why); }
   void Stop() { client_.Stop(); }
 
  private:
   bool Queue(const Message& message, Priority priority, uint64_t coalesce_key,
-             const std::string& what);
+             const std::string& what, size_t* queued_bytes);
 
   Client client_;
   Handlers handlers_;

@@ -231,7 +231,7 @@ void Server::OnClosed(const Connection::Ptr& connection, const Status& reason) {
 }
 
 Status Server::Send(uint32_t node, const Message& message, Priority priority,
-                    uint64_t coalesce_key) {
+                    uint64_t coalesce_key, size_t* queued_bytes) {
   Connection::Ptr connection;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -244,6 +244,7 @@ Status Server::Send(uint32_t node, const Message& message, Priority priority,
   auto bytes = Encode(Envelope{kProtocolVersion, sequence, options_.node_id, message},
                       options_.connection.codec);
   if (!bytes.ok()) return bytes.status();
+  const size_t size = bytes->size();
   const auto result = connection->queue()->Push(
       {std::move(bytes).value(), priority, sequence, MessageName(message), coalesce_key});
   if (result == SendQueue::PushResult::kFull || result == SendQueue::PushResult::kClosed) {
@@ -251,6 +252,7 @@ Status Server::Send(uint32_t node, const Message& message, Priority priority,
                          MessageName(message) + " " + PushResultName(result));
   }
   connection->Notify();
+  if (queued_bytes) *queued_bytes = size;
   return Status::Ok();
 }
 

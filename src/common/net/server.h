@@ -73,9 +73,10 @@ class Server {
   uint16_t port() const { return port_; }
 
   // Encodes on the calling thread and queues for `node`. Errors: not connected, encoding
-  // failed, queue full (bulk is dropped; control only when 100k commands are pending).
+  // failed, queue full (bulk is dropped; control only when 100k commands are pending). When
+  // queued and `queued_bytes` is set, it gets the encoded envelope's size (as Client::Send).
   Status Send(uint32_t node, const Message& message, Priority priority,
-              uint64_t coalesce_key = 0);
+              uint64_t coalesce_key = 0, size_t* queued_bytes = nullptr);
   // Cumulative Ack of everything up to `sequence`, sent only if `session` is still the
   // node's live connection (sequence numbers belong to one connection's sender).
   Status SendAck(uint32_t node, uint64_t session, uint64_t sequence);

@@ -1,12 +1,10 @@
 #include "common/wire/keyframe_file.h"
 
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 
+#include "common/core/file_format.h"
 #include "common/wire/codec.h"
+#include "common/wire/proto_convert.h"
 
 namespace dslam::common {
 namespace {
@@ -37,38 +35,22 @@ Status WriteKeyframeFile(const Keyframe& keyframe, const std::string& path) {
   auto bytes = Encode(envelope, options);
   if (!bytes.ok()) return bytes.status().WithContext("encoding keyframe " + keyframe.id.ToString());
   std::string header(kKeyframeFileMagic, sizeof(kKeyframeFileMagic));
-  uint64_t size = bytes->size();
-  for (int i = 0; i < 8; ++i) header.push_back(static_cast<char>((size >> (8 * i)) & 0xff));
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error("cannot write " + tmp);
-    out << header << *bytes;
-    out.flush();
-    if (!out) return Status::Error("cannot write " + tmp);
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return Status::Error("cannot rename " + tmp + ": " + ec.message());
-  return Status::Ok();
+  AppendLe(bytes->size(), 8, &header);
+  return WriteFileAtomically(path, header + *bytes);
 }
 
 Result<Keyframe> ReadKeyframeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open");
-  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (data.size() < kHeaderBytes ||
-      std::memcmp(data.data(), kKeyframeFileMagic, sizeof(kKeyframeFileMagic)) != 0) {
-    if (data.size() < sizeof(kKeyframeFileMagic) &&
-        data.compare(0, data.size(), kKeyframeFileMagic, data.size()) == 0)
-      return Status::Error(path + ": truncated keyframe file (" + std::to_string(data.size()) +
-                           " bytes, shorter than its header)");
+  auto read = ReadWholeFile(path);
+  if (!read.ok()) return read.status();
+  const std::string& data = *read;
+  const std::string_view magic(kKeyframeFileMagic, sizeof(kKeyframeFileMagic));
+  const MagicMatch match = MatchMagic(data, magic);
+  if (match == MagicMatch::kTruncated || (match == MagicMatch::kYes && data.size() < kHeaderBytes))
+    return Status::Error(path + ": truncated keyframe file (" + std::to_string(data.size()) +
+                         " bytes, shorter than its header)");
+  if (match == MagicMatch::kNo)
     return Status::Error(path + ": not a dslam keyframe file (no DSLMKF01 header)");
-  }
-  uint64_t size = 0;
-  for (int i = 0; i < 8; ++i)
-    size |= static_cast<uint64_t>(static_cast<unsigned char>(data[sizeof(kKeyframeFileMagic) + i]))
-            << (8 * i);
+  const uint64_t size = ReadLe(data.data() + magic.size(), 8);
   if (size > kMaxPayloadBytes)
     return Status::Error(path + ": keyframe payload of " + std::to_string(size) + " bytes refused");
   const uint64_t have = data.size() - kHeaderBytes;
@@ -78,13 +60,26 @@ Result<Keyframe> ReadKeyframeFile(const std::string& path) {
   if (have > size)
     return Status::Error(path + ": " + std::to_string(have - size) +
                          " unexpected bytes after the keyframe");
-  auto envelope = Decode(std::string_view(data).substr(kHeaderBytes));
+  const std::string_view payload = std::string_view(data).substr(kHeaderBytes);
+  proto::Envelope in;
+  if (in.ParseFromArray(payload.data(), static_cast<int>(payload.size())) &&
+      in.protocol_version() != 0 && in.payload_case() == proto::Envelope::kKeyframe) {
+    // A standalone enode (no --node-id) is node 0. The wire refuses that id (0 = unset, for
+    // network messages); a node's own diagnostic file holds it: decoded (and so validated)
+    // under the last node id, then given its id back.
+    const KeyframeId id = KeyframeId::FromPacked(in.keyframe().id());
+    if (MapOwner(id.node) == 0)
+      in.mutable_keyframe()->set_id(KeyframeId{id.node | kMaxNodeId, id.local}.Packed());
+    Keyframe kf;
+    const Status decoded = FromProto(in.keyframe(), &kf);
+    if (!decoded.ok()) return decoded.WithContext(path + ": keyframe " + id.ToString());
+    kf.id = id;
+    return kf;
+  }
+  auto envelope = Decode(payload);  // says what is wrong, or what the file holds instead
   if (!envelope.ok()) return envelope.status().WithContext(path);
-  auto* kf = std::get_if<Keyframe>(&envelope->payload);
-  if (!kf)
-    return Status::Error(path + ": holds a " + std::string(MessageName(envelope->payload)) +
-                         " message, not a keyframe");
-  return std::move(*kf);
+  return Status::Error(path + ": holds a " + std::string(MessageName(envelope->payload)) +
+                       " message, not a keyframe");
 }
 
 }  // namespace dslam::common

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <set>
 
+#include "common/core/file_format.h"
 #include "common/wire/codec.h"
 #include "common/wire/keyframe_file.h"
 
@@ -24,16 +25,6 @@ constexpr size_t kRecordHeaderBytes = 8 + 4;
 // Far above any keyframe (a 4096x4096 image with exact depth is ~200 MB uncompressed).
 constexpr uint64_t kMaxRecordBytes = 512ull << 20;
 constexpr uint32_t kMaxRecords = 1u << 20;
-
-void PutLe(uint64_t v, int bytes, std::string* out) {
-  for (int i = 0; i < bytes; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-
-uint64_t GetLe(const char* p, int bytes) {
-  uint64_t v = 0;
-  for (int i = 0; i < bytes; ++i) v |= static_cast<uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
-}
 
 uint32_t Crc32(const std::string& bytes) {
   uLong crc = crc32(0L, Z_NULL, 0);
@@ -68,8 +59,8 @@ Result<std::string> EncodeRecord(Message payload, uint32_t node, const std::stri
   if (bytes->size() > kMaxRecordBytes)
     return Status::Error(what + ": " + std::to_string(bytes->size()) + " bytes, too large");
   std::string record;
-  PutLe(bytes->size(), 8, &record);
-  PutLe(Crc32(*bytes), 4, &record);
+  AppendLe(bytes->size(), 8, &record);
+  AppendLe(Crc32(*bytes), 4, &record);
   return record + *bytes;
 }
 
@@ -79,29 +70,21 @@ Status WriteMapFile(const SavedMap& map, const std::string& path) {
   const uint32_t node = map.pose_graph.node;
   if (map.keyframes.size() + 1 > kMaxRecords)
     return Status::Error("map of " + std::to_string(map.keyframes.size()) + " keyframes is too large");
-  const std::string tmp = path + ".tmp";
-  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (!out) return Status::Error("cannot write " + tmp);
+  auto file = AtomicFile::Create(path);
+  if (!file.ok()) return file.status();
   std::string header(kMapFileMagic, sizeof(kMapFileMagic));
-  PutLe(kMapFileVersion, 4, &header);
-  PutLe(map.keyframes.size() + 1, 4, &header);
-  out << header;
+  AppendLe(kMapFileVersion, 4, &header);
+  AppendLe(map.keyframes.size() + 1, 4, &header);
+  DSLAM_RETURN_IF_ERROR(file->Write(header));
   auto write_record = [&](Message payload, const std::string& what) -> Status {
     Result<std::string> record = EncodeRecord(std::move(payload), node, what);
     if (!record.ok()) return record.status();
-    out << *record;
-    return out ? Status::Ok() : Status::Error("cannot write " + tmp);
+    return file->Write(*record);
   };
   DSLAM_RETURN_IF_ERROR(write_record(map.pose_graph, "the pose graph"));
   for (const Keyframe& kf : map.keyframes)
     DSLAM_RETURN_IF_ERROR(write_record(kf, "keyframe " + kf.id.ToString()));
-  out.flush();
-  if (!out) return Status::Error("cannot write " + tmp);
-  out.close();
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return Status::Error("cannot rename " + tmp + ": " + ec.message());
-  return Status::Ok();
+  return file->Commit();
 }
 
 Result<SavedMap> ReadMapFile(const std::string& path) {
@@ -119,13 +102,13 @@ Result<SavedMap> ReadMapFile(const std::string& path) {
   if (!full_header)
     return Status::Error(path + ": truncated map file (" + std::to_string(header.size()) +
                          " bytes, shorter than its header)");
-  const uint32_t version = static_cast<uint32_t>(GetLe(header.data() + 8, 4));
+  const uint32_t version = static_cast<uint32_t>(ReadLe(header.data() + 8, 4));
   if (version > kMapFileVersion)
     return Status::Error(path + ": map file format version " + std::to_string(version) +
                          " is newer than this build reads (" + std::to_string(kMapFileVersion) +
                          "); use a newer enode");
   if (version == 0) return Status::Error(path + ": invalid map file format version 0");
-  const uint32_t records = static_cast<uint32_t>(GetLe(header.data() + 12, 4));
+  const uint32_t records = static_cast<uint32_t>(ReadLe(header.data() + 12, 4));
   if (records == 0 || records > kMaxRecords)
     return Status::Error(path + ": implausible record count " + std::to_string(records));
 
@@ -139,8 +122,8 @@ Result<SavedMap> ReadMapFile(const std::string& path) {
     if (!ReadExactly(in, kRecordHeaderBytes, &bytes))
       return Status::Error(where + ": truncated map file (the file ends " +
                            (bytes.empty() ? "before it" : "inside its header") + ")");
-    const uint64_t size = GetLe(bytes.data(), 8);
-    const uint32_t crc = static_cast<uint32_t>(GetLe(bytes.data() + 8, 4));
+    const uint64_t size = ReadLe(bytes.data(), 8);
+    const uint32_t crc = static_cast<uint32_t>(ReadLe(bytes.data() + 8, 4));
     if (size == 0 || size > kMaxRecordBytes)
       return Status::Error(where + ": implausible length " + std::to_string(size) + " (corrupt file)");
     if (!ReadExactly(in, size, &bytes))
@@ -177,8 +160,8 @@ Result<std::unique_ptr<MapJournal>> MapJournal::Create(const std::string& path, 
   if (fd < 0) return Status::Error("cannot create " + path + ": " + std::strerror(errno));
   std::unique_ptr<MapJournal> journal(new MapJournal(path, fd, node));
   std::string header(kMapJournalMagic, sizeof(kMapJournalMagic));
-  PutLe(kMapFileVersion, 4, &header);
-  PutLe(node, 4, &header);
+  AppendLe(kMapFileVersion, 4, &header);
+  AppendLe(node, 4, &header);
   DSLAM_RETURN_IF_ERROR(journal->Write(header));
   return journal;
 }
@@ -186,15 +169,10 @@ Result<std::unique_ptr<MapJournal>> MapJournal::Create(const std::string& path, 
 MapJournal::~MapJournal() { ::close(fd_); }
 
 Status MapJournal::Write(const std::string& bytes) {
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd_, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return Status::Error("cannot write " + path_ + ": " + std::strerror(errno));
-    written += static_cast<size_t>(n);
-  }
+  DSLAM_RETURN_IF_ERROR(WriteAll(fd_, bytes, path_));
   if (::fdatasync(fd_) != 0) return Status::Error("cannot sync " + path_ + ": " + std::strerror(errno));
   bytes_ += bytes.size();
+  ++syncs_;
   return Status::Ok();
 }
 
@@ -210,6 +188,17 @@ Status MapJournal::Append(const PoseGraph& graph) {
   return Write(*record);
 }
 
+Status MapJournal::Append(const Keyframe& keyframe, const PoseGraph& graph) {
+  Result<std::string> records = EncodeRecord(keyframe, node_, "keyframe " + keyframe.id.ToString());
+  if (!records.ok()) return records.status();
+  Result<std::string> graph_record = EncodeRecord(graph, node_, "the pose graph");
+  if (!graph_record.ok()) return graph_record.status();
+  // One write, one sync: torn inside, the reader drops the tail (a keyframe without the graph
+  // that holds it is dropped by ReadMapWithJournal, as when the process dies between two syncs).
+  *records += *graph_record;
+  return Write(*records);
+}
+
 Result<MapJournalContents> ReadMapJournal(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::Error(path + ": cannot open");
@@ -217,12 +206,12 @@ Result<MapJournalContents> ReadMapJournal(const std::string& path) {
   if (!ReadExactly(in, kHeaderBytes, &header) ||
       header.compare(0, sizeof(kMapJournalMagic), kMapJournalMagic, sizeof(kMapJournalMagic)) != 0)
     return Status::Error(path + ": not a dslam map journal (no DSLAMJNL header)");
-  const uint32_t version = static_cast<uint32_t>(GetLe(header.data() + 8, 4));
+  const uint32_t version = static_cast<uint32_t>(ReadLe(header.data() + 8, 4));
   if (version == 0 || version > kMapFileVersion)
     return Status::Error(path + ": map journal format version " + std::to_string(version) +
                          ", this build reads 1.." + std::to_string(kMapFileVersion));
   MapJournalContents journal;
-  journal.node = static_cast<uint32_t>(GetLe(header.data() + 12, 4));
+  journal.node = static_cast<uint32_t>(ReadLe(header.data() + 12, 4));
   std::map<KeyframeId, size_t> index;
   std::string bytes;
   for (int record = 1;; ++record) {
@@ -231,8 +220,8 @@ Result<MapJournalContents> ReadMapJournal(const std::string& path) {
       journal.torn_bytes = bytes.size();
       break;  // the end, or a torn record header
     }
-    const uint64_t size = GetLe(bytes.data(), 8);
-    const uint32_t crc = static_cast<uint32_t>(GetLe(bytes.data() + 8, 4));
+    const uint64_t size = ReadLe(bytes.data(), 8);
+    const uint32_t crc = static_cast<uint32_t>(ReadLe(bytes.data() + 8, 4));
     if (size == 0 || size > kMaxRecordBytes)
       return Status::Error(where + ": implausible length " + std::to_string(size) + " (corrupt journal)");
     if (!ReadExactly(in, size, &bytes)) {

@@ -14,7 +14,8 @@
 //
 //   header   8-byte magic "DSLAMJNL", uint32 format version, uint32 node
 //   record   as above: every keyframe, then the pose graph after it (and after every
-//            optimisation), each fsync'ed before the node sends it anywhere
+//            optimisation), synced (a keyframe with its graph in one flush) before the
+//            node sends them anywhere
 //
 // so a node killed mid-run (kill -9, power loss) still has every keyframe it ever sent. A
 // torn last record (the process died inside a write) is dropped on reading.
@@ -40,7 +41,7 @@ struct SavedMap {
   PoseGraph pose_graph;  // pose_graph.node is the map's node
 };
 
-// Writes `path`.tmp, then renames: a reader never sees a partial file.
+// Durably, with common::AtomicFile: a reader never sees a partial file.
 Status WriteMapFile(const SavedMap& map, const std::string& path);
 // Checks the header, every record's length and CRC, decodes (and so validates) every
 // record; one pose graph, unique keyframe ids, all of the pose graph's node.
@@ -61,8 +62,12 @@ class MapJournal {
   // Each writes one record and syncs it to disk before returning.
   Status Append(const Keyframe& keyframe);
   Status Append(const PoseGraph& graph);
+  // A new keyframe and the pose graph that holds it: both records, one sync (half the disk
+  // flushes of two Appends, the same guarantee once it returns).
+  Status Append(const Keyframe& keyframe, const PoseGraph& graph);
   const std::string& path() const { return path_; }
   uint64_t bytes() const { return bytes_; }
+  uint64_t syncs() const { return syncs_; }  // disk flushes so far, the header's included
 
  private:
   MapJournal(std::string path, int fd, uint32_t node) : path_(std::move(path)), fd_(fd), node_(node) {}
@@ -71,6 +76,7 @@ class MapJournal {
   int fd_;
   uint32_t node_;
   uint64_t bytes_ = 0;
+  uint64_t syncs_ = 0;
 };
 
 struct MapJournalContents {

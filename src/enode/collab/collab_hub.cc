@@ -35,10 +35,12 @@ common::Status CollabHub::Start() {
     link_ = std::make_unique<CollabLink>();
     options_.link.node_id = options_.node_id;
     DSLAM_RETURN_IF_ERROR(link_->Start(options_.link, [this](CollabEvent e) {
+      // On an io thread: never blocks. A full queue refuses, and the link closes that one
+      // connection (CollabLink::Sink).
       last_event_ns_.store(NowNs());
-      // Commands are never dropped: Push blocks only while the hub is busy.
-      queue_.Push(std::move(e));
+      const bool taken = queue_.TryPush(std::move(e));
       NotifyLinger();
+      return taken;
     }));
     state_ = CollabState(options_.node_id, link_.get());
   }

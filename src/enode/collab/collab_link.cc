@@ -10,15 +10,58 @@
 namespace dslam::enode {
 namespace {
 constexpr const char* kModule = "collab";
+constexpr const char* kOverloaded = "enode overloaded (collaboration queue full)";
 
-size_t EncodedSize(uint32_t node, const common::Message& message) {
-  common::Envelope e;
-  e.sender = node;
-  e.payload = message;
-  auto bytes = common::Encode(e);
-  return bytes.ok() ? bytes->size() : 0;
+// For the log line of a refused event.
+std::string EventName(const CollabEvent& event) {
+  if (const auto* m = std::get_if<PeerMessage>(&event)) return common::MessageName(m->message);
+  if (std::holds_alternative<PeerConnected>(event)) return "connection";
+  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event))
+    return "loop closure " + lc->a.ToString() + " - " + lc->b.ToString() +
+           " (the mnode does not send it again: lost)";
+  return "merge command (the mnode sends it again on the next connection)";
 }
 }  // namespace
+
+bool CollabLink::Deliver(Source source, uint32_t node, CollabEvent event) {
+  const auto key = std::make_pair(source, node);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closing_.count(key)) return false;  // the rest of a connection being closed
+  }
+  const std::string what = EventName(event);  // before the sink takes the event
+  if (sink_(std::move(event))) return true;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closing_.insert(key);
+  }
+  // Nothing later from this connection may overtake what was lost: it closes, and the next
+  // connection starts with the whole map again (PeerConnected) or the mnode's merges again.
+  const std::string from =
+      source == Source::kMnode ? std::string("the mnode") : "peer " + std::to_string(node);
+  DSLAM_LOG(WARNING, kModule) << "collaboration queue full: " << what << " from " << from
+                              << " not taken; closing that connection";
+  switch (source) {
+    case Source::kMnode:
+      mnode_->Disconnect(kOverloaded);
+      break;
+    case Source::kIncomingPeer:
+      peer_server_.Disconnect(node, kOverloaded);
+      break;
+    case Source::kOutgoingPeer: {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (auto it = peer_clients_.find(node); it != peer_clients_.end())
+        it->second->Disconnect(kOverloaded);
+      break;
+    }
+  }
+  return false;
+}
+
+void CollabLink::Reopened(Source source, uint32_t node) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  closing_.erase(std::make_pair(source, node));
+}
 
 common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
   options_ = options;
@@ -43,10 +86,11 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
       incoming_peers_.push_back(peer.node_id);
     }
     DSLAM_LOG(INFO, kModule) << "peer " << peer.node_id << " connected from " << peer.remote;
-    sink_(PeerConnected{peer.node_id});
+    Reopened(Source::kIncomingPeer, peer.node_id);
+    Deliver(Source::kIncomingPeer, peer.node_id, PeerConnected{peer.node_id});
   };
   callbacks.on_message = [this](const common::PeerInfo& peer, common::Envelope e) {
-    sink_(PeerMessage{peer.node_id, std::move(e.payload)});
+    Deliver(Source::kIncomingPeer, peer.node_id, PeerMessage{peer.node_id, std::move(e.payload)});
   };
   callbacks.on_disconnected = [this](const common::PeerInfo& peer, const common::Status& why) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -64,10 +108,16 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
     if (!endpoint.ok()) return endpoint.status().WithContext("--mnode");
     mnode_ = std::make_unique<common::MnodeLink>();
     common::MnodeLink::Handlers handlers;
-    handlers.on_loop_closure = [this](common::LoopClosureCommand c) { sink_(c); };
-    handlers.on_merge = [this](common::MergeCommand c) { sink_(c); };
-    handlers.on_link_state = [](bool up) {
-      DSLAM_LOG(INFO, kModule) << (up ? "connected to the mnode" : "mnode link down (reconnecting)");
+    handlers.on_loop_closure = [this](common::LoopClosureCommand c) {
+      Deliver(Source::kMnode, 0, std::move(c));
+    };
+    handlers.on_merge = [this](common::MergeCommand c) {
+      Deliver(Source::kMnode, 0, std::move(c));
+    };
+    handlers.on_link_state = [this](bool up) {
+      DSLAM_LOG(INFO, kModule) << (up ? "connected to the mnode"
+                                      : "mnode link down (reconnecting)");
+      if (up) Reopened(Source::kMnode, 0);
     };
     common::MnodeLinkOptions link_options;
     link_options.key_file = options.key_file;
@@ -110,10 +160,11 @@ common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address
   common::ClientCallbacks callbacks;
   callbacks.on_connected = [this, peer](const common::HelloAck&) {
     DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;
-    sink_(PeerConnected{peer});
+    Reopened(Source::kOutgoingPeer, peer);
+    Deliver(Source::kOutgoingPeer, peer, PeerConnected{peer});
   };
   callbacks.on_message = [this, peer](common::Envelope e) {
-    sink_(PeerMessage{peer, std::move(e.payload)});
+    Deliver(Source::kOutgoingPeer, peer, PeerMessage{peer, std::move(e.payload)});
   };
   DSLAM_RETURN_IF_ERROR(client->Start(o, std::move(callbacks)));
   std::lock_guard<std::mutex> lock(mutex_);
@@ -134,10 +185,15 @@ common::Status CollabLink::SendToPeer(uint32_t peer, const common::Message& mess
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = peer_clients_.find(peer);
     if (it != peer_clients_.end()) client = it->second.get();
-    stats_.bytes_to_peers += EncodedSize(options_.node_id, message);
   }
-  if (client) return client->Send(message, priority);
-  return peer_server_.Send(peer, message, priority);
+  size_t bytes = 0;
+  const common::Status sent = client ? client->Send(message, priority, 0, &bytes)
+                                     : peer_server_.Send(peer, message, priority, 0, &bytes);
+  if (sent.ok()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_.bytes_to_peers += bytes;
+  }
+  return sent;
 }
 
 void CollabLink::SendToPeers(const common::Message& message, common::Priority priority) {
@@ -170,31 +226,41 @@ common::Keyframe ForTheWire(const common::Keyframe& kf, double t) {
 }
 }  // namespace
 
-void CollabLink::SendKeyframe(const common::Keyframe& full) {
+void CollabLink::SendKeyframe(const common::Keyframe& full, To to) {
   const common::Keyframe keyframe = ForTheWire(full, options_.wire_depth_confidence_t);
-  if (mnode_) {
-    const size_t bytes = EncodedSize(options_.node_id, keyframe);
-    const bool queued = mnode_->SendKeyframe(keyframe);
+  if (mnode_ && to != To::kPeers) {
+    size_t bytes = 0;
+    const bool queued = mnode_->SendKeyframe(keyframe, &bytes);
     std::lock_guard<std::mutex> lock(mutex_);
-    stats_.keyframe_bytes.push_back(static_cast<double>(bytes));
-    stats_.bytes_to_mnode += bytes;
-    if (!queued) ++stats_.keyframes_dropped;
+    if (queued) {
+      stats_.keyframe_bytes.push_back(static_cast<double>(bytes));
+      stats_.bytes_to_mnode += bytes;
+    } else {
+      ++stats_.keyframes_dropped;
+    }
   }
-  SendToPeers(keyframe, common::Priority::kBulk);
+  if (to != To::kMnode) SendToPeers(keyframe, common::Priority::kBulk);
 }
 
-void CollabLink::SendPoseGraph(const common::PoseGraph& graph) {
-  if (mnode_) {
-    const size_t bytes = EncodedSize(options_.node_id, graph);
-    mnode_->SendPoseGraph(graph);
-    std::lock_guard<std::mutex> lock(mutex_);
-    stats_.bytes_to_mnode += bytes;
+void CollabLink::SendPoseGraph(const common::PoseGraph& graph, To to) {
+  if (mnode_ && to != To::kPeers) {
+    size_t bytes = 0;
+    if (mnode_->SendPoseGraph(graph, &bytes)) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stats_.bytes_to_mnode += bytes;
+    }
   }
-  SendToPeers(graph, common::Priority::kBulk);
+  if (to != To::kMnode) SendToPeers(graph, common::Priority::kBulk);
 }
 
 void CollabLink::SendObject(const common::VirtualObject& object) {
-  if (mnode_) mnode_->SendVirtualObject(object);
+  if (mnode_) {
+    size_t bytes = 0;
+    if (mnode_->SendVirtualObject(object, &bytes)) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stats_.bytes_to_mnode += bytes;
+    }
+  }
   SendToPeers(object, common::Priority::kControl);
 }
 

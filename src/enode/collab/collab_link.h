@@ -1,7 +1,16 @@
 // The enode's network side (DESIGN.md): the link to the mnode (keyframes and pose graphs
 // out, commands in) and the peer-to-peer map-merge links (a listener every peer can reach,
-// plus outgoing connections to peers named by merge commands). Everything received becomes
-// a CollabEvent handed to the sink (the optimisation thread's queue); handlers never block.
+// plus outgoing connections to peers named by merge commands). Transport only: every
+// message is encoded once, by common::Client / common::Server, which also report the bytes
+// they queued (CollabStats).
+// Threads: ConnectPeer and Send* run on the collaboration (hub) thread, Start and Stop on
+// the hub's owner before and after that thread; stats() and HasPeer on any thread.
+// Everything received becomes a CollabEvent handed to the sink on an io thread; the sink
+// never blocks (the hub's TryPush). An event the sink cannot take closes the connection it
+// came from, with a log line, and drops the rest of what that connection had already
+// delivered: the next connection starts over (peers send their whole map on every
+// connection; the mnode sends its merge commands again, not its loop closures: one refused
+// so is lost, and the log line says which). Other links go on.
 #pragma once
 
 #include <chrono>
@@ -9,7 +18,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -47,16 +58,18 @@ struct CollabLinkOptions {
   double wire_depth_confidence_t = 0.01;
 };
 
+// Encoded bytes of the messages the links queued (the net layer's count), over the run.
 struct CollabStats {
-  std::vector<double> keyframe_bytes;  // encoded size of each keyframe sent to the mnode
+  std::vector<double> keyframe_bytes;  // encoded size of each keyframe queued for the mnode
   uint64_t bytes_to_mnode = 0;
   uint64_t bytes_to_peers = 0;
-  uint64_t keyframes_dropped = 0;
+  uint64_t keyframes_dropped = 0;  // not queued for the mnode (its link's bound was full)
 };
 
 class CollabLink {
  public:
-  using Sink = std::function<void(CollabEvent)>;
+  // On an io thread; must not block. False: the event was not taken (queue full).
+  using Sink = std::function<bool(CollabEvent)>;
 
   CollabLink() = default;
   ~CollabLink() { Stop(); }
@@ -70,9 +83,12 @@ class CollabLink {
   common::Status ConnectPeer(uint32_t peer, const std::string& address);
   bool HasPeer(uint32_t peer) const;
 
-  // To the mnode and every connected peer.
-  void SendKeyframe(const common::Keyframe& keyframe);
-  void SendPoseGraph(const common::PoseGraph& graph);
+  // Who gets an own keyframe or pose graph: the mnode knows sub-maps (it joins them itself),
+  // peers only take what is in the frame they merged with.
+  enum class To { kMnodeAndPeers, kMnode, kPeers };
+  // To the mnode and/or every connected peer.
+  void SendKeyframe(const common::Keyframe& keyframe, To to = To::kMnodeAndPeers);
+  void SendPoseGraph(const common::PoseGraph& graph, To to = To::kMnodeAndPeers);
   void SendObject(const common::VirtualObject& object);
   // To one peer.
   common::Status SendToPeer(uint32_t peer, const common::Message& message, common::Priority priority);
@@ -82,6 +98,12 @@ class CollabLink {
   CollabStats stats() const;
 
  private:
+  // Where an event came from: the connection that closes when the sink refuses it.
+  enum class Source { kMnode, kIncomingPeer, kOutgoingPeer };
+  // Hands `event` to the sink; on refusal closes the connection (Source, node). Io threads.
+  bool Deliver(Source source, uint32_t node, CollabEvent event);
+  // A new connection (Source, node) is up: its events are taken again.
+  void Reopened(Source source, uint32_t node);
   void SendToPeers(const common::Message& message, common::Priority priority);
 
   CollabLinkOptions options_;
@@ -94,6 +116,7 @@ class CollabLink {
   std::map<uint32_t, std::unique_ptr<common::Client>> peer_clients_;  // guarded by mutex_
   std::vector<uint32_t> incoming_peers_;                              // guarded by mutex_
   CollabStats stats_;                                                 // guarded by mutex_
+  std::set<std::pair<Source, uint32_t>> closing_;  // guarded by mutex_: overflowed, closing
   bool started_ = false;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "common/core/logging.h"
+#include "enode/optimisation/pose_graph_parts.h"
 
 namespace dslam::enode {
 namespace {
@@ -16,7 +17,13 @@ bool HasEdge(const common::PoseGraph& g, common::KeyframeId a, common::KeyframeI
 }  // namespace
 
 void CollabState::OnOwnKeyframe(const common::Keyframe& keyframe) {
-  if (link_) link_->SendKeyframe(keyframe);
+  if (!link_) return;
+  if (InFirstMapFrame(keyframe.id)) {
+    link_->SendKeyframe(keyframe);
+    return;
+  }
+  link_->SendKeyframe(keyframe, CollabLink::To::kMnode);
+  held_for_peers_[keyframe.id.node].push_back(keyframe);
 }
 
 void CollabState::OnOwnObject(const common::VirtualObject& object) {
@@ -25,7 +32,45 @@ void CollabState::OnOwnObject(const common::VirtualObject& object) {
 }
 
 void CollabState::OnOptimised(const common::PoseGraph& own_graph) {
-  if (link_) link_->SendPoseGraph(own_graph);
+  // The first map's part of the graph: the maps joined to it so far.
+  PoseGraphParts parts;
+  parts.Seed(own_graph);
+  const std::map<common::KeyframeId, uint32_t> detached = parts.Detached();
+  std::map<common::KeyframeId, common::Sim3d> joined_poses;
+  for (const common::PoseGraphVertex& v : own_graph.vertices) {
+    if (detached.count(v.id)) continue;
+    attached_maps_.insert(v.id.node);
+    joined_poses[v.id] = v.map_from_kf;
+  }
+  if (!link_) return;
+  link_->SendPoseGraph(own_graph, CollabLink::To::kMnode);
+  // Held keyframes of maps joined now go out first, at their poses in the first map's frame.
+  for (auto it = held_for_peers_.begin(); it != held_for_peers_.end();) {
+    if (!attached_maps_.count(it->first)) {
+      ++it;
+      continue;
+    }
+    DSLAM_LOG(INFO, kModule) << "map " << common::MapName(it->first) << " joined: its "
+                             << it->second.size() << " keyframes go to the peers now";
+    for (common::Keyframe& kf : it->second) {
+      if (auto pose = joined_poses.find(kf.id); pose != joined_poses.end())
+        kf.map_from_kf = pose->second;
+      link_->SendKeyframe(kf, CollabLink::To::kPeers);
+    }
+    it = held_for_peers_.erase(it);
+  }
+  link_->SendPoseGraph(ForPeers(own_graph), CollabLink::To::kPeers);
+}
+
+common::PoseGraph CollabState::ForPeers(const common::PoseGraph& graph) const {
+  common::PoseGraph out = graph;
+  out.vertices.clear();
+  out.edges.clear();
+  for (const common::PoseGraphVertex& v : graph.vertices)
+    if (InFirstMapFrame(v.id)) out.vertices.push_back(v);
+  for (const common::PoseGraphEdge& e : graph.edges)
+    if (InFirstMapFrame(e.from) && InFirstMapFrame(e.to)) out.edges.push_back(e);
+  return out;
 }
 
 common::Keyframe CollabState::InOwnFrame(const common::Keyframe& kf) const {
@@ -38,6 +83,13 @@ void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
   if (!link_) return;
   const auto now = std::chrono::steady_clock::now();
   common::MapTransfer map = snapshot();
+  map.pose_graph = ForPeers(map.pose_graph);
+  map.keyframes.erase(std::remove_if(map.keyframes.begin(), map.keyframes.end(),
+                                     [this](const common::Keyframe& kf) {
+                                       return common::MapOwner(kf.id.node) == node_ &&
+                                              !InFirstMapFrame(kf.id);
+                                     }),
+                      map.keyframes.end());
   // What we merged from others travels too, in our frame.
   for (const auto& kf : joined_.PeerKeyframes())
     if (common::MapOwner(kf->id.node) != peer) map.keyframes.push_back(InOwnFrame(*kf));

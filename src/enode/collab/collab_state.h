@@ -1,14 +1,22 @@
-// What the optimisation thread does with collaboration (DESIGN.md, map merge): streams its
-// keyframes and pose graphs out, applies loop-closure commands (unless the edge exists),
-// and on a merge command joins the peer's map: connects (the side that sends its map),
-// exchanges maps, then keeps the peer's keyframes, pose graphs and virtual objects current
-// and forwards them to its other peers (chains: A-B, B-C lets A see C).
+// What the collaboration (hub) thread does with collaboration (DESIGN.md, map merge); every
+// method runs on that thread (CollabHub::Handle), which owns this state. Streams the own
+// keyframes and pose graphs out (the optimisation thread hands them to the hub's queue),
+// applies loop-closure commands (unless the edge exists), and on a merge command joins the
+// peer's map: connects (the side that sends its map), exchanges maps, then keeps the peer's
+// keyframes, pose graphs and virtual objects current and forwards them to its other peers
+// (chains: A-B, B-C lets A see C).
+// Peers get only what is in the frame of the node's first map: a sub-map not joined to it
+// yet (common::SubmapId, enode/optimisation/pose_graph_parts.h) has a frame of its own, so
+// its keyframes wait here, and its vertices stay out of the pose graphs and maps peers get,
+// until a pose graph shows the join; then they go out at their joined poses. The mnode gets
+// everything at once (it joins sub-maps itself).
 #pragma once
 
 #include <chrono>
 
 #include <functional>
 #include <map>
+#include <set>
 #include <vector>
 
 #include "common/map/map_types.h"
@@ -46,6 +54,9 @@ class CollabState {
  private:
   void SendMap(uint32_t peer, const MapSnapshot& snapshot);
   common::Keyframe InOwnFrame(const common::Keyframe& kf) const;
+  bool InFirstMapFrame(common::KeyframeId id) const { return attached_maps_.count(id.node) > 0; }
+  // `graph` without the vertices (and their edges) of maps not joined to the first one.
+  common::PoseGraph ForPeers(const common::PoseGraph& graph) const;
 
   uint32_t node_;
   CollabLink* link_;
@@ -54,6 +65,10 @@ class CollabState {
   std::map<uint32_t, std::chrono::steady_clock::time_point> map_sent_at_;
   std::vector<uint32_t> merged_order_;
   int loops_applied_ = 0;
+  // Map ids in the frame of the node's first map (its part of the latest own pose graph).
+  std::set<uint32_t> attached_maps_{node_};
+  // Own keyframes of maps not joined yet, not sent to peers, by map id.
+  std::map<uint32_t, std::vector<common::Keyframe>> held_for_peers_;
 };
 
 }  // namespace dslam::enode

@@ -3,7 +3,8 @@
 // has merged itself, so chains A-B-C let A see C), the relative Sim(3) between the maps from
 // the merge command, and the keyframe correspondences. JoinGraph() builds one pose graph in
 // the node's own frame: own edges, the peers' edges, and one edge per correspondence;
-// ApplyOptimised() takes the optimised poses back. Pure data; the optimisation thread owns it.
+// ApplyOptimised() takes the optimised poses back. Pure data; the collaboration (hub) thread
+// owns it (through CollabState) and is its only reader and writer.
 #pragma once
 
 #include <map>

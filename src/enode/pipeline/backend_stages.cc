@@ -91,8 +91,8 @@ void OptimisationStage::Run() {
 
 void OptimisationStage::Journal(const common::Keyframe* keyframe) {
   if (!journal_ || journal_failed_) return;
-  common::Status s = keyframe ? journal_->Append(*keyframe) : common::Status::Ok();
-  if (s.ok()) s = journal_->Append(graph_);
+  // The keyframe and the graph that places it: one write and one sync.
+  const common::Status s = keyframe ? journal_->Append(*keyframe, graph_) : journal_->Append(graph_);
   if (s.ok()) return;
   journal_failed_ = true;
   DSLAM_LOG(ERROR, "optimisation") << "map journal: " << s.message()

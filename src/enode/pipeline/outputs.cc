@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/core/json.h"
+#include "common/core/percentile.h"
 #include "common/io/ply_io.h"
 
 namespace dslam::enode {
@@ -97,13 +98,6 @@ common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot, uint32_t part
   return traj;
 }
 
-double Percentile(std::vector<double> values, double q) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const size_t i = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1) + 0.5));
-  return values[i];
-}
-
 common::Status CheckOutputDir(const std::string& dir, const std::string& what) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -183,8 +177,8 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"frames_in\": " << snapshot.frames_in << ",\n"
      << "  \"keyframes\": " << snapshot.keyframes.size() << ",\n"
      << "  \"map_points\": " << points.size() << ",\n"
-     << "  \"tracking_median_ms\": " << Percentile(snapshot.tracking_ms, 0.5) << ",\n"
-     << "  \"tracking_p95_ms\": " << Percentile(snapshot.tracking_ms, 0.95) << ",\n"
+     << "  \"tracking_median_ms\": " << common::Percentile(snapshot.tracking_ms, 0.5) << ",\n"
+     << "  \"tracking_p95_ms\": " << common::Percentile(snapshot.tracking_ms, 0.95) << ",\n"
      << "  \"tracking_lost\": " << snapshot.tracking_lost << ",\n"
      << "  \"relocalisations\": " << snapshot.relocalisations << ",\n"
      << "  \"submaps\": " << snapshot.submaps << ",\n"

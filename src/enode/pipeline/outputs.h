@@ -50,8 +50,6 @@ std::map<int, common::Sim3d> FramePoses(const RunSnapshot& snapshot, uint32_t pa
 common::Trajectory FrameTrajectory(const RunSnapshot& snapshot, uint32_t part = 0);
 common::Trajectory KeyframeTrajectory(const RunSnapshot& snapshot, uint32_t part = 0);
 
-// Median / 95th percentile (0 for an empty list).
-double Percentile(std::vector<double> values, double q);
 
 // Creates `dir` and writes and removes a file in it: a run refuses to start rather than
 // fail at the end.

@@ -23,7 +23,9 @@ namespace dslam::enode {
 struct RecordStageOptions {
   std::string dir;
   std::string source;       // for the rgb.txt header, e.g. the device
-  size_t queue = 16;        // frames waiting for the writer (half a second at 30 fps)
+  // Frames waiting for the writer: two seconds at 30 fps (about 20 MB of 640x480 grey), so
+  // that a disk or a machine busy for a moment loses no frame of the recording.
+  size_t queue = 64;
   int png_compression = 1;  // fast: about 5 ms per 640x480 frame
 
   common::Status Check() const;

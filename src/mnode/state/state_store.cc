@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/core/file_format.h"
 #include "common/core/logging.h"
 #include "common/wire/codec.h"
 
@@ -23,67 +24,33 @@ constexpr char kMergeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'M', 'C', '\n'};
 constexpr const char* kDecisionsHeader = "dslam-decisions ";
 namespace fs = std::filesystem;
 
-void AppendLe(uint64_t v, int bytes, std::string* out) {
-  for (int i = 0; i < bytes; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-uint64_t ReadLe(const std::string& s, size_t at, int bytes) {
-  uint64_t v = 0;
-  for (int i = 0; i < bytes; ++i) v |= uint64_t{static_cast<unsigned char>(s[at + i])} << (8 * i);
-  return v;
-}
-
 common::Result<std::string> EncodeFile(const char* magic, const common::Message& message) {
   auto payload = common::Encode(common::Envelope{common::kProtocolVersion, 0, 0, message});
   if (!payload.ok()) return payload.status();
   std::string out(magic, 8);
-  AppendLe(kStateFormatVersion, 4, &out);
-  AppendLe(payload->size(), 8, &out);
+  common::AppendLe(kStateFormatVersion, 4, &out);
+  common::AppendLe(payload->size(), 8, &out);
   out += *payload;
   return out;
 }
 
 common::Result<common::Message> DecodeFile(const std::string& path, const char* magic) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string bytes = buffer.str();
-  if (bytes.size() < 20 || bytes.compare(0, 8, std::string(magic, 8)) != 0)
+  auto read = common::ReadWholeFile(path);
+  if (!read.ok()) return read.status();
+  const std::string& bytes = *read;
+  if (bytes.size() < 20 ||
+      common::MatchMagic(bytes, std::string_view(magic, 8)) != common::MagicMatch::kYes)
     return common::Status::Error("not a dslam state file");
-  const uint64_t version = ReadLe(bytes, 8, 4);
+  const uint64_t version = common::ReadLe(bytes.data() + 8, 4);
   if (version != kStateFormatVersion)
     return common::Status::Error("state format version " + std::to_string(version) +
                                  ", this build reads " + std::to_string(kStateFormatVersion));
-  if (ReadLe(bytes, 12, 8) != bytes.size() - 20) return common::Status::Error("truncated");
+  if (common::ReadLe(bytes.data() + 12, 8) != bytes.size() - 20)
+    return common::Status::Error("truncated");
   auto envelope = common::Decode(std::string_view(bytes).substr(20));
   if (!envelope.ok()) return envelope.status();
   return std::move(envelope->payload);
 }
-
-}  // namespace
-
-common::Status WriteFileAtomically(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return common::Status::Error("cannot create " + tmp + ": " + std::strerror(errno));
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      return common::Status::Error("cannot write " + tmp + ": " + why);
-    }
-    written += static_cast<size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  ::close(fd);
-  if (!synced || ::rename(tmp.c_str(), path.c_str()) != 0)
-    return common::Status::Error("cannot commit " + path + ": " + std::strerror(errno));
-  return common::Status::Ok();
-}
-
-namespace {
 
 // The decision lines of decisions.log after its header, into state->merges and ->loops; a
 // torn last line (no newline: the process died writing it) is ignored.
@@ -97,7 +64,8 @@ void ReadDecisions(std::istream& in, PersistedState* state) {
     if (kind == "merge")
       state->merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
     else if (kind == "loop")
-      state->loops.emplace_back(common::KeyframeId::FromPacked(a), common::KeyframeId::FromPacked(b));
+      state->loops.emplace_back(common::KeyframeId::FromPacked(a),
+                                common::KeyframeId::FromPacked(b));
   }
 }
 
@@ -125,7 +93,25 @@ common::Status StateStore::Open(const std::string& dir) {
   PersistedState decided;
   ReadDecisions(in, &decided);
   merges_recorded_.insert(decided.merges.begin(), decided.merges.end());
-  return common::Status::Ok();
+  in.close();
+  return CutTornLine(decisions);
+}
+
+// A torn last line (the process died writing it) would glue the next appended decision onto
+// it, and reading would lose both: the file is cut after its last newline, durably, before
+// anything is appended.
+common::Status StateStore::CutTornLine(const std::string& path) {
+  auto read = common::ReadWholeFile(path);
+  if (!read.ok()) return read.status();
+  const std::string& text = *read;
+  if (text.empty() || text.back() == '\n') return common::Status::Ok();
+  const size_t keep = text.rfind('\n') + 1;  // npos + 1 == 0: even the header is torn
+  DSLAM_LOG(WARNING, kModule) << path << ": dropping a torn last line (" << text.size() - keep
+                              << " bytes) of an earlier run";
+  if (keep == 0)  // the header matched but has no newline
+    return common::WriteFileAtomically(
+        path, std::string(kDecisionsHeader) + std::to_string(kStateFormatVersion) + "\n");
+  return common::TruncateDurably(path, keep);
 }
 
 common::Result<PersistedState> StateStore::Load() const {
@@ -193,7 +179,7 @@ void StateStore::OnKeyframe(const common::KeyframePtr& keyframe) {
   std::snprintf(name, sizeof(name), "%010u.kf", keyframe->id.local);
   auto bytes = EncodeFile(kKeyframeMagic, *keyframe);
   const common::Status status =
-      bytes.ok() ? WriteFileAtomically((node_dir / name).string(), *bytes) : bytes.status();
+      bytes.ok() ? common::WriteFileAtomically((node_dir / name).string(), *bytes) : bytes.status();
   if (!status.ok()) {
     write_failures_++;
     DSLAM_LOG(ERROR, kModule) << "keyframe " << keyframe->id.ToString()
@@ -204,7 +190,8 @@ void StateStore::OnKeyframe(const common::KeyframePtr& keyframe) {
 void StateStore::OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& graph) {
   auto bytes = EncodeFile(kPoseGraphMagic, *graph);
   const std::string path = dir_ + "/pose_graphs/" + std::to_string(graph->node) + ".pg";
-  const common::Status status = bytes.ok() ? WriteFileAtomically(path, *bytes) : bytes.status();
+  const common::Status status =
+      bytes.ok() ? common::WriteFileAtomically(path, *bytes) : bytes.status();
   if (!status.ok()) {
     write_failures_++;
     DSLAM_LOG(ERROR, kModule) << "pose graph of node " << graph->node
@@ -217,11 +204,11 @@ common::Status StateStore::AppendDecision(const std::string& line) {
   const std::string path = dir_ + "/decisions.log";
   const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd < 0) return common::Status::Error("cannot open " + path + ": " + std::strerror(errno));
-  const std::string text = line + "\n";
-  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) &&
-                  ::fsync(fd) == 0;
+  common::Status status = common::WriteAll(fd, line + "\n", path);
+  if (status.ok() && ::fsync(fd) != 0)
+    status = common::Status::Error("cannot sync " + path + ": " + std::strerror(errno));
   ::close(fd);
-  return ok ? common::Status::Ok() : common::Status::Error("cannot append to " + path);
+  return status;
 }
 
 common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeCommand& command) {
@@ -231,12 +218,13 @@ common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeComm
     std::lock_guard<std::mutex> lock(decisions_mutex_);
     first = merges_recorded_.insert({a, b}).second;
   }
-  if (first) DSLAM_RETURN_IF_ERROR(AppendDecision("merge " + std::to_string(a) + " " + std::to_string(b)));
+  if (first)
+    DSLAM_RETURN_IF_ERROR(AppendDecision("merge " + std::to_string(a) + " " + std::to_string(b)));
   auto bytes = EncodeFile(kMergeMagic, command);
   if (!bytes.ok()) return bytes.status();
-  return WriteFileAtomically(dir_ + "/merges/" + std::to_string(to_node) + "-" +
-                                 std::to_string(command.peer_node) + ".mc",
-                             *bytes);
+  return common::WriteFileAtomically(
+      dir_ + "/merges/" + std::to_string(to_node) + "-" + std::to_string(command.peer_node) + ".mc",
+      *bytes);
 }
 
 common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b) {

@@ -6,9 +6,10 @@
 //   DIR/merges/<to node>-<peer node>.mc        each merge command as sent (re-delivered to
 //                                              a node that connects again)
 // .kf/.pg/.mc files: 8-byte magic, u32 LE format version, u64 LE payload size, payload = one
-// wire Envelope (common/wire/codec.h); written to a .tmp file, fsync'ed, renamed, so a file
-// is either complete or absent. decisions.log starts with "dslam-decisions <version>" and
-// is append-only; a torn last line (crash mid-write) is ignored on load.
+// wire Envelope (common/wire/codec.h); written with common::AtomicFile
+// (common/core/file_format.h), so a file is either complete or absent. decisions.log starts
+// with "dslam-decisions <version>" and is append-only; a torn last line (crash mid-write) is
+// ignored on load and cut off by Open, so the next decision starts a line of its own.
 // As a KeyframeSink it runs on the input module's thread, before the mnode acknowledges.
 #pragma once
 
@@ -54,14 +55,12 @@ class StateStore : public KeyframeSink {
 
  private:
   common::Status AppendDecision(const std::string& line);
+  static common::Status CutTornLine(const std::string& path);
 
   std::string dir_;
   std::mutex decisions_mutex_;  // serialises appends to decisions.log
   std::set<std::pair<uint32_t, uint32_t>> merges_recorded_;  // under decisions_mutex_
   uint64_t write_failures_ = 0;  // input thread only
 };
-
-// Atomic file write: DIR/name.tmp, fsync, rename over `path`.
-common::Status WriteFileAtomically(const std::string& path, const std::string& bytes);
 
 }  // namespace dslam::mnode

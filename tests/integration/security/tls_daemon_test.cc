@@ -156,6 +156,7 @@ struct Peer {
     return link.Start(options, [this](enode::CollabEvent event) {
       if (auto* c = std::get_if<enode::PeerConnected>(&event)) connected.Add(c->node);
       if (auto* m = std::get_if<enode::PeerMessage>(&event)) messages.Add(m->message);
+      return true;  // taken (CollabLink::Sink)
     });
   }
 };

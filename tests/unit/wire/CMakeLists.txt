@@ -11,3 +11,5 @@ dslam_test(wire_validation_test LABEL unit SOURCES wire_validation_test.cc
   DEPS dslam_wire dslam_wire_testing)
 dslam_test(map_file_test LABEL unit SOURCES map_file_test.cc
   DEPS dslam_wire dslam_wire_testing)
+dslam_test(map_journal_sync_test LABEL unit SOURCES map_journal_sync_test.cc
+  DEPS dslam_wire dslam_wire_testing)
