@@ -239,10 +239,12 @@ WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
       const size_t before = observations.size();
       for (int t = 0; t < n; ++t) {
         if (t == h || (kfs[h].fixed && kfs[t].fixed)) continue;
+        if (options.max_target_gap > 0 && std::abs(t - h) > options.max_target_gap) continue;
         const common::ImageLevel& target_level = kfs[t].pyramid->level(0);
-        if (PatternInside(camera, state[h], kfs[h].scale, state[t], sp.rays, sp.d,
-                          target_level.width, target_level.height, options.border_px))
-          observations.push_back({static_cast<int>(points.size()), t});
+        if (!PatternInside(camera, state[h], kfs[h].scale, state[t], sp.rays, sp.d,
+                           target_level.width, target_level.height, options.border_px))
+          continue;
+        observations.push_back({static_cast<int>(points.size()), t});
       }
       if (observations.size() == before) continue;
       wp.observations = static_cast<int>(observations.size() - before);

@@ -39,10 +39,14 @@ struct WindowOptions {
   float border_px = 3.f;
   // Each point's prior is the depth filter's estimate with its variance times this.
   double prior_variance_scale = 1.0;
+  // A point is observed only in keyframes at most this many window positions from its host
+  // (0: in all). 1 on KITTI 07 0-99: frames.tum 0.69 -> 0.53 %, but fast pans (S01-A-PAN)
+  // 0.051 -> 0.124 %: revisits lose their constraints (docs/enode.md, "Local window").
+  int max_target_gap = 0;
   bool Check() const {
     return max_iterations > 0 && sigma_intensity > 0 && huber_k > 0 && affine_sigma_log_a > 0 &&
            affine_sigma_b > 0 && points_per_keyframe > 0 && max_relative_sigma > 0 &&
-           prior_variance_scale > 0;
+           prior_variance_scale > 0 && max_target_gap >= 0;
   }
 };
 

@@ -86,6 +86,25 @@ TEST(PhotometricWindow, PerturbedPosesAndDepthsMoveBackToTheTruth) {
   EXPECT_EQ(tighter, refined);
 }
 
+// --window-max-gap: a point is observed only by keyframes that close to its host.
+TEST(PhotometricWindow, TargetGapLimitsWhoObservesAPoint) {
+  Scene all = MakeScene(5, 1, 0.05), near = MakeScene(5, 1, 0.05);
+  WindowOptions gap;
+  gap.max_target_gap = 1;
+  const WindowSummary a = OptimiseWindow(all.camera, &all.kfs, WindowOptions());
+  const WindowSummary n = OptimiseWindow(near.camera, &near.kfs, gap);
+  EXPECT_LT(n.residual_blocks, a.residual_blocks);
+  int most = 0, most_all = 0;
+  for (size_t k = 0; k < near.kfs.size(); ++k) {
+    for (const WindowPoint& p : near.kfs[k].points) most = std::max(most, p.observations);
+    for (const WindowPoint& p : all.kfs[k].points) most_all = std::max(most_all, p.observations);
+  }
+  EXPECT_LE(most, 2);      // the keyframe before the host and the one after
+  EXPECT_GT(most_all, 2);  // without the limit, more keyframes see it
+  gap.max_target_gap = -1;
+  EXPECT_FALSE(gap.Check());
+}
+
 TEST(PhotometricWindow, BrightnessChangeIsAbsorbedByTheAffineParameters) {
   Scene s = MakeScene(4, 1, 0.02, /*dark=*/2);
   std::mt19937 rng(5);
