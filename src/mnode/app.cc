@@ -19,6 +19,9 @@ common::Status AppOptions::Check() const {
   if (!endpoint.ok()) return endpoint.status().WithContext("--listen");
   if (threads < 1 || threads > 256) return common::Status::Error("--threads must be 1..256");
   if (merge_threshold < 1) return common::Status::Error("--merge-threshold must be >= 1");
+  if (pending_queries < 0) return common::Status::Error("--pending-queries must be >= 0");
+  if (!(max_query_wait_ms >= 0)) return common::Status::Error("--max-query-wait-ms must be >= 0");
+  if (candidates_per_database < 1) return common::Status::Error("--candidates-per-database must be >= 1");
   if (!common::IsValidNodeId(static_cast<uint32_t>(node_id)) || node_id < 0)
     return common::Status::Error("--node-id must be 1.." + std::to_string(common::kMaxNodeId));
   if (out_dir.empty()) return common::Status::Error("--out must not be empty");
@@ -59,7 +62,10 @@ common::Status App::Start() {
   }
   OverlapModuleOptions overlap;
   overlap.detector.threads = options_.threads;
+  overlap.detector.candidates_per_database = options_.candidates_per_database;
   overlap.fusion.merge_threshold = options_.merge_threshold;
+  overlap.pending_per_node = static_cast<size_t>(options_.pending_queries);
+  overlap.max_wait_ms = options_.max_query_wait_ms;
   overlap_ = std::make_unique<OverlapModule>(overlap, this, &events_);
   std::vector<KeyframeSink*> sinks;
   if (!options_.state_dir.empty()) {
@@ -74,6 +80,7 @@ common::Status App::Start() {
   sinks.insert(sinks.end(), sinks_.begin(), sinks_.end());
   sinks.push_back(overlap_.get());
   input_ = std::make_unique<InputModule>(&store_, sinks);
+  input_->SetStoreFilter(&OverlapModule::MatchingCopy);
   input_->SetAckSink([this](uint32_t node, uint64_t session, uint64_t sequence) {
     const common::Status status = server_.SendAck(node, session, sequence);
     if (!status.ok()) DSLAM_VLOG(1, kModule) << "no ack #" << sequence << ": " << status.message();
@@ -160,6 +167,8 @@ common::Status App::Start() {
   DSLAM_LOG(INFO, kModule) << "mnode " << options_.node_id << " listening on " << endpoint.host
                            << ":" << server_.port() << ", " << options_.threads
                            << " matching threads, merge threshold " << options_.merge_threshold
+                           << ", at most " << options_.pending_queries
+                           << " overlap queries pending per node"
                            << ", events in " << events_path_;
   events_.Write("mnode_started", JsonObject()
                                      .Add("node", static_cast<uint32_t>(options_.node_id))
@@ -170,7 +179,7 @@ common::Status App::Start() {
 common::Status App::RestoreState(OverlapModule* overlap) {
   auto loaded = state_->Load();
   if (!loaded.ok()) return loaded.status().WithContext("--state-dir " + options_.state_dir);
-  for (const auto& kf : loaded->keyframes) store_.Add(kf);
+  for (const auto& kf : loaded->keyframes) store_.Add(OverlapModule::MatchingCopy(kf));
   for (const auto& graph : loaded->pose_graphs) store_.SetPoseGraph(graph->node, graph);
   overlap->Restore(loaded->keyframes, loaded->merges, loaded->loops, loaded->merge_commands);
   restored_keyframes_ = loaded->keyframes.size();
@@ -199,6 +208,8 @@ void App::OnData(const common::PeerInfo& peer, common::Envelope envelope) {
     std::lock_guard<std::mutex> lock(overload_mutex_);
     if (overloaded_.count(peer.node_id)) return;  // the rest of a link being closed
   }
+  if (const auto* kf = std::get_if<common::Keyframe>(&envelope.payload))
+    overlap_->NoteArrival(kf->id, std::chrono::steady_clock::now());
   const char* name = common::MessageName(envelope.payload);
   if (input_->Submit(peer.node_id, std::move(envelope.payload), envelope.sequence, peer.session) ||
       !data)
@@ -239,13 +250,20 @@ void App::Stop() {
   overlap_->Stop();
   const OverlapModuleStats stats = overlap_->stats();
   DSLAM_LOG(INFO, kModule) << stats.keyframes << " keyframes matched (median " << stats.match_ms_median
-                           << " ms, p95 " << stats.match_ms_p95 << " ms), " << stats.loop_closures
-                           << " loop closures, " << stats.merges << " merges";
+                           << " ms, p95 " << stats.match_ms_p95 << " ms; arrival to decision median "
+                           << stats.decision_ms_median << " ms, p95 " << stats.decision_ms_p95
+                           << " ms, max " << stats.decision_ms_max << " ms), " << stats.shed
+                           << " queries shed, " << stats.loop_closures << " loop closures, "
+                           << stats.merges << " merges";
   events_.Write("mnode_stopped", JsonObject()
                                      .Add("node", static_cast<uint32_t>(options_.node_id))
                                      .Add("keyframes", static_cast<int64_t>(stats.keyframes))
                                      .Add("match_ms_median", stats.match_ms_median)
                                      .Add("match_ms_p95", stats.match_ms_p95)
+                                     .Add("decision_ms_median", stats.decision_ms_median)
+                                     .Add("decision_ms_p95", stats.decision_ms_p95)
+                                     .Add("decision_ms_max", stats.decision_ms_max)
+                                     .Add("shed_queries", static_cast<int64_t>(stats.shed))
                                      .Add("loop_closures", stats.loop_closures));
   DSLAM_LOG(INFO, kModule) << "stopped";
 }

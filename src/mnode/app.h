@@ -30,6 +30,12 @@ struct AppOptions {
   int threads = 2;            // overlap-detection workers (M), used by later modules
   int io_threads = 2;
   int merge_threshold = 120;  // fusion-graph edge weight that triggers a merge
+  // Overlap queries waiting per node before the oldest is shed (OverlapModuleOptions).
+  int pending_queries = 8;
+  // And a query that waited longer than this is shed (0 = no age limit).
+  double max_query_wait_ms = 0;
+  // Best-matching keyframes verified by RANSAC per database (OverlapDetectorOptions).
+  int candidates_per_database = OverlapDetectorOptions().candidates_per_database;
   std::string out_dir = "mnode_out";
   int node_id = 1000;
   // "" = nothing persisted. Otherwise keyframes, pose graphs and decisions survive a restart

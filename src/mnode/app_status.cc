@@ -46,6 +46,16 @@ MnodeStatus App::CurrentStatus() const {
     s.keyframes_matched = stats.keyframes;
     s.merges_issued = stats.merges;
     s.loop_closures_issued = stats.loop_closures;
+    s.decision_ms_p50 = stats.decision_ms_median;
+    s.decision_ms_p95 = stats.decision_ms_p95;
+    s.decision_ms_max = stats.decision_ms_max;
+    s.decision_ms_recent_p95 = stats.decision_ms_recent_p95;
+    s.shed_queries = stats.shed;
+    s.pending_queries = stats.pending;
+    s.pending_queries_max = stats.pending_max;
+    for (NodeStatus& n : s.nodes)
+      if (auto it = stats.shed_per_node.find(n.node); it != stats.shed_per_node.end())
+        n.shed_queries = it->second;
     for (const auto& e : stats.edges) s.edges.push_back({e.a, e.b, e.weight, e.joined});
   }
   return s;

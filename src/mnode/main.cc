@@ -18,6 +18,15 @@ int main(int argc, char** argv) {
   flags.Add("threads", &options.threads, "overlap-detection worker threads (M)");
   flags.Add("merge-threshold", &options.merge_threshold,
             "fusion-graph edge weight (matched features) that triggers a merge");
+  flags.Add("pending-queries", &options.pending_queries,
+            "overlap queries waiting per enode; when more arrive the oldest is shed (its "
+            "keyframe joins the database unmatched, logged and counted in the status); 0 = "
+            "unbounded");
+  flags.Add("max-query-wait-ms", &options.max_query_wait_ms,
+            "an overlap query that waited longer than this for its turn is shed alike (its "
+            "decision would be stale); 0 = no age limit");
+  flags.Add("candidates-per-database", &options.candidates_per_database,
+            "best-matching keyframes of each database verified by RANSAC per query");
   flags.Add("out", &options.out_dir, "output directory (events.jsonl, ...)");
   flags.Add("node-id", &options.node_id, "this node's id (1..65535)");
   flags.Add("io-threads", &options.io_threads, "network threads");

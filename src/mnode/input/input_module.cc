@@ -83,7 +83,7 @@ void InputModule::Handle(const Item& item) {
                                  << " from node " << item.node << " ignored (resent)";
         break;
       }
-      const size_t count = store_->Add(item.keyframe);
+      const size_t count = store_->Add(store_filter_ ? store_filter_(item.keyframe) : item.keyframe);
       for (KeyframeSink* sink : sinks_) sink->OnKeyframe(item.keyframe);
       // After the sinks: with --state-dir the line means "persisted", as the ack does.
       DSLAM_LOG(INFO, kModule) << "keyframe " << item.keyframe->id.ToString() << " from node "

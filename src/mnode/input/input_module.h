@@ -31,6 +31,11 @@ class InputModule {
   // (node, session, sequence) of every handled keyframe / pose graph, on the module thread.
   using AckSink = std::function<void(uint32_t, uint64_t, uint64_t)>;
   void SetAckSink(AckSink sink) { ack_sink_ = std::move(sink); }  // before Start
+  // What the store keeps of a keyframe (default: all of it; the sinks always get all of it).
+  // The App keeps only what matching needs (OverlapModule::MatchingCopy): a fleet's images
+  // and dense depth maps would otherwise stay in memory for good.
+  using StoreFilter = std::function<common::KeyframePtr(const common::KeyframePtr&)>;
+  void SetStoreFilter(StoreFilter filter) { store_filter_ = std::move(filter); }  // before Start
   // From io threads. Returns false when the message was dropped (queue full or closed).
   bool Submit(uint32_t node, common::Message message, uint64_t sequence = 0,
               uint64_t session = 0);
@@ -62,6 +67,7 @@ class InputModule {
   std::atomic<uint64_t> dropped_{0};
   std::atomic<uint64_t> duplicates_{0};
   AckSink ack_sink_;
+  StoreFilter store_filter_;
 };
 
 }  // namespace dslam::mnode

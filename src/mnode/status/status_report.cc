@@ -64,6 +64,7 @@ std::string StatusJson(const MnodeStatus& s) {
                  .Add("keyframes", static_cast<int64_t>(n.keyframes))
                  .Add("bytes_received", static_cast<int64_t>(n.bytes_received))
                  .Add("messages_received", static_cast<int64_t>(n.messages_received))
+                 .Add("shed_queries", static_cast<int64_t>(n.shed_queries))
                  .str();
   }
   nodes += "]";
@@ -74,6 +75,13 @@ std::string StatusJson(const MnodeStatus& s) {
              .Add("web", s.web)
              .Add("merge_threshold", s.merge_threshold)
              .Add("keyframes_matched", static_cast<int64_t>(s.keyframes_matched))
+             .Add("decision_ms_p50", s.decision_ms_p50)
+             .Add("decision_ms_p95", s.decision_ms_p95)
+             .Add("decision_ms_max", s.decision_ms_max)
+             .Add("decision_ms_recent_p95", s.decision_ms_recent_p95)
+             .Add("shed_queries", static_cast<int64_t>(s.shed_queries))
+             .Add("pending_queries", static_cast<int64_t>(s.pending_queries))
+             .Add("pending_queries_max", static_cast<int64_t>(s.pending_queries_max))
              .Add("merges_issued", s.merges_issued)
              .Add("loop_closures_issued", s.loop_closures_issued)
              .AddRaw("nodes", nodes)
@@ -90,6 +98,14 @@ std::string StatusText(const MnodeStatus& s) {
                 s.listen.c_str(), s.uptime_s, static_cast<unsigned long long>(s.keyframes_matched),
                 s.merges_issued, s.loop_closures_issued);
   out << head;
+  if (s.shed_queries > 0 || s.pending_queries > 0) {
+    char load[160];
+    std::snprintf(load, sizeof(load),
+                  "  overload: %llu queries pending, %llu shed (decision p95 %.0f ms)\n",
+                  static_cast<unsigned long long>(s.pending_queries),
+                  static_cast<unsigned long long>(s.shed_queries), s.decision_ms_recent_p95);
+    out << load;
+  }
   if (!s.web.empty()) out << "  web view http://" << s.web << "/\n";
   if (s.nodes.empty()) out << "  no enode yet\n";
   for (const NodeStatus& n : s.nodes) {

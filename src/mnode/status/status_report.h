@@ -24,6 +24,7 @@ struct NodeStatus {
   uint64_t keyframes = 0;       // stored for this node
   uint64_t bytes_received = 0;  // over every connection of this node since the start
   uint64_t messages_received = 0;
+  uint64_t shed_queries = 0;  // overlap queries of this node shed (mnode overloaded)
 };
 
 struct FusionEdgeStatus {
@@ -38,6 +39,11 @@ struct MnodeStatus {
   std::string web;  // the web view's HOST:PORT, "" without --http
   int merge_threshold = 0;
   uint64_t keyframes_matched = 0;
+  // Overlap module load (docs/backend.md, "Fleet scale"): keyframe arrival -> decision.
+  double decision_ms_p50 = 0, decision_ms_p95 = 0, decision_ms_max = 0;
+  double decision_ms_recent_p95 = 0;  // over the last 200 decisions
+  uint64_t shed_queries = 0;          // queries shed (keyframes inserted unmatched)
+  uint64_t pending_queries = 0, pending_queries_max = 0;
   int merges_issued = 0;
   int loop_closures_issued = 0;
   std::vector<NodeStatus> nodes;       // by node id

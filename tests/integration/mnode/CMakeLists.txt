@@ -14,3 +14,5 @@ dslam_test(mnode_browser_test LABEL integration SOURCES mnode_browser_test.cc
 dslam_test(mnode_tmux_test LABEL integration SOURCES mnode_tmux_test.cc
   DEPS dslam_net_testing dslam_wire_testing TIMEOUT 120)
 add_dependencies(mnode_tmux_test mnode)
+dslam_test(overlap_shedding_test LABEL integration SOURCES overlap_shedding_test.cc
+  DEPS dslam_mnode dslam_render dslam_features TIMEOUT 60)
