@@ -74,6 +74,23 @@ TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
   EXPECT_LT(rmse, 0.02 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
 }
 
+// A KITTI 07 0-99 run that used `frames` frames: every one tracked, in one map, within
+// 1.5 % of the path.
+void ExpectEveryFrameTrackedInOneMap(const AppOptions& o, const std::string& seq, int frames) {
+  const std::string stats = o.out + "/stats.json";
+  EXPECT_EQ(testing::JsonInt(stats, "frames_in"), frames);
+  EXPECT_EQ(testing::JsonInt(stats, "frames"), frames);
+  EXPECT_EQ(testing::JsonInt(stats, "submaps"), 0);
+  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, frames);
+  const double length = tools::PathLength(*gt);
+  EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+}
+
 // Every third frame (3.3 Hz): the first turn at 4-6 deg and 1.7 m per frame. Every used
 // frame is tracked, in one map, within 1.5 % of the path (DSO does not initialise here).
 TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
@@ -82,18 +99,7 @@ TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
   AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti_stride3");
   o.stride = 3;
   ASSERT_EQ(RunApp(o), kExitOk);
-  const std::string stats = o.out + "/stats.json";
-  EXPECT_EQ(testing::JsonInt(stats, "frames_in"), 34);
-  EXPECT_EQ(testing::JsonInt(stats, "frames"), 34);
-  EXPECT_EQ(testing::JsonInt(stats, "submaps"), 0);
-  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
-  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
-  ASSERT_TRUE(est.ok() && gt.ok());
-  int matched = 0;
-  const double rmse = AlignedRmse(*gt, *est, &matched);
-  EXPECT_EQ(matched, 34);
-  const double length = tools::PathLength(*gt);
-  EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+  ExpectEveryFrameTrackedInOneMap(o, seq, 34);
 }
 
 // Asynchronous mapping with the frames as fast as tracking takes them (mapping always
@@ -106,17 +112,7 @@ TEST(EnodeReplayTest, KittiAsynchronousEveryFrameTrackedInOneMap) {
   AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti_async");
   o.deterministic = false;
   ASSERT_EQ(RunApp(o), kExitOk);
-  const std::string stats = o.out + "/stats.json";
-  EXPECT_EQ(testing::JsonInt(stats, "frames_in"), 100);
-  EXPECT_EQ(testing::JsonInt(stats, "frames"), 100);
-  EXPECT_EQ(testing::JsonInt(stats, "submaps"), 0);
-  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
-  auto gt = common::ReadKittiPoses(seq + "/poses.txt", seq + "/times.txt");
-  ASSERT_TRUE(est.ok() && gt.ok());
-  int matched = 0;
-  const double rmse = AlignedRmse(*gt, *est, &matched);
-  EXPECT_EQ(matched, 100);
-  EXPECT_LT(rmse, 0.015 * tools::PathLength(*gt)) << "ATE RMSE (m) over " << matched << " frames";
+  ExpectEveryFrameTrackedInOneMap(o, seq, 100);
 }
 
 // Fast pans (30 deg away and back in 0.6 s, up to 5.2 deg per frame at 30 fps): no frame
