@@ -159,6 +159,8 @@ int main(int argc, char** argv) {
             "local window: finished keyframes refined again before they are handed on");
   flags.Add("window-max-gap", &o.mapping.window.max_target_gap,
             "local window: a point is observed only in keyframes this close to its host (0 = all)");
+  flags.Add("window-frame-gap", &o.mapping.window.frame_max_gap,
+            "local window: the new frame sees only the points of its newest this many keyframes (0 = all)");
   flags.Add("window-prior-scale", &o.mapping.window.prior_variance_scale,
             "local window: depth prior variance multiplier");
   double window_max_sigma = o.mapping.window.max_relative_sigma;

@@ -240,6 +240,9 @@ WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
       for (int t = 0; t < n; ++t) {
         if (t == h || (kfs[h].fixed && kfs[t].fixed)) continue;
         if (options.max_target_gap > 0 && std::abs(t - h) > options.max_target_gap) continue;
+        // A frame that hosts no points (the new frame) sees only its newest keyframes' points.
+        if (options.frame_max_gap > 0 && kfs[t].points.empty() && std::abs(t - h) > options.frame_max_gap)
+          continue;
         const common::ImageLevel& target_level = kfs[t].pyramid->level(0);
         if (!PatternInside(camera, state[h], kfs[h].scale, state[t], sp.rays, sp.d,
                            target_level.width, target_level.height, options.border_px))

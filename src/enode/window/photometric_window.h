@@ -43,10 +43,17 @@ struct WindowOptions {
   // (0: in all). 1 on KITTI 07 0-99: frames.tum 0.69 -> 0.53 %, but fast pans (S01-A-PAN)
   // 0.051 -> 0.124 %: revisits lose their constraints (docs/enode.md, "Local window").
   int max_target_gap = 0;
+  // A frame that only observes (hosts no points: the window's new frame) sees only the
+  // points of the keyframes at most this many positions before it (1: the current keyframe,
+  // what tracking aligned it to; 0: all). The frame's refined pose is what the next
+  // keyframe's depth is propagated with; older keyframes' points seen across a long baseline
+  // pulled it (KITTI 07 0-99: 0.69 -> 0.61 %, highway 0.56 -> 0.50 %, fast pans unchanged;
+  // docs/enode.md, "Local window").
+  int frame_max_gap = 1;
   bool Check() const {
     return max_iterations > 0 && sigma_intensity > 0 && huber_k > 0 && affine_sigma_log_a > 0 &&
            affine_sigma_b > 0 && points_per_keyframe > 0 && max_relative_sigma > 0 &&
-           prior_variance_scale > 0 && max_target_gap >= 0;
+           prior_variance_scale > 0 && max_target_gap >= 0 && frame_max_gap >= 0;
   }
 };
 
