@@ -11,6 +11,7 @@ using common::Sim3d;
 
 void MappingStage::Run() {
   std::deque<MappingRequest> queued;
+  uint64_t skipped_frames = 0;  // asynchronous mode: frames superseded before mapping
   while (true) {
     if (queued.empty()) {
       std::optional<MappingRequest> req = in_->Pop();
@@ -22,7 +23,7 @@ void MappingStage::Run() {
     MappingRequest req = std::move(queued.front());
     queued.pop_front();
     if (!options_.deterministic && Superseded(req, queued)) {
-      ++skipped_frames_;
+      ++skipped_frames;
       continue;
     }
     if (const auto* init = std::get_if<InitRequest>(&req)) {
@@ -33,8 +34,8 @@ void MappingStage::Run() {
       HandleTracked(std::get<TrackedFrame>(req));
     }
   }
-  if (skipped_frames_ > 0)
-    DSLAM_LOG(INFO, "mapping") << skipped_frames_
+  if (skipped_frames > 0)
+    DSLAM_LOG(INFO, "mapping") << skipped_frames
                                << " tracked frames skipped while mapping was behind";
   // The stream's last frames were tracked against the current keyframe and never took part
   // in a window solve: one more with the last of them refines the newest keyframes.

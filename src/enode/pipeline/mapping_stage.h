@@ -127,7 +127,6 @@ class MappingStage {
   // The last frame tracked against the current keyframe that made no keyframe: the
   // closing window solve when the stream ends.
   std::optional<TrackedFrame> last_tracked_;
-  uint64_t skipped_frames_ = 0;  // asynchronous mode: frames superseded before mapping
   // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
   // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
   std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;

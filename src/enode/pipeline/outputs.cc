@@ -41,7 +41,7 @@ std::map<int, common::Sim3d> FramePoses(const RunSnapshot& snapshot, uint32_t pa
   // correction, in A's frame, that takes b's tracked pose onto B's optimised one.
   struct Segment {
     double t_from = 0.0, t_to = 0.0;
-    common::Rigid3d world_from_a, correction;
+    common::Rigid3d correction;
   };
   std::map<common::KeyframeId, Segment> segments;
   for (const FrameRecord& f : snapshot.frames) {
@@ -51,17 +51,18 @@ std::map<int, common::Sim3d> FramePoses(const RunSnapshot& snapshot, uint32_t pa
     const common::Rigid3d tracked = ToRigid(world_from_a * common::Sim3d(f.frame_from_kf.Inverse()));
     const common::Rigid3d a = ToRigid(world_from_a);
     const common::Rigid3d optimised = ToRigid(snapshot.world_from_kf.at(b->second));
-    segments[f.kf] = {kf_time[f.kf], f.timestamp_s, a, a.Inverse() * optimised * tracked.Inverse() * a};
+    segments[f.kf] = {kf_time[f.kf], f.timestamp_s, a.Inverse() * optimised * tracked.Inverse() * a};
   }
   std::map<int, common::Sim3d> poses;
   for (const FrameRecord& f : snapshot.frames) {
     if (!kf_time.count(f.kf)) continue;
-    common::Sim3d world_from_cam = snapshot.world_from_kf.at(f.kf) * common::Sim3d(f.frame_from_kf.Inverse());
+    const common::Sim3d& world_from_kf = snapshot.world_from_kf.at(f.kf);
+    common::Sim3d world_from_cam = world_from_kf * common::Sim3d(f.frame_from_kf.Inverse());
     if (const auto s = segments.find(f.kf); s != segments.end() && s->second.t_to > s->second.t_from) {
       const Segment& seg = s->second;
       const double alpha = std::clamp((f.timestamp_s - seg.t_from) / (seg.t_to - seg.t_from), 0.0, 1.0);
-      const common::Rigid3d c =
-          seg.world_from_a * common::Rigid3d::Exp(alpha * seg.correction.Log()) * seg.world_from_a.Inverse();
+      const common::Rigid3d a = ToRigid(world_from_kf);
+      const common::Rigid3d c = a * common::Rigid3d::Exp(alpha * seg.correction.Log()) * a.Inverse();
       world_from_cam = common::Sim3d(c) * world_from_cam;
     }
     poses[f.index] = world_from_cam;
