@@ -2,9 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include <opencv2/core.hpp>
+
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include <glog/logging.h>
 
@@ -112,44 +117,88 @@ ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
   return stats;
 }
 
-void DepthMap::RegulariseRows(int y0, int y1, float* smoothed, char* keep) const {
+void DepthMap::RegulariseRows(int y0, int y1, const float* depth, const float* variance,
+                              const float* weight, float* smoothed, char* keep) const {
   const int rad = options_.regularise_radius;
-  for (int y = std::max(y0, rad); y < std::min(y1, height_ - rad); ++y)
-    for (int x = rad; x < width_ - rad; ++x) {
-      const size_t i = static_cast<size_t>(y) * width_ + x;
-      const DepthPixel& p = pixels_[i];
-      if (!p.valid) continue;
-      float sw = 1.f / p.variance, swd = p.inv_depth / p.variance;
-      int compatible = 0;
-      for (int dy = -rad; dy <= rad; ++dy)
-        for (int dx = -rad; dx <= rad; ++dx) {
-          if (dx == 0 && dy == 0) continue;
-          const DepthPixel& q = pixels_[i + dy * width_ + dx];
-          if (!q.valid) continue;
-          const float diff = q.inv_depth - p.inv_depth;
-          if (diff * diff > 4.f * (p.variance + q.variance)) continue;
-          const float wq = 1.f / q.variance;
-          sw += wq;
-          swd += wq * q.inv_depth;
-          ++compatible;
-        }
-      if (compatible < options_.min_neighbours) continue;
-      smoothed[i] = swd / sw;
-      keep[i] = 1;
+  const int x0 = rad, x1 = width_ - rad, n = x1 - x0;
+  if (n <= 0) return;
+  // One row at a time, neighbour by neighbour over the whole row: every pixel sums its
+  // neighbours in the same order as a per-pixel loop would (the same result to the bit),
+  // and the inner loop takes four pixels at a time. Pixels without depth are computed and
+  // ignored.
+  std::vector<float> sw_row(n), swd_row(n);
+  std::vector<int> count_row(n);
+  float* __restrict sw = sw_row.data();
+  float* __restrict swd = swd_row.data();
+  int* __restrict count = count_row.data();
+  for (int y = std::max(y0, rad); y < std::min(y1, height_ - rad); ++y) {
+    const size_t row = static_cast<size_t>(y) * width_ + x0;
+    const float* d = depth + row;
+    const float* v = variance + row;
+    for (int x = 0; x < n; ++x) {
+      sw[x] = weight[row + x];
+      swd[x] = d[x] / (d[x] > 0.f ? v[x] : 1.f);
+      count[x] = 0;
     }
+    for (int dy = -rad; dy <= rad; ++dy)
+      for (int dx = -rad; dx <= rad; ++dx) {
+        if (dx == 0 && dy == 0) continue;
+        const ptrdiff_t off = static_cast<ptrdiff_t>(dy) * width_ + dx;
+        const float* q = d + off;
+        const float* vq = v + off;
+        const float* wq = weight + row + off;
+        int x = 0;
+#ifdef __SSE2__
+        const __m128 zero = _mm_setzero_ps(), four = _mm_set1_ps(4.f);
+        for (; x + 4 <= n; x += 4) {
+          const __m128 qx = _mm_loadu_ps(q + x), w = _mm_loadu_ps(wq + x);
+          const __m128 diff = _mm_sub_ps(qx, _mm_loadu_ps(d + x));
+          const __m128 bound = _mm_mul_ps(four, _mm_add_ps(_mm_loadu_ps(v + x), _mm_loadu_ps(vq + x)));
+          const __m128 use = _mm_and_ps(_mm_cmpgt_ps(qx, zero), _mm_cmple_ps(_mm_mul_ps(diff, diff), bound));
+          _mm_storeu_ps(sw + x, _mm_add_ps(_mm_loadu_ps(sw + x), _mm_and_ps(use, w)));
+          _mm_storeu_ps(swd + x, _mm_add_ps(_mm_loadu_ps(swd + x), _mm_and_ps(use, _mm_mul_ps(w, qx))));
+          const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(count + x));
+          _mm_storeu_si128(reinterpret_cast<__m128i*>(count + x), _mm_sub_epi32(c, _mm_castps_si128(use)));
+        }
+#endif
+        for (; x < n; ++x) {
+          const float diff = q[x] - d[x];
+          const bool use = q[x] > 0.f && diff * diff <= 4.f * (v[x] + vq[x]);
+          sw[x] += use ? wq[x] : 0.f;
+          swd[x] += use ? wq[x] * q[x] : 0.f;
+          count[x] += use ? 1 : 0;
+        }
+      }
+    for (int x = 0; x < n; ++x) {
+      if (!(d[x] > 0.f) || count[x] < options_.min_neighbours) continue;
+      smoothed[row + x] = swd[x] / sw[x];
+      keep[row + x] = 1;
+    }
+  }
 }
 
 void DepthMap::Regularise() {
-  std::vector<float> smoothed(pixels_.size(), 0.f);
-  std::vector<char> keep(pixels_.size(), 0);
-  // Bands of rows in parallel: each reads pixels_ and writes its own pixels' smoothed/keep,
-  // so the result does not depend on the split or the number of threads.
+  // Dense copies of the valid hypotheses (0 = none) and their weights, so that the
+  // neighbourhood loop reads three packed arrays and divides once per pixel.
+  const size_t n = pixels_.size();
+  std::vector<float> depth(n, 0.f), variance(n, 0.f), weight(n, 0.f);
+  for (size_t i = 0; i < n; ++i)
+    if (pixels_[i].valid) {
+      depth[i] = pixels_[i].inv_depth;
+      variance[i] = pixels_[i].variance;
+      weight[i] = 1.f / pixels_[i].variance;
+    }
+  std::vector<float> smoothed(n, 0.f);
+  std::vector<char> keep(n, 0);
+  // Bands of rows in parallel: each reads the packed arrays and writes its own pixels'
+  // smoothed/keep, so the result does not depend on the split or the number of threads.
   const int bands = std::max(1, std::min(kObserveChunks, height_ / 16));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b)
-      RegulariseRows(height_ * b / bands, height_ * (b + 1) / bands, smoothed.data(), keep.data());
+      RegulariseRows(height_ * b / bands, height_ * (b + 1) / bands, depth.data(),
+                     variance.data(), weight.data(), smoothed.data(), keep.data());
   }, bands);
-  for (size_t i = 0; i < pixels_.size(); ++i) {
+  for (size_t i = 0; i < n; ++i) {
     if (!pixels_[i].valid) continue;
     if (!keep[i]) {
       pixels_[i].valid = false;

@@ -88,8 +88,10 @@ class DepthMap {
   // One candidate pixel's stereo search and filter update (writes pixels_[i] only).
   void ObservePixel(int i, const EpipolarStereo& stereo, float n2, float mean_id, bool create,
                     ObserveStats* stats);
-  // Regularise's smoothing of rows [y0, y1): smoothed[i] and keep[i] of every pixel there.
-  void RegulariseRows(int y0, int y1, float* smoothed, char* keep) const;
+  // Regularise's smoothing of rows [y0, y1): smoothed[i] and keep[i] of every pixel there,
+  // from packed inverse depths (0 = none), variances and weights (1 / variance).
+  void RegulariseRows(int y0, int y1, const float* depth, const float* variance,
+                      const float* weight, float* smoothed, char* keep) const;
 
   common::PinholeCamera camera_;
   std::shared_ptr<const common::ImagePyramid> pyramid_;

@@ -2,10 +2,80 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "common/image/interpolation.h"
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 namespace dslam::enode {
+namespace {
+
+// out[j] = a * I(u0 + j du, v0 + j dv) + b for j < n, bilinear (every sample inside the
+// image). Four samples at a time with the same operations as the scalar interpolation, so
+// the same values to the bit.
+void SampleLine(const float* image, int width, float u0, float v0, float du, float dv, int n,
+                float a, float b, float* out) {
+  int j = 0;
+#ifdef __SSE2__
+  const __m128 one = _mm_set1_ps(1.f), va = _mm_set1_ps(a), vb = _mm_set1_ps(b);
+  const __m128 vu0 = _mm_set1_ps(u0), vv0 = _mm_set1_ps(v0);
+  const __m128 vdu = _mm_set1_ps(du), vdv = _mm_set1_ps(dv);
+  alignas(16) int index[4];
+  for (; j + 4 <= n; j += 4) {
+    const __m128 jf = _mm_cvtepi32_ps(_mm_setr_epi32(j, j + 1, j + 2, j + 3));
+    const __m128 x = _mm_add_ps(vu0, _mm_mul_ps(jf, vdu));
+    const __m128 y = _mm_add_ps(vv0, _mm_mul_ps(jf, vdv));
+    const __m128i ix = _mm_cvttps_epi32(x), iy = _mm_cvttps_epi32(y);
+    const __m128 fx = _mm_sub_ps(x, _mm_cvtepi32_ps(ix));
+    const __m128 fy = _mm_sub_ps(y, _mm_cvtepi32_ps(iy));
+    // iy * width + ix (SSE2 has no 32-bit multiply: per lane).
+    alignas(16) int xs[4], ys[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(xs), ix);
+    _mm_store_si128(reinterpret_cast<__m128i*>(ys), iy);
+    for (int k = 0; k < 4; ++k) index[k] = ys[k] * width + xs[k];
+    const float* p0 = image + index[0];
+    const float* p1 = image + index[1];
+    const float* p2 = image + index[2];
+    const float* p3 = image + index[3];
+    const __m128 i00 = _mm_setr_ps(p0[0], p1[0], p2[0], p3[0]);
+    const __m128 i01 = _mm_setr_ps(p0[1], p1[1], p2[1], p3[1]);
+    const __m128 i10 = _mm_setr_ps(p0[width], p1[width], p2[width], p3[width]);
+    const __m128 i11 = _mm_setr_ps(p0[width + 1], p1[width + 1], p2[width + 1], p3[width + 1]);
+    const __m128 gx = _mm_sub_ps(one, fx), gy = _mm_sub_ps(one, fy);
+    const __m128 top = _mm_add_ps(_mm_mul_ps(gx, i00), _mm_mul_ps(fx, i01));
+    const __m128 bottom = _mm_add_ps(_mm_mul_ps(gx, i10), _mm_mul_ps(fx, i11));
+    const __m128 value = _mm_add_ps(_mm_mul_ps(gy, top), _mm_mul_ps(fy, bottom));
+    _mm_storeu_ps(out + j, _mm_add_ps(_mm_mul_ps(va, value), vb));
+  }
+#endif
+  for (; j < n; ++j)
+    out[j] = a * common::InterpolateBilinear(image, width, u0 + j * du, v0 + j * dv) + b;
+}
+
+// err[i] = sum over k < 5 of (s[i + k] - ref[k])^2 for i < n, summed in k order.
+void WindowErrors(const float* s, const float* ref, int n, float* err) {
+  int i = 0;
+#ifdef __SSE2__
+  for (; i + 4 <= n; i += 4) {
+    __m128 e = _mm_setzero_ps();
+    for (int k = 0; k < 5; ++k) {
+      const __m128 d = _mm_sub_ps(_mm_loadu_ps(s + i + k), _mm_set1_ps(ref[k]));
+      e = _mm_add_ps(e, _mm_mul_ps(d, d));
+    }
+    _mm_storeu_ps(err + i, e);
+  }
+#endif
+  for (; i < n; ++i) {
+    float e = 0.f;
+    for (int k = 0; k < 5; ++k) e += (s[i + k] - ref[k]) * (s[i + k] - ref[k]);
+    err[i] = e;
+  }
+}
+
+}  // namespace
 
 EpipolarStereo::EpipolarStereo(const common::PinholeCamera& camera,
                                const common::ImageLevel& keyframe,
@@ -126,23 +196,23 @@ StereoResult EpipolarStereo::Search(int x, int y, float d_min, float d_max) cons
     res.status = StereoStatus::kOutOfImage;
     return res;
   }
-  // Slide the 5-sample window along the segment; samples enter one at a time.
-  float win[5];
-  for (int k = 0; k < 4; ++k)
-    win[k + 1] = a_ * common::InterpolateBilinear(frame_.intensity.data(), fw,
-                                                  start_u + k * incx, start_v + k * incy) + b_;
+  // The frame's samples along the segment first, then the window's error at every step
+  // (each summed in the same order as a sliding window would), then the best step.
+  const int num_samples = steps + 4;
+  thread_local std::vector<float> buffer;
+  if (buffer.size() < static_cast<size_t>(2 * num_samples)) buffer.resize(2 * num_samples);
+  float* samples = buffer.data();
+  float* errors = samples + num_samples;
+  SampleLine(frame_.intensity.data(), fw, start_u, start_v, incx, incy, num_samples, a_, b_,
+             samples);
+  WindowErrors(samples, ref, steps, errors);
   float best = 1e30f, second = 1e30f;
   int best_i = -1, second_i = -1;
   float best_prev = 1e30f, best_next = 1e30f;
   float prev_err = 1e30f;
   bool best_just_found = false;
   for (int i = 0; i < steps; ++i) {
-    for (int k = 0; k < 4; ++k) win[k] = win[k + 1];
-    win[4] = a_ * common::InterpolateBilinear(frame_.intensity.data(), fw,
-                                              start_u + (i + 4) * incx,
-                                              start_v + (i + 4) * incy) + b_;
-    float err = 0.f;
-    for (int k = 0; k < 5; ++k) err += (win[k] - ref[k]) * (win[k] - ref[k]);
+    const float err = errors[i];
     if (best_just_found) {
       best_next = err;
       best_just_found = false;

@@ -75,7 +75,7 @@ void RefineTwoView(const common::PinholeCamera& cam, const std::vector<Eigen::Ve
 void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
   reference_id_ = id;
   frames_since_reference_ = 0;
-  previous_ = image.clone();
+  cv::buildOpticalFlowPyramid(image, previous_, kFlowWindow, kFlowLevels, true);
   reference_points_.clear();
   cv::goodFeaturesToTrack(image, reference_points_, options_.max_corners, options_.corner_quality,
                           options_.corner_min_distance_px);
@@ -95,9 +95,12 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
   std::vector<cv::Point2f> next, back;
   std::vector<uchar> ok_f, ok_b;
   std::vector<float> err;
-  const cv::Size win(21, 21);
-  cv::calcOpticalFlowPyrLK(previous_, image, current_points_, next, ok_f, err, win, 4);
-  cv::calcOpticalFlowPyrLK(image, previous_, next, back, ok_b, err, win, 4);
+  // The frame's pyramid (with derivatives) once, for both directions and the next frame.
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(image, pyramid, kFlowWindow, kFlowLevels, true);
+  cv::calcOpticalFlowPyrLK(previous_, pyramid, current_points_, next, ok_f, err, kFlowWindow,
+                           kFlowLevels);
+  cv::calcOpticalFlowPyrLK(pyramid, previous_, next, back, ok_b, err, kFlowWindow, kFlowLevels);
   std::vector<cv::Point2f> ref_kept, cur_kept;
   for (size_t i = 0; i < next.size(); ++i) {
     if (!ok_f[i] || !ok_b[i]) continue;
@@ -110,7 +113,7 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
   }
   reference_points_.swap(ref_kept);
   current_points_.swap(cur_kept);
-  previous_ = image.clone();
+  previous_ = std::move(pyramid);
   if (static_cast<int>(current_points_.size()) < options_.min_inliers) {
     last_reason_ = "too few tracked corners (" + std::to_string(current_points_.size()) + ")";
     return std::nullopt;

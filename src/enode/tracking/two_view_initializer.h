@@ -74,7 +74,10 @@ class TwoViewInitializer {
   int reference_id_ = -1;
   int frames_since_reference_ = 0;
   size_t reference_corners_ = 0;  // corners found in the reference frame
-  cv::Mat previous_;
+  // Lucas-Kanade window and pyramid levels of the corner tracking.
+  static inline const cv::Size kFlowWindow{21, 21};
+  static constexpr int kFlowLevels = 4;
+  std::vector<cv::Mat> previous_;  // the previous frame's flow pyramid, with derivatives
   std::vector<cv::Point2f> reference_points_, current_points_;
   std::string last_reason_ = "no frames";
   double best_parallax_deg_ = 0.0;
