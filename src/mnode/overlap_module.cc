@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "common/core/logging.h"
+#include "common/core/percentile.h"
 #include "common/features/keyframe_match.h"
 
 namespace dslam::mnode {
@@ -308,15 +309,6 @@ void OverlapModule::InsertShed(const Query& query) {
   PublishStats();
 }
 
-namespace {
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-}  // namespace
-
 // Cheap (no sorting): percentiles are computed by stats(), on the reader's thread.
 void OverlapModule::PublishStats() {
   const FusionGraph& graph = planner_.graph();
@@ -363,15 +355,15 @@ OverlapModuleStats OverlapModule::stats() const {
     out.pending = pending_total_;
     out.pending_max = pending_max_;
   }
-  out.match_ms_median = Percentile(match, 0.5);
-  out.match_ms_p95 = Percentile(match, 0.95);
+  out.match_ms_median = common::Percentile(match, 0.5);
+  out.match_ms_p95 = common::Percentile(match, 0.95);
   out.match_ms_max = match.empty() ? 0 : *std::max_element(match.begin(), match.end());
-  out.decision_ms_median = Percentile(decision, 0.5);
-  out.decision_ms_p95 = Percentile(decision, 0.95);
+  out.decision_ms_median = common::Percentile(decision, 0.5);
+  out.decision_ms_p95 = common::Percentile(decision, 0.95);
   out.decision_ms_max = decision.empty() ? 0 : *std::max_element(decision.begin(), decision.end());
   constexpr size_t kRecent = 200;
   if (decision.size() > kRecent) decision.erase(decision.begin(), decision.end() - kRecent);
-  out.decision_ms_recent_p95 = Percentile(decision, 0.95);
+  out.decision_ms_recent_p95 = common::Percentile(decision, 0.95);
   return out;
 }
 

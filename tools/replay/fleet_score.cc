@@ -1,8 +1,8 @@
 #include "replay/fleet_score.h"
 
-#include <functional>
 #include <map>
 
+#include "common/core/union_find.h"
 #include "common/eval/merge_eval.h"
 
 namespace dslam::tools {
@@ -33,12 +33,7 @@ common::Result<FleetScore> ScoreFleet(const std::vector<RecordedStream>& streams
   for (const auto& a : agents) by_node[a.node] = &a;
   const auto place_of = [&](const AgentPlan& a) { return streams[a.stream].place; };
   FleetScore score;
-  std::map<uint32_t, uint32_t> parent;  // union-find over right merges
-  for (const auto& a : agents) parent[a.node] = a.node;
-  const std::function<uint32_t(uint32_t)> root = [&](uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  common::UnionFind<uint32_t> merged;  // over right merges
   for (const MergeEvent& e : events) {
     ScoredMerge m;
     m.t_s = e.t_s;
@@ -92,14 +87,14 @@ common::Result<FleetScore> ScoreFleet(const std::vector<RecordedStream>& streams
     if (m.wrong)
       ++score.wrong_merges;
     else
-      parent[root(m.a)] = root(m.b);
+      merged.Join(m.a, m.b);
     score.merges.push_back(m);
   }
   for (size_t i = 0; i < agents.size(); ++i)
     for (size_t j = i + 1; j < agents.size(); ++j) {
       if (place_of(agents[i]) != place_of(agents[j])) continue;
       ++score.expected_pairs;
-      if (root(agents[i].node) == root(agents[j].node)) ++score.merged_pairs;
+      if (merged.Same(agents[i].node, agents[j].node)) ++score.merged_pairs;
     }
   return score;
 }

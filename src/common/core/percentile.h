@@ -1,7 +1,6 @@
 // One definition of a sample's percentile for every statistic the tools and daemons print
-// (stats.json timings and bytes, wirestats, the inspector's colour ranges): the nearest
-// rank on 0..n-1, q * (n - 1) rounded. (The mnode's match and decision times still take
-// rank floor(q * n), src/mnode/overlap_module.cc.)
+// (stats.json timings and bytes, wirestats, the inspector's colour ranges, the mnode's
+// match and decision times): the nearest rank on 0..n-1, q * (n - 1) rounded.
 #pragma once
 
 #include <algorithm>

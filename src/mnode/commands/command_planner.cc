@@ -54,16 +54,9 @@ common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bo
   return c;
 }
 
-uint32_t CommandPlanner::MapRoot(uint32_t map) const {
-  for (auto it = map_parent_.find(map); it != map_parent_.end() && it->second != map;
-       it = map_parent_.find(map))
-    map = it->second;
-  return map;
-}
-
 std::optional<uint32_t> CommandPlanner::VertexOf(uint32_t map) const {
   const uint32_t node = common::MapOwner(map);
-  if (map == node || MapRoot(map) == MapRoot(node)) return node;
+  if (map == node || joined_maps_.Same(map, node)) return node;
   return std::nullopt;
 }
 
@@ -83,11 +76,10 @@ void CommandPlanner::OnPoseGraph(const common::PoseGraph& graph) {
   for (const common::PoseGraphEdge& e : graph.edges) {
     const uint32_t a = e.from.node, b = e.to.node;
     if (a == b || common::MapOwner(a) != common::MapOwner(b)) continue;
-    const uint32_t ra = MapRoot(a), rb = MapRoot(b);
+    const uint32_t ra = joined_maps_.Find(a), rb = joined_maps_.Find(b);
     if (ra == rb) continue;
     // The node's first map (the smaller id) stays the root.
-    map_parent_[std::max(ra, rb)] = std::min(ra, rb);
-    map_parent_.emplace(std::min(ra, rb), std::min(ra, rb));
+    joined_maps_.Join(std::max(ra, rb), std::min(ra, rb));
     DSLAM_LOG(INFO, "commands") << "node " << common::MapOwner(a) << " joined maps "
                                 << common::MapName(ra) << " and " << common::MapName(rb);
     if (log_)
@@ -113,7 +105,7 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
       if (log_)
         log_->Write("loop_closure", JsonObject()
                                         .Add("node", common::MapOwner(o.query.node))
-                                        .AddRaw("joins_maps", MapRoot(o.query.node) != MapRoot(o.match.node) ? "true" : "false")
+                                        .AddRaw("joins_maps", !joined_maps_.Same(o.query.node, o.match.node) ? "true" : "false")
                                         .Add("a", o.query.ToString())
                                         .Add("b", o.match.ToString())
                                         .Add("matches", o.matches)

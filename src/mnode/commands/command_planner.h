@@ -21,6 +21,7 @@
 #include <variant>
 #include <vector>
 
+#include "common/core/union_find.h"
 #include "common/map/map_types.h"
 #include "mnode/commands/event_log.h"
 #include "mnode/fusion_graph/fusion_graph.h"
@@ -83,8 +84,8 @@ class CommandPlanner {
   std::map<uint32_t, std::string> addresses_;
   std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
   std::set<std::pair<uint64_t, uint64_t>> loops_;
-  uint32_t MapRoot(uint32_t map) const;
-  std::map<uint32_t, uint32_t> map_parent_;  // joins between maps of one node (union-find)
+  // Joins between maps of one node; a group is known by its first map (the smallest id).
+  common::UnionFind<uint32_t> joined_maps_;
   std::set<uint32_t> maps_seen_;
   int merges_issued_ = 0;
   int loops_issued_ = 0;

@@ -22,7 +22,6 @@ common::Status FusionGraphOptions::Check() const {
 FusionGraph::FusionGraph(FusionGraphOptions options) : options_(options) {}
 
 void FusionGraph::AddNode(uint32_t node) {
-  if (!parent_.count(node)) parent_[node] = node;
   node_size_.emplace(node, 0);
 }
 
@@ -31,19 +30,7 @@ void FusionGraph::SetNodeSize(uint32_t node, int keyframes) {
   node_size_[node] = keyframes;
 }
 
-uint32_t FusionGraph::Root(uint32_t n) const {
-  auto it = parent_.find(n);
-  if (it == parent_.end()) return n;
-  while (it->second != n) {
-    const uint32_t up = it->second;
-    it->second = parent_[up];  // path halving
-    n = up;
-    it = parent_.find(n);
-  }
-  return n;
-}
-
-bool FusionGraph::Joined(uint32_t a, uint32_t b) const { return Root(a) == Root(b); }
+bool FusionGraph::Joined(uint32_t a, uint32_t b) const { return groups_.Same(a, b); }
 
 void FusionGraph::AddOverlap(KeyframeOverlap overlap) {
   const uint32_t a = overlap.vertex_a ? overlap.vertex_a : overlap.a.node;
@@ -90,7 +77,7 @@ void FusionGraph::MarkMerged(uint32_t a, uint32_t b) {
   AddNode(a);
   AddNode(b);
   merged_.insert(MakeKey(a, b));
-  parent_[Root(a)] = Root(b);
+  groups_.Join(a, b);
 }
 
 std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<KeyframeOverlap>& overlaps,

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "common/core/status.h"
+#include "common/core/union_find.h"
 #include "common/geometry/sim3.h"
 #include "common/map/keyframe_id.h"
 
@@ -93,7 +94,6 @@ class FusionGraph {
  private:
   using Key = std::pair<uint32_t, uint32_t>;  // (min, max)
   static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
-  uint32_t Root(uint32_t n) const;
   std::optional<common::Sim3d> EstimateMapTransform(const std::vector<KeyframeOverlap>& overlaps,
                                                     const PoseLookup& poses,
                                                     int* inlier_points) const;
@@ -104,7 +104,7 @@ class FusionGraph {
   std::map<Key, int> weight_, mature_weight_;
   std::map<Key, std::vector<KeyframeOverlap>> overlaps_;
   std::map<uint32_t, int> node_size_;
-  mutable std::map<uint32_t, uint32_t> parent_;  // union-find over merged groups
+  common::UnionFind<uint32_t> groups_;  // merged groups
   std::set<Key> merged_;
 };
 

@@ -4,7 +4,9 @@ dslam_test(security_handshake_test LABEL integration LABELS security
 # The libFuzzer entry point over seeded random inputs, in a normal (gcc) build.
 dslam_test(security_decoder_fuzz_test LABEL unit LABELS security
   SOURCES decoder_fuzz_test.cc ${PROJECT_SOURCE_DIR}/tests/fuzz/frame_decoder_fuzz.cc
+    ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_seeds.cc
   DEPS dslam_net dslam_wire dslam_wire_testing TIMEOUT 120)
+target_include_directories(security_decoder_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
 # Optional TLS (docs/faults.md, "TLS"). Certificates are made in the tests with the OpenSSL C
 # API (no `openssl` binary needed).
 find_package(OpenSSL REQUIRED)
@@ -23,4 +25,6 @@ add_dependencies(security_tls_daemon_test mnode enode)
 # Every FromProto through the second libFuzzer entry point, in a normal build.
 dslam_test(security_message_fuzz_test LABEL unit LABELS security
   SOURCES message_fuzz_test.cc ${PROJECT_SOURCE_DIR}/tests/fuzz/message_fuzz.cc
-  DEPS dslam_wire dslam_wire_testing TIMEOUT 120)
+    ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_seeds.cc
+  DEPS dslam_net dslam_wire dslam_wire_testing TIMEOUT 120)
+target_include_directories(security_message_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)

@@ -6,7 +6,7 @@
 
 #include "common/net/frame.h"
 #include "common/wire/codec.h"
-#include "test_messages.h"
+#include "fuzz_seeds.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
 
@@ -15,17 +15,14 @@ namespace {
 
 TEST(DecoderFuzz, RandomBytesAndMutatedFrames) {
   std::mt19937 rng(1234);
-  std::vector<std::string> seeds;
-  for (const Message& m :
-       {Message(testing::MakeTestKeyframe(1, 2, 64, 48, 5)), Message(testing::MakeTestPoseGraph(1, 3)),
-        Message(testing::MakeTestMerge(2)), Message(Hello{1, NodeRole::kEnode, 1, "", "x", ""})}) {
-    auto bytes = Encode(Envelope{kProtocolVersion, 1, 1, m});
-    ASSERT_TRUE(bytes.ok());
-    seeds.push_back(std::string(1, '\x07') + EncodeFrame(*bytes));
+  const Result<std::vector<std::string>> all = testing::FrameDecoderSeeds();
+  ASSERT_TRUE(all.ok()) << all.message();
+  const std::vector<std::string>& seeds = *all;
+  for (const std::string& seed : seeds) {
     // The seed as the target reads it (split byte, then the stream) holds one valid frame.
     FrameDecoder decoder;
     std::vector<std::string> frames;
-    ASSERT_TRUE(decoder.Feed(seeds.back().data() + 1, seeds.back().size() - 1, &frames).ok());
+    ASSERT_TRUE(decoder.Feed(seed.data() + 1, seed.size() - 1, &frames).ok());
     ASSERT_EQ(frames.size(), 1u);
     ASSERT_TRUE(Decode(frames[0]).ok());
   }

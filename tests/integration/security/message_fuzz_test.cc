@@ -8,18 +8,12 @@
 #include <iterator>
 #include <random>
 
-#include "common/wire/proto_convert.h"
-#include "test_messages.h"
+#include "fuzz_seeds.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
 
 namespace dslam::common {
 namespace {
-
-template <typename Proto>
-std::string Seed(uint8_t type, const Proto& message) {
-  return std::string(1, static_cast<char>(type)) + message.SerializeAsString();
-}
 
 // Inputs the libFuzzer target once crashed on (tests/fuzz/regressions/message/): each must
 // now go through cleanly (a keyframe whose depth range made the decoded variance overflow
@@ -37,34 +31,9 @@ TEST(MessageFuzz, FormerCrashesAreHandled) {
 }
 
 TEST(MessageFuzz, EveryFromProtoOnRandomAndMutatedMessages) {
-  std::vector<std::string> seeds;
-  {
-    proto::Sim3 sim3;
-    ToProto(testing::MakeTestSim3(3), &sim3);
-    seeds.push_back(Seed(0, sim3));
-    proto::Hello hello;
-    ToProto(Hello{1, NodeRole::kEnode, kProtocolVersion, "127.0.0.1:7000", "dslam", std::string(kAuthNonceBytes, 'n')},
-            &hello);
-    seeds.push_back(Seed(2, hello));
-    proto::Fragment fragment;
-    ToProto(Fragment{1, 100, 10, "0123456789"}, &fragment);
-    seeds.push_back(Seed(7, fragment));
-    proto::Keyframe kf;
-    ASSERT_TRUE(ToProto(testing::MakeTestKeyframe(1, 2, 64, 48, 5), DepthCodecOptions(), &kf).ok());
-    seeds.push_back(Seed(10, kf));
-    proto::PoseGraph graph;
-    ToProto(testing::MakeTestPoseGraph(1, 3), &graph);
-    seeds.push_back(Seed(11, graph));
-    proto::LoopClosureCommand loop;
-    ToProto(testing::MakeTestLoopClosure(1), &loop);
-    seeds.push_back(Seed(12, loop));
-    proto::MergeCommand merge;
-    ToProto(testing::MakeTestMerge(2), &merge);
-    seeds.push_back(Seed(13, merge));
-    proto::VirtualObject object;
-    ToProto(testing::MakeTestObject(1), &object);
-    seeds.push_back(Seed(13 + 14, object));
-  }
+  const Result<std::vector<std::string>> all = testing::MessageSeeds();
+  ASSERT_TRUE(all.ok()) << all.message();
+  const std::vector<std::string>& seeds = *all;
   std::mt19937 rng(4321);
   const int kInputs = 4000;
   for (int i = 0; i < kInputs; ++i) {
