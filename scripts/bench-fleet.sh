@@ -15,6 +15,8 @@
 #   FLEET_MAX_WAIT  the mnode's --max-query-wait-ms [80]; FLEET_CANDIDATES its
 #                   --candidates-per-database [1]
 #   FLEET_MNODE_ARGS extra mnode flags
+#   FLEET_ENODE_ARGS extra flags for the recording enodes (e.g. "--descriptor orb"; part of
+#                   the cache's name)
 set -euo pipefail
 N=${1:?usage: bench-fleet.sh N OUT}
 OUT=${2:?usage: bench-fleet.sh N OUT}
@@ -32,7 +34,9 @@ THREADS=${FLEET_THREADS:-2}
 PENDING=${FLEET_PENDING:-8}
 MAX_WAIT=${FLEET_MAX_WAIT:-80}
 CANDIDATES=${FLEET_CANDIDATES:-1}
-CACHE=${FLEET_CACHE:-$BUILD/fleet-streams/s${SECONDS_REC}-f${FPS}-${W}x${H}-k${KF_INTERVAL}}
+ENODE_ARGS=${FLEET_ENODE_ARGS:-}
+ENODE_TAG=$(echo -n "$ENODE_ARGS" | tr -c 'A-Za-z0-9.' '_')
+CACHE=${FLEET_CACHE:-$BUILD/fleet-streams/s${SECONDS_REC}-f${FPS}-${W}x${H}-k${KF_INTERVAL}${ENODE_TAG:+-$ENODE_TAG}}
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 log() { echo "[bench-fleet $(date +%H:%M:%S)] $*"; }
@@ -83,7 +87,7 @@ if [ ! -f "$CACHE/state/streams.txt" ]; then
   port=$(mnode_port "$CACHE/mnode/events.jsonl") || { log "recording mnode did not start"; exit 1; }
   echo "$STREAMS" | while read -r node place seq seed; do
     d=$CACHE/$seq-seed$seed
-    echo "$BIN/enode --dataset $d --format tum --calib $d/camera.yaml --out $CACHE/enode$node --node-id $node --mnode 127.0.0.1:$port --keyframe-interval $KF_INTERVAL --linger 2 >$CACHE/enode$node.log 2>&1"
+    echo "$BIN/enode --dataset $d --format tum --calib $d/camera.yaml --out $CACHE/enode$node --node-id $node --mnode 127.0.0.1:$port --keyframe-interval $KF_INTERVAL --linger 2 $ENODE_ARGS >$CACHE/enode$node.log 2>&1"
   done | xargs -P 2 -I{} bash -c "{}"
   sleep 2  # the last acknowledgements
   stop_pid "$rec_pid"

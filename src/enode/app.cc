@@ -99,6 +99,9 @@ common::Status AppOptions::Check() const {
   if (load_relocalise_frames < 1) return common::Status::Error("--load-relocalise-frames must be >= 1");
   if (!(tracking.new_submap_after_lost_s >= 0))
     return common::Status::Error("--submap-after-lost must be >= 0 seconds");
+  if (wire.depth.max_features < 0) return common::Status::Error("--wire-features must be >= 0 (0 = all)");
+  if (wire.depth.descriptor_bits < 2 || wire.depth.descriptor_bits > 8)
+    return common::Status::Error("--wire-descriptor-bits must be in 2..8");
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   if (tls.verify_host && !tls.enabled())
@@ -227,6 +230,7 @@ int RunApp(const AppOptions& options) {
   collab.link.listen_host = options.listen_host;
   collab.link.key_file = options.key_file;
   collab.link.tls = tls;
+  collab.link.codec = options.wire;
   collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
   if (!options.ar_script.empty()) {
     auto script = ReadArScript(options.ar_script);
@@ -278,6 +282,7 @@ int RunApp(const AppOptions& options) {
   }
 
   common::FeatureExtractionOptions feature_options;
+  feature_options.type = options.descriptor;
   feature_options.max_features = options.max_features;
   feature_options.max_detections = 4 * options.max_features;
   ConstraintSearchOptions search_options;

@@ -5,7 +5,9 @@
 #include <string>
 
 #include "common/core/status.h"
+#include "common/map/map_types.h"
 #include "common/net/tls.h"
+#include "common/wire/codec.h"
 #include "enode/pipeline/input_stage.h"
 #include "enode/pipeline/mapping_stage.h"
 #include "enode/pipeline/tracking_stage.h"
@@ -58,8 +60,14 @@ struct AppOptions {
   std::string map_snapshots;
   bool viewer = false;
   // Keyframe features (what the mnode matches): enough that a quarter of a view shared
-  // with another node yields a verified overlap.
+  // with another node yields a verified overlap. SIFT or ORB (docs/descriptors.md: what
+  // each costs on the wire and in time, and what it finds); the mnode indexes each node's
+  // keyframes by the type they carry.
   int max_features = 600;
+  common::DescriptorType descriptor = common::DescriptorType::kSift;
+  // Keyframes on the wire (to the mnode and peers): the strongest `max_features` features,
+  // SIFT components on `descriptor_bits` (common/wire/keyframe_codec.h for the rest).
+  common::CodecOptions wire;
   // Constraint search: neighbour and loop-closure edges for every keyframe; relocalisation
   // against the keyframes after a tracking loss.
   bool constraints = true;

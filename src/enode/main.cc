@@ -103,7 +103,15 @@ int main(int argc, char** argv) {
                   "live 3D map window (OpenCV viz; needs a display): points and keyframes "
                   "coloured by node, current camera; keys g edges, k keyframes, m points, o "
                   "peers; stays open after the run until closed");
-  flags.Add("max-features", &o.max_features, "SIFT features per keyframe (at confident depth)");
+  flags.Add("max-features", &o.max_features, "features per keyframe (at confident depth)");
+  std::string descriptor = "sift";
+  flags.Add("descriptor", &descriptor,
+            "keyframe features: sift (default) or orb (docs/descriptors.md); the mnode and "
+            "peers take either");
+  flags.Add("wire-features", &o.wire.depth.max_features,
+            "features a keyframe keeps on the wire to the mnode and peers, strongest first (0 = all)");
+  flags.Add("wire-descriptor-bits", &o.wire.depth.descriptor_bits,
+            "SIFT bits per descriptor component on the wire, 2..8 (8 = exact bytes; ORB is always 32 bytes)");
   bool no_constraints = false, no_relocalise = false;
   flags.AddSwitch("no-constraints", &no_constraints,
                   "no neighbour / loop-closure edges from constraint search (odometry only)");
@@ -175,6 +183,12 @@ int main(int argc, char** argv) {
   }
   if (!st.ok()) {
     std::cerr << "enode: " << st.message() << "\n\n" << flags.Help();
+    return enode::kExitError;
+  }
+  if (descriptor == "sift" || descriptor == "orb") {
+    o.descriptor = descriptor == "orb" ? common::DescriptorType::kOrb : common::DescriptorType::kSift;
+  } else {
+    std::cerr << "enode: --descriptor must be sift or orb, not '" << descriptor << "'\n";
     return enode::kExitError;
   }
   o.tracking.tracker.sigma_intensity = static_cast<float>(sigma_intensity);

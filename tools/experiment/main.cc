@@ -10,6 +10,12 @@
 //   dslam-experiment recall [--pairs 600] [--disjoint 1000] [--out DIR]
 //       Recall of the mnode's overlap test over viewpoint angle, roll and distance ratio,
 //       and false positives on disjoint pairs (recall_benchmark.h, docs/backend.md).
+//   dslam-experiment features --keyframes DIR[,DIR] [--repeats 3] [--out DIR]
+//       Detection + description time per keyframe, SIFT and ORB alternating, and the
+//       keyframe's bytes on the wire per feature setting (descriptor_cost.h).
+//   dslam-experiment reloc [--enode-args "--descriptor orb"] [--out DIR]
+//       Relocalisation after a jump and a covered lens (reloc_run.h).
+// docs/descriptors.md uses all of them (scripts/descriptor-report.sh).
 // Each trial renders its own scene (--seed base + trial), so trials differ by scene.
 #include <unistd.h>
 
@@ -30,8 +36,10 @@
 #include "enode/ar/ar_script.h"
 #include "experiment/ar_score.h"
 #include "experiment/collab_run.h"
+#include "experiment/descriptor_cost.h"
 #include "experiment/process.h"
 #include "experiment/real_run.h"
+#include "experiment/reloc_run.h"
 #include "experiment/recall_benchmark.h"
 #include "experiment/report_plot.h"
 
@@ -478,6 +486,41 @@ int RunRecallExperiment(const std::string& out, const RecallBenchmarkOptions& op
   return 0;
 }
 
+// Detection + description times and wire sizes (features.md).
+int RunFeatureCost(const std::string& out, const std::string& keyframe_dirs, int repeats) {
+  DescriptorCostOptions options;
+  options.keyframe_files = KeyframeFilesIn(keyframe_dirs);
+  options.repeats = repeats;
+  auto result = MeasureDescriptorCost(options);
+  if (!result.ok()) {
+    std::cerr << "dslam-experiment features: " << result.message() << "\n";
+    return 1;
+  }
+  const std::string report = FormatDescriptorCost(*result);
+  std::ofstream(out + "/features.md") << report;
+  std::cout << report;
+  return 0;
+}
+
+// The jump and covered-lens scenarios with the given enode flags (reloc.md).
+int RunReloc(const Options& o) {
+  RelocRunOptions r;
+  r.bin_dir = o.bin;
+  r.out_dir = o.out;
+  r.seed = o.seed;
+  r.enode_args = SplitWords(o.enode_args);
+  auto outcomes = RunRelocalisation(r);
+  if (!outcomes.ok()) {
+    std::cerr << "dslam-experiment reloc: " << outcomes.message() << "\n";
+    return 1;
+  }
+  const std::string report = "Relocalisation, enode flags '" + o.enode_args + "':\n\n" +
+                             FormatRelocalisation(*outcomes);
+  std::ofstream(o.out + "/reloc.md") << report;
+  std::cout << report;
+  return 0;
+}
+
 int RunReal(const Options& o) {
   RealExperimentOptions r;
   r.bin_dir = o.bin;
@@ -531,17 +574,22 @@ int main(int argc, char** argv) {
   using namespace dslam;
   common::InitLogging(argv[0]);
   const std::string command = argc > 1 ? argv[1] : "";
-  if (command != "merge" && command != "ate" && command != "demo" && command != "recall" && command != "real") {
-    std::cout << "Usage: dslam-experiment demo|merge|ate|real|recall [flags] (--help for the flags)\n"
+  if (command != "merge" && command != "ate" && command != "demo" && command != "recall" && command != "real" &&
+      command != "features" && command != "reloc") {
+    std::cout << "Usage: dslam-experiment demo|merge|ate|real|recall|features|reloc [flags] (--help for the flags)\n"
                  "  demo   one collaborative run (the main job), scored and explained\n"
                  "  merge  Experiment I: merge success and the merged transform's error\n"
                  "  ate    Experiment II: merged keyframe trajectories against ground truth\n"
                  "  real   Experiment III: collaborative runs on recorded sequences, scored\n"
-                 "  recall the mnode's overlap recall over viewpoint and scale, false positives\n";
+                 "  recall the mnode's overlap recall over viewpoint and scale, false positives\n"
+                 "  features  SIFT and ORB detection + description time, keyframe bytes on the wire\n"
+                 "  reloc  relocalisation after a jump and a covered lens\n";
     return command == "--help" || command == "-h" ? 0 : 1;
   }
   tools::Options o;
   tools::RecallBenchmarkOptions recall;
+  std::string descriptor = "sift", keyframe_dirs;
+  int repeats = 3;
   o.bin = fs::path(fs::read_symlink("/proc/self/exe")).parent_path().string();
   common::FlagParser flags("dslam-experiment " + command, "Runs mnode + two enodes per trial and reports.");
   flags.Add("out", &o.out, "output folder (report, per-trial outputs, rendered data cache)");
@@ -592,6 +640,16 @@ int main(int argc, char** argv) {
     flags.Add("descriptor-bits", &recall.codec.depth.descriptor_bits, "SIFT bits per component on the wire");
     flags.Add("ratio", &recall.detector.database.ratio, "the mnode database's ratio test");
     flags.Add("min-inliers", &recall.detector.min_inliers, "RANSAC inliers the mnode needs (more than)");
+    flags.Add("descriptor", &descriptor, "sift | orb (enode --descriptor)");
+    flags.Add("orb-ratio", &recall.detector.orb_ratio, "with --descriptor orb: the database's ratio test");
+    flags.Add("orb-min-inliers", &recall.detector.orb_min_inliers,
+              "with --descriptor orb: RANSAC inliers the mnode needs (more than)");
+  } else if (command == "features") {
+    o.out = "out/features";
+    flags.Add("keyframes", &keyframe_dirs, "folders of keyframe files (enode --dump-keyframes), comma separated");
+    flags.Add("repeats", &repeats, "timed extractions per keyframe and descriptor");
+  } else if (command == "reloc") {
+    o.out = "out/reloc";
   } else {
     flags.Add("runs", &o.runs, "runs per pair (the median is reported)");
     flags.Add("pairs", &o.pairs, "pairs 'A,B;C,D'");
@@ -607,11 +665,19 @@ int main(int argc, char** argv) {
   }
   fs::create_directories(o.out);
   if (command == "recall") {
+    if (descriptor != "sift" && descriptor != "orb") {
+      std::cerr << "dslam-experiment: --descriptor must be sift or orb\n";
+      return 1;
+    }
+    recall.features.type = descriptor == "orb" ? common::DescriptorType::kOrb : common::DescriptorType::kSift;
+    recall.detector.database.type = recall.features.type;
     recall.seed = static_cast<uint32_t>(o.seed);
     recall.features.max_detections = 4 * recall.features.max_features;
     return tools::RunRecallExperiment(o.out, recall);
   }
   if (command == "demo") return tools::RunDemo(o);
+  if (command == "features") return tools::RunFeatureCost(o.out, keyframe_dirs, repeats);
+  if (command == "reloc") return tools::RunReloc(o);
   if (command == "real") return tools::RunReal(o);
   return command == "merge" ? tools::RunMergeExperiment(o) : tools::RunAteExperiment(o);
 }

@@ -205,8 +205,10 @@ void Server::Accept(const Connection::Ptr& connection, const Hello& hello, std::
                            << hello.listen_address << "'"
                            << (proof.empty() ? ", unauthenticated" : ", authenticated") << ", "
                            << connection->transport() << ")";
-  HelloAck ack{options_.node_id, options_.role, kProtocolVersion,
-               static_cast<uint32_t>(options_.connection.heartbeat_interval.count())};
+  HelloAck ack;
+  ack.node_id = options_.node_id;
+  ack.role = options_.role;
+  ack.heartbeat_interval_ms = static_cast<uint32_t>(options_.connection.heartbeat_interval.count());
   ack.auth_proof = std::move(proof);
   ack.acknowledges = options_.acknowledges;
   connection->SendDirect(std::move(ack));

@@ -79,6 +79,7 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
   server.accepted_roles = {common::NodeRole::kEnode};
   server.connection.auth_key = auth_key_;
   server.connection.tls = options.tls;
+  server.connection.codec = options.codec;
   common::ServerCallbacks callbacks;
   callbacks.on_connected = [this](const common::PeerInfo& peer) {
     {
@@ -122,6 +123,7 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
     common::MnodeLinkOptions link_options;
     link_options.key_file = options.key_file;
     link_options.connection.tls = options.tls;
+    link_options.connection.codec = options.codec;
     DSLAM_RETURN_IF_ERROR(mnode_->Start(endpoint->host, endpoint->port, options.node_id,
                                         listen_address_, handlers, link_options));
   }
@@ -157,6 +159,7 @@ common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address
   o.listen_address = listen_address_;
   o.connection.auth_key = auth_key_;
   o.connection.tls = options_.tls;
+  o.connection.codec = options_.codec;
   common::ClientCallbacks callbacks;
   callbacks.on_connected = [this, peer](const common::HelloAck&) {
     DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;

@@ -28,6 +28,7 @@
 #include "common/net/mnode_link.h"
 #include "common/net/server.h"
 #include "common/net/tls.h"
+#include "common/wire/codec.h"
 
 namespace dslam::enode {
 
@@ -56,6 +57,9 @@ struct CollabLinkOptions {
   // criterion): the receivers match features and place peers' maps; unconverged depth
   // would triple the bytes on the wire. 0 sends all semi-dense pixels.
   double wire_depth_confidence_t = 0.01;
+  // How keyframes are encoded for the mnode and the peers: features kept, SIFT bits per
+  // component, ... (enode --wire-features, --wire-descriptor-bits; docs/descriptors.md).
+  common::CodecOptions codec;
 };
 
 // Encoded bytes of the messages the links queued (the net layer's count), over the run.

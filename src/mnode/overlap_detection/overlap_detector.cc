@@ -12,7 +12,9 @@ using common::Status;
 
 Status OverlapDetectorOptions::Check() const {
   if (threads < 0) return Status::Error("threads must be >= 0");
-  if (min_matches < 3 || min_inliers < 3) return Status::Error("need at least 3 matches/inliers");
+  if (min_matches < 3 || min_inliers < 3 || orb_min_inliers < 3)
+    return Status::Error("need at least 3 matches/inliers");
+  if (!(orb_ratio > 0.0 && orb_ratio <= 1.0)) return Status::Error("orb_ratio must be in (0, 1]");
   if (candidates_per_database < 1) return Status::Error("candidates_per_database must be >= 1");
   DSLAM_RETURN_IF_ERROR(match.Check());
   return database.Check();
@@ -26,7 +28,7 @@ OverlapDetector::OverlapDetector(OverlapDetectorOptions options)
 OverlapDetector::NodeDatabase& OverlapDetector::DatabaseFor(uint32_t node) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto& slot = databases_[node];
-  if (!slot) slot = std::make_unique<NodeDatabase>(options_.database);
+  if (!slot) slot = std::make_unique<NodeDatabase>();
   return *slot;
 }
 
@@ -35,15 +37,34 @@ Status OverlapDetector::Insert(const KeyframePtr& kf) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (db.keyframes.count(kf->id)) return Status::Error("keyframe " + kf->id.ToString() + " already known");
   db.keyframes[kf->id] = kf;
-  if (kf->descriptors.rows > 0 && kf->descriptor_type == options_.database.type)
-    return db.database.Add(*kf);
-  return Status::Ok();
+  if (kf->descriptors.rows == 0) return Status::Ok();
+  if (!db.database) {
+    common::KeyframeDatabaseOptions o = options_.database;
+    o.type = kf->descriptor_type;
+    if (o.type == common::DescriptorType::kOrb) o.ratio = options_.orb_ratio;
+    DSLAM_RETURN_IF_ERROR(o.Check().WithContext("keyframe " + kf->id.ToString()));
+    db.database.emplace(o);
+  }
+  if (kf->descriptor_type != db.database->options().type) {
+    if (!db.type_mismatch_logged) {
+      db.type_mismatch_logged = true;
+      DSLAM_LOG(WARNING, "overlap") << "keyframe " << kf->id.ToString()
+                                    << " has other descriptors than its node's earlier keyframes: "
+                                       "kept, not matched (logged once per node)";
+    }
+    return Status::Ok();
+  }
+  return db.database->Add(*kf);
 }
 
 std::vector<DetectedOverlap> OverlapDetector::MatchAgainst(const common::Keyframe& query,
                                                            const NodeDatabase& db) const {
   std::vector<DetectedOverlap> found;
-  auto candidates = db.database.QueryKeyframe(query, options_.min_matches + 1);
+  if (!db.database || db.database->options().type != query.descriptor_type) return found;
+  const int min_inliers = query.descriptor_type == common::DescriptorType::kOrb
+                              ? options_.orb_min_inliers
+                              : options_.min_inliers;
+  auto candidates = db.database->QueryKeyframe(query, options_.min_matches + 1);
   if (!candidates.ok()) return found;
   std::vector<common::KeyframeMatches> list = std::move(*candidates);
   // Same node: skip the query's own neighbourhood (consecutive keyframes always overlap).
@@ -66,7 +87,7 @@ std::vector<DetectedOverlap> OverlapDetector::MatchAgainst(const common::Keyfram
     if (it == db.keyframes.end()) continue;
     // Query descriptors are the "a" side: b_from_a = match_from_query.
     auto sim3 = common::EstimateKeyframeSim3(query, *it->second, options_.match, candidate.matches);
-    if (!sim3.ok() || static_cast<int>(sim3->inlier_pairs.size()) <= options_.min_inliers) continue;
+    if (!sim3.ok() || static_cast<int>(sim3->inlier_pairs.size()) <= min_inliers) continue;
     DetectedOverlap o;
     o.query = query.id;
     o.match = candidate.id;
@@ -92,7 +113,7 @@ common::Result<std::vector<DetectedOverlap>> OverlapDetector::Process(const Keyf
     for (const auto& [node, db] : databases_) dbs.push_back(db.get());
   }
   std::vector<std::vector<DetectedOverlap>> per_db(dbs.size());
-  if (kf->descriptors.rows > 0 && kf->descriptor_type == options_.database.type)
+  if (kf->descriptors.rows > 0)
     pool_.ParallelFor(static_cast<int>(dbs.size()),
                       [&](int i) { per_db[i] = MatchAgainst(*kf, *dbs[i]); });
   std::vector<DetectedOverlap> all;

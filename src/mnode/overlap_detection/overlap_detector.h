@@ -1,5 +1,7 @@
 // Map-overlap and loop-closure detection (DESIGN.md, mnode): one keyframe database per
 // enode; each incoming keyframe is matched against every database by M worker threads.
+// A node's database takes the descriptor type (SIFT or ORB) of its first keyframe with
+// features; keyframes are matched against the databases of their own type only.
 // More than `min_matches` ratio-test matches with a database keyframe, confirmed by RANSAC
 // Sim(3) over the matched features' 3D points with more than `min_inliers` inliers, is an
 // overlap: a loop closure when both keyframes belong to one node, a fusion-graph edge when
@@ -9,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include "common/concurrency/worker_pool.h"
@@ -36,7 +39,14 @@ struct OverlapDetectorOptions {
   int candidates_per_database = 3;  // best-matching keyframes verified by RANSAC per database
   int loop_min_gap = 20;   // same node: keyframes closer than this in local id are neighbours
   common::KeyframeMatchOptions match;
+  // Every node's database; `type` is replaced by the type of the node's keyframes.
   common::KeyframeDatabaseOptions database = OverlapDatabaseOptions();
+  // ORB nodes: ratio test and inliers instead of database.ratio and min_inliers. Hamming
+  // distances tell matches apart less well than SIFT's: with the SIFT settings ORB keyframes
+  // gave 13 false overlaps in 1000 disjoint pairs of the recall benchmark, with these none
+  // in 2000 (docs/descriptors.md).
+  double orb_ratio = 0.8;
+  int orb_min_inliers = 12;
   common::Status Check() const;
 };
 
@@ -70,9 +80,11 @@ class OverlapDetector {
 
  private:
   struct NodeDatabase {
-    common::KeyframeDatabase database;
+    // Made at the node's first keyframe with descriptors, of that keyframe's type; later
+    // keyframes of another type are kept in `keyframes` but not indexed.
+    std::optional<common::KeyframeDatabase> database;
     std::map<common::KeyframeId, common::KeyframePtr> keyframes;
-    explicit NodeDatabase(const common::KeyframeDatabaseOptions& o) : database(o) {}
+    bool type_mismatch_logged = false;
   };
   std::vector<DetectedOverlap> MatchAgainst(const common::Keyframe& query,
                                             const NodeDatabase& db) const;

@@ -1,5 +1,8 @@
 dslam_test(collab_e2e_test LABEL e2e SOURCES collab_e2e_test.cc DEPS dslam_experiment dslam_eval
   TIMEOUT 900)
+# The same collaborative run with ORB features (enode --descriptor orb; docs/descriptors.md).
+dslam_test(orb_e2e_test LABEL e2e SOURCES orb_e2e_test.cc DEPS dslam_experiment dslam_wire
+  TIMEOUT 300)
 dslam_test(three_node_e2e_test LABEL e2e SOURCES three_node_e2e_test.cc DEPS dslam_experiment dslam_eval
   TIMEOUT 1200)
 dslam_test(loop_closure_e2e_test LABEL e2e SOURCES loop_closure_e2e_test.cc DEPS dslam_experiment dslam_eval

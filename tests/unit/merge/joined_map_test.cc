@@ -91,9 +91,11 @@ TEST(JoinedMap, JointOptimisationCorrectsAnInexactMergeTransform) {
   joined.ApplyOptimised(result->vertices);
   for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(initial_error({2, i}), 1e-4) << i;
   // Own poses were already consistent: they stay.
-  for (const auto& v : result->vertices)
-    if (v.id.node == 1)
+  for (const auto& v : result->vertices) {
+    if (v.id.node == 1) {
       EXPECT_LT((v.map_from_kf.translation - own.graph.vertices[v.id.local].map_from_kf.translation).norm(), 1e-4);
+    }
+  }
 
   // A later peer keyframe is placed relative to the optimised ones.
   auto late = std::make_shared<common::Keyframe>();

@@ -139,10 +139,11 @@ TEST(RenderPathsTest, MotionSequencesTurnAsDocumented) {
           << s->name << " t=" << t;
     }
     // Pans come back: between bursts the view is the carriage's again.
-    if (s == &pan)
+    if (s == &pan) {
       EXPECT_LT(WorldFromCam(*s, kPanStartS + kPanDurationS + 0.1).rotation.angularDistance(
                     WorldFromCam(base, kPanStartS + kPanDurationS + 0.1).rotation),
                 1e-9);
+    }
   }
 }
 

@@ -40,7 +40,9 @@ TEST(MapScene, PointsAndKeyframesByOwnerInTheMapFrame) {
   // Every point lies on the plane z = 2 of the map; peers' points right of x = 1.
   for (size_t i = 0; i < scene.points.size(); ++i) {
     ASSERT_NEAR(scene.points[i].z(), 2.0, 1e-4);
-    if (scene.point_slot[i] == 1) ASSERT_GT(scene.points[i].x(), 0.2);
+    if (scene.point_slot[i] == 1) {
+      ASSERT_GT(scene.points[i].x(), 0.2);
+    }
   }
   EXPECT_NEAR(scene.keyframes[0].depth, 2.0, 1e-6);
 }

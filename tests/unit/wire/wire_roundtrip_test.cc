@@ -44,7 +44,11 @@ void ExpectSim3Eq(const Sim3d& a, const Sim3d& b) {
 }
 
 TEST(WireRoundTrip, Hello) {
-  Hello in{12, NodeRole::kEnode, kProtocolVersion, "10.0.0.2:7000", "dslam"};
+  Hello in;
+  in.node_id = 12;
+  in.role = NodeRole::kEnode;
+  in.listen_address = "10.0.0.2:7000";
+  in.software = "dslam";
   const Hello out = RoundTrip(in);
   EXPECT_EQ(out.node_id, 12u);
   EXPECT_EQ(out.role, NodeRole::kEnode);
@@ -53,7 +57,11 @@ TEST(WireRoundTrip, Hello) {
 }
 
 TEST(WireRoundTrip, ControlMessages) {
-  const HelloAck ack = RoundTrip(HelloAck{100, NodeRole::kMnode, kProtocolVersion, 1000});
+  HelloAck sent;
+  sent.node_id = 100;
+  sent.role = NodeRole::kMnode;
+  sent.heartbeat_interval_ms = 1000;
+  const HelloAck ack = RoundTrip(sent);
   EXPECT_EQ(ack.node_id, 100u);
   EXPECT_EQ(ack.role, NodeRole::kMnode);
   EXPECT_EQ(ack.heartbeat_interval_ms, 1000u);
@@ -142,7 +150,7 @@ void ExpectKeyframeClose(const Keyframe& in, const Keyframe& out, bool lossless_
   else
     EXPECT_GT(cv::PSNR(out.image, in.image), 30.0);
   ASSERT_EQ(out.inv_depth.size(), in.inv_depth.size());
-  double d_min, d_max, v_min, v_max;
+  double d_min, d_max;
   cv::minMaxLoc(in.inv_depth, nullptr, &d_max);
   cv::minMaxLoc(in.inv_depth, &d_min, nullptr, nullptr, nullptr, in.inv_depth > 0);
   const DepthCodecOptions codec;
