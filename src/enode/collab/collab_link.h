@@ -1,8 +1,8 @@
 // The enode's network side (DESIGN.md): the link to the mnode (keyframes and pose graphs
 // out, commands in) and the peer-to-peer map-merge links (a listener every peer can reach,
 // plus outgoing connections to peers named by merge commands). Transport only: every
-// message is encoded once, by common::Client / common::Server, which also report the bytes
-// they queued (CollabStats).
+// message is encoded once per destination, by that link's common::Client / common::Server,
+// which also report the bytes they queued (CollabStats).
 // Threads: ConnectPeer and Send* run on the collaboration (hub) thread, Start and Stop on
 // the hub's owner before and after that thread; stats() and HasPeer on any thread.
 // Everything received becomes a CollabEvent handed to the sink on an io thread; the sink
