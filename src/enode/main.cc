@@ -152,6 +152,12 @@ int main(int argc, char** argv) {
             "two-view start: direct-alignment refinements of the essential-matrix pose");
   flags.Add("init-parallax", &o.tracking.initializer.min_parallax_deg,
             "two-view start: median triangulation angle needed, degrees");
+  flags.Add("init-leaving-parallax", &o.tracking.initializer.fallback_parallax_deg,
+            "two-view start: the angle that is enough once most of the first frame's corners "
+            "have left the view (fast, turning or forward motion), degrees");
+  flags.Add("init-leaving-fraction", &o.tracking.initializer.fallback_tracked_fraction,
+            "two-view start: the view counts as leaving below this fraction of the first "
+            "frame's corners still tracked");
   double var_growth = o.mapping.depth.prediction_var_growth;
   flags.Add("depth-var-growth", &var_growth,
             "depth filter: prior variance inflation per observation");

@@ -26,8 +26,11 @@ struct InitializerOptions {
   // ... or this much once fewer than fallback_tracked_fraction of the reference's corners
   // are still tracked: the view is leaving (a fast or turning camera, forward motion whose
   // median parallax grows slowly), and waiting for min_parallax_deg would lose the
-  // reference and start over. A static camera reaches neither.
-  double fallback_parallax_deg = 2.0;
+  // reference and start over. A static camera reaches neither. Forward driving loses the
+  // corners before 2 deg: waiting for it started KITTI 07 at frame 40 from 135 corners
+  // 25 frames (15 m) apart, whose map then drifted in scale 2x over the next 35 frames;
+  // at 1.5 deg it starts from more corners sooner (docs/enode.md, "Two-view start").
+  double fallback_parallax_deg = 1.5;
   double fallback_tracked_fraction = 0.4;
   int min_inliers = 60;
   double ransac_threshold_px = 1.0;

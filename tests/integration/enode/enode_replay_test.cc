@@ -74,8 +74,8 @@ TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
   EXPECT_LT(rmse, 0.02 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
 }
 
-// A KITTI 07 0-99 run that used `frames` frames: every one tracked, in one map, within
-// 1.5 % of the path.
+// A KITTI-layout run that used `frames` frames from o.first on: every one tracked, in one
+// map, within 1.5 % of the path driven over the frames used.
 void ExpectEveryFrameTrackedInOneMap(const AppOptions& o, const std::string& seq, int frames) {
   const std::string stats = o.out + "/stats.json";
   EXPECT_EQ(testing::JsonInt(stats, "frames_in"), frames);
@@ -87,7 +87,10 @@ void ExpectEveryFrameTrackedInOneMap(const AppOptions& o, const std::string& seq
   int matched = 0;
   const double rmse = AlignedRmse(*gt, *est, &matched);
   EXPECT_EQ(matched, frames);
-  const double length = tools::PathLength(*gt);
+  const size_t first = static_cast<size_t>(o.first);
+  const size_t end = std::min(gt->size(), first + static_cast<size_t>(frames - 1) * o.stride + 1);
+  ASSERT_LT(first, end);
+  const double length = tools::PathLength(common::Trajectory(gt->begin() + first, gt->begin() + end));
   EXPECT_LT(rmse, 0.015 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
 }
 
@@ -100,6 +103,30 @@ TEST(EnodeReplayTest, KittiAtStride3EveryFrameTrackedInOneMap) {
   o.stride = 3;
   ASSERT_EQ(RunApp(o), kExitOk);
   ExpectEveryFrameTrackedInOneMap(o, seq, 34);
+}
+
+// The highway at every third frame (3.3 Hz, about 2.6 m per frame, another calibration):
+// the corners leave the view before the two-view start's 2 deg; starting at 1.5 deg once
+// they leave, every frame is tracked in one map (before: 5 of 17, 6.9 % of the path).
+TEST(EnodeReplayTest, HighwayAtStride3EveryFrameTrackedInOneMap) {
+  const std::string seq = kData + "/kitti_highway_0-50";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o = Replay(seq, "kitti", "calib.txt", "highway_stride3");
+  o.stride = 3;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  ExpectEveryFrameTrackedInOneMap(o, seq, 17);
+}
+
+// KITTI 07 from frame 40: forward driving at 0.5-0.8 m per frame from the first frame on.
+// A start from corners 25 frames apart let the map's scale grow 2.3x by frame 99 (3.8 %
+// of the segment's path); the earlier start keeps it within 1.5 %.
+TEST(EnodeReplayTest, KittiStartingOnTheStraightStaysInScale) {
+  const std::string seq = kData + "/kitti07_0-99";
+  if (!std::filesystem::exists(seq)) GTEST_SKIP() << "no " << seq;
+  AppOptions o = Replay(seq, "kitti", "calib.txt", "kitti_from40");
+  o.first = 40;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  ExpectEveryFrameTrackedInOneMap(o, seq, 60);
 }
 
 // Asynchronous mapping with the frames as fast as tracking takes them (mapping always
