@@ -118,7 +118,7 @@ TEST(EnodeReplayTest, HighwayAtStride3EveryFrameTrackedInOneMap) {
 }
 
 // KITTI 07 from frame 40: forward driving at 0.5-0.8 m per frame from the first frame on.
-// A start from corners 25 frames apart let the map's scale grow 2.3x by frame 99 (3.8 %
+// A start from corners 25 frames apart let the map's scale grow 2.3x by frame 99 (3.6 %
 // of the segment's path); the earlier start keeps it within 1.5 %.
 TEST(EnodeReplayTest, KittiStartingOnTheStraightStaysInScale) {
   const std::string seq = kData + "/kitti07_0-99";
