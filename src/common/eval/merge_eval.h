@@ -20,7 +20,9 @@ struct MergeError {
 MergeError ScoreMergeTransform(const Sim3d& world_from_map_i, const Sim3d& world_from_map_j,
                                const Sim3d& map_j_from_map_i, const Eigen::Vector3d& centroid);
 
-// Aligns each node's estimate to its ground truth and scores the merge.
+// Aligns each node's estimate to its ground truth and scores the merge. G_i is fitted to the
+// keyframes' poses, not their centres only (merge_eval.cc: a straight path's centres leave
+// its roll undetermined).
 Result<MergeError> ScoreMerge(const Trajectory& gt_i, const Trajectory& est_i,
                               const Trajectory& gt_j, const Trajectory& est_j,
                               const Sim3d& map_j_from_map_i, const Eigen::Vector3d& centroid,

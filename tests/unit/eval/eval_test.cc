@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <random>
 
 #include "common/eval/trajectory_eval.h"
 
@@ -125,6 +126,46 @@ TEST(MergeEval, PerfectMergeScoresZeroAndAKnownErrorIsMeasured) {
   ASSERT_TRUE(bad.ok());
   EXPECT_NEAR(bad->rotation_deg, 2.0, 1e-6);
   EXPECT_NEAR(bad->translation_m, (world_err * c - c).norm(), 1e-9);
+}
+
+// A car's straight drive: the keyframe centres spread millimetres across the road, 20 m
+// along it, and the estimate carries centimetre noise. Aligning the centres alone leaves
+// the roll about the road to that noise; the keyframes' orientations fix it, so a perfect
+// merge scores near zero however each map's frame is rolled.
+TEST(MergeEval, StraightPathsAreAlignedByTheirOrientationsToo) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  auto drive = [](double x0, double t0) {
+    Trajectory t;
+    // Camera looks along +x (its z axis), y down.
+    const Eigen::Quaterniond look(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+    for (int i = 0; i < 15; ++i)
+      t.push_back({t0 + i * 0.1, Rigid3d(look, Eigen::Vector3d(x0 + 1.5 * i, 0.001 * (i % 2), 1.6))});
+    return t;
+  };
+  const Trajectory gt_i = drive(0.0, 0.0), gt_j = drive(12.0, 10.0);
+  const Sim3d world_from_i(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+                           Eigen::Vector3d(3, -1, 2), 4.0);
+  const Sim3d world_from_j(Eigen::Quaterniond(Eigen::AngleAxisd(-1.1, Eigen::Vector3d(0, 1, 1).normalized())),
+                           Eigen::Vector3d(-2, 5, 0), 0.3);
+  auto estimate = [&](const Trajectory& gt, const Sim3d& world_from_map) {
+    Trajectory est;
+    for (const auto& p : gt) {
+      const Eigen::Vector3d c = p.world_from_cam.translation + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      const Sim3d e = world_from_map.Inverse() * Sim3d(Rigid3d(p.world_from_cam.rotation, c));
+      est.push_back({p.timestamp_s, Rigid3d(e.rotation, e.translation)});
+    }
+    return est;
+  };
+  const Trajectory est_i = estimate(gt_i, world_from_i), est_j = estimate(gt_j, world_from_j);
+  const Sim3d truth = world_from_j.Inverse() * world_from_i;
+  const Eigen::Vector3d c(10.0, 0.0, 1.6);
+  auto score = ScoreMerge(gt_i, est_i, gt_j, est_j, truth, c);
+  ASSERT_TRUE(score.ok()) << score.message();
+  EXPECT_LT(score->rotation_deg, 0.2);
+  EXPECT_LT(score->translation_m, 0.05);
+  EXPECT_LT(score->scale, 0.01);
 }
 
 }  // namespace
