@@ -90,7 +90,7 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
   const DescriptorType types[2] = {DescriptorType::kSift, DescriptorType::kOrb};
   std::vector<double> wall[2], cpu[2], count[2];
   std::vector<std::vector<double>> total(o.variants.size()), feat(o.variants.size()),
-      desc(o.variants.size());
+      desc(o.variants.size()), image(o.variants.size()), depth(o.variants.size());
   DescriptorCostResult result;
   for (size_t k = 0; k < o.keyframe_files.size(); ++k) {
     Result<common::Keyframe> read = common::ReadKeyframeFile(o.keyframe_files[k]);
@@ -134,13 +134,16 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
       total[v].push_back(static_cast<double>(size->total));
       feat[v].push_back(static_cast<double>(size->features));
       desc[v].push_back(static_cast<double>(size->descriptors));
+      image[v].push_back(static_cast<double>(size->image));
+      depth[v].push_back(static_cast<double>(size->depth_mask + size->depth_inv_depth + size->depth_variance));
     }
   }
   result.keyframes = static_cast<int>(o.keyframe_files.size());
   for (int t = 0; t < 2; ++t)
     result.timings.push_back({types[t], SpreadOf(wall[t]), SpreadOf(cpu[t]), SpreadOf(count[t])});
   for (size_t v = 0; v < o.variants.size(); ++v)
-    result.wire.push_back({o.variants[v], SpreadOf(total[v]), SpreadOf(feat[v]), SpreadOf(desc[v])});
+    result.wire.push_back({o.variants[v], SpreadOf(total[v]), SpreadOf(feat[v]), SpreadOf(desc[v]),
+                           SpreadOf(image[v]), SpreadOf(depth[v])});
   return result;
 }
 
@@ -157,11 +160,12 @@ std::string FormatDescriptorCost(const DescriptorCostResult& r) {
       << t.cpu_ms.median << " | " << t.cpu_ms.p95 << " | " << t.features.median << " |\n";
   s << "\nKeyframe bytes on the wire (the same keyframes, depth filtered as the enode sends it; "
        "KB = 1000 bytes):\n\n"
-    << "| features on the wire | total KB median | total KB p95 | features KB median | descriptors KB median |\n"
-    << "|---|---|---|---|---|\n";
+    << "| features on the wire | total KB median | total KB p95 | features KB median | descriptors KB median | image KB median | depth KB median |\n"
+    << "|---|---|---|---|---|---|---|\n";
   for (const WireCost& w : r.wire)
     s << "| " << w.variant.name << " | " << w.total_bytes.median / 1e3 << " | " << w.total_bytes.p95 / 1e3
-      << " | " << w.feature_bytes.median / 1e3 << " | " << w.descriptor_bytes.median / 1e3 << " |\n";
+      << " | " << w.feature_bytes.median / 1e3 << " | " << w.descriptor_bytes.median / 1e3 << " | "
+      << w.image_bytes.median / 1e3 << " | " << w.depth_bytes.median / 1e3 << " |\n";
   return s.str();
 }
 

@@ -45,6 +45,7 @@ struct DescriptorTiming {
 struct WireCost {
   WireVariant variant;
   Spread total_bytes, feature_bytes, descriptor_bytes;
+  Spread image_bytes, depth_bytes;  // the rest of the keyframe: JPEG, semi-dense depth
 };
 
 struct DescriptorCostResult {
