@@ -16,7 +16,7 @@
 # DESC_CHUNK trials, so each sees the same machine load.
 # Environment (defaults in brackets):
 #   DSLAM_BUILD          build folder with bin/ [ROOT/build]; missing binaries are built
-#   DESC_CONFIGS         configurations of Experiment I [sift orb orb200]
+#   DESC_CONFIGS         configurations of Experiment I [sift orb orb200 sift2b200]
 #   DESC_TRIALS          Experiment I trials of sift and orb [100]
 #   DESC_VARIANT_TRIALS  Experiment I trials of the other configurations [DESC_TRIALS]
 #   DESC_CHUNK           trials per configuration before switching [5]
@@ -40,7 +40,7 @@ FLEET_AGENTS=${DESC_FLEET_AGENTS:-2 8 16}
 FLEET_KEYFRAMES=${DESC_FLEET_KEYFRAMES:-150}
 FLEET_CONFIGS=${DESC_FLEET_CONFIGS:-sift orb}
 NICE="nice -n ${DESC_NICE:-19}"
-CONFIGS=${DESC_CONFIGS:-sift orb orb200}
+CONFIGS=${DESC_CONFIGS:-sift orb orb200 sift2b200}
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 log() { echo "[descriptor-report $(date +%H:%M:%S)] $*"; }
@@ -248,7 +248,7 @@ R=$OUT/descriptors.md
     fo=$(grep '^| false positives, disjoint pairs across' "$f" | cut -d'|' -f3 | xargs)
     fs=$(grep '^| false positives, disjoint pairs within' "$f" | cut -d'|' -f3 | xargs)
     wr=$(grep '^| detected shared pairs with a wrong' "$f" | cut -d'|' -f3 | xargs)
-    wk=$(grep -o 'on the wire: median [0-9.]* KB' "$f" | awk '{print $4}')
+    wk=$(grep -o 'on the wire: median [0-9.]* KB' "$f" | awk '{printf "%.1f", $5}')
     echo "| $c | \`dslam-experiment recall $(recall_args "$c")\` | $r30 | $r60 | $r90 | $fo / $fs | $wr | $wk |"
   done
   echo
