@@ -42,22 +42,6 @@ common::FeatureExtractionOptions FeatureOptions(DescriptorType type, int max_fea
   return f;
 }
 
-// The keyframe as the enode's link sends it (collab_link.cc, ForTheWire): depth and
-// variance only where V < t * D.
-common::Keyframe ForTheWire(const common::Keyframe& kf, double t) {
-  common::Keyframe out = kf;
-  if (t <= 0 || kf.inv_depth.empty()) return out;
-  out.inv_depth = kf.inv_depth.clone();
-  out.variance = kf.variance.clone();
-  for (int y = 0; y < out.inv_depth.rows; ++y) {
-    float* d = out.inv_depth.ptr<float>(y);
-    float* v = out.variance.ptr<float>(y);
-    for (int x = 0; x < out.inv_depth.cols; ++x)
-      if (!(d[x] > 0) || !(v[x] < t * d[x])) d[x] = v[x] = 0.f;
-  }
-  return out;
-}
-
 }  // namespace
 
 std::vector<WireVariant> DefaultWireVariants() {
@@ -125,7 +109,7 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
     for (size_t v = 0; v < o.variants.size(); ++v) {
       const WireVariant& variant = o.variants[v];
       const common::Keyframe wire =
-          ForTheWire(with[variant.type == DescriptorType::kOrb ? 1 : 0], o.wire_confidence_t);
+          common::WithConfidentDepthOnly(with[variant.type == DescriptorType::kOrb ? 1 : 0], o.wire_confidence_t);
       common::CodecOptions codec;
       codec.depth.max_features = variant.wire_features;
       codec.depth.descriptor_bits = variant.descriptor_bits;

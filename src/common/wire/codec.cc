@@ -115,6 +115,20 @@ Result<Envelope> Decode(std::string_view bytes) {
   return out;
 }
 
+Keyframe WithConfidentDepthOnly(const Keyframe& kf, double t) {
+  Keyframe out = kf;
+  if (t <= 0 || kf.inv_depth.empty()) return out;
+  out.inv_depth = kf.inv_depth.clone();
+  out.variance = kf.variance.clone();
+  for (int y = 0; y < out.inv_depth.rows; ++y) {
+    float* d = out.inv_depth.ptr<float>(y);
+    float* v = out.variance.ptr<float>(y);
+    for (int x = 0; x < out.inv_depth.cols; ++x)
+      if (!(d[x] > 0) || !(v[x] < t * d[x])) d[x] = v[x] = 0.f;
+  }
+  return out;
+}
+
 Result<KeyframeWireSize> MeasureKeyframe(uint32_t sender, const Keyframe& keyframe,
                                          const CodecOptions& options) {
   proto::Envelope out;

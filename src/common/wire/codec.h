@@ -27,6 +27,10 @@ struct KeyframeWireSize {
   size_t features = 0;     // the feature list, descriptors included
   size_t descriptors = 0;  // descriptor payload bytes alone
 };
+// The keyframe with inverse depth and variance kept only where V < t * D (converged
+// depth), as the enode sends it to the mnode and peers; t <= 0 keeps everything.
+Keyframe WithConfidentDepthOnly(const Keyframe& kf, double t);
+
 Result<KeyframeWireSize> MeasureKeyframe(uint32_t sender, const Keyframe& keyframe,
                                          const CodecOptions& options = {});
 

@@ -213,24 +213,8 @@ void CollabLink::SendToPeers(const common::Message& message, common::Priority pr
   }
 }
 
-namespace {
-common::Keyframe ForTheWire(const common::Keyframe& kf, double t) {
-  common::Keyframe out = kf;
-  if (t <= 0 || kf.inv_depth.empty()) return out;
-  out.inv_depth = kf.inv_depth.clone();
-  out.variance = kf.variance.clone();
-  for (int y = 0; y < out.inv_depth.rows; ++y) {
-    float* d = out.inv_depth.ptr<float>(y);
-    float* v = out.variance.ptr<float>(y);
-    for (int x = 0; x < out.inv_depth.cols; ++x)
-      if (!(d[x] > 0) || !(v[x] < t * d[x])) d[x] = v[x] = 0.f;
-  }
-  return out;
-}
-}  // namespace
-
 void CollabLink::SendKeyframe(const common::Keyframe& full, To to) {
-  const common::Keyframe keyframe = ForTheWire(full, options_.wire_depth_confidence_t);
+  const common::Keyframe keyframe = common::WithConfidentDepthOnly(full, options_.wire_depth_confidence_t);
   if (mnode_ && to != To::kPeers) {
     size_t bytes = 0;
     const bool queued = mnode_->SendKeyframe(keyframe, &bytes);
