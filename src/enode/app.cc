@@ -209,7 +209,9 @@ int RunApp(const AppOptions& options) {
   common::BoundedQueue<MappingRequest> mapping_in(deterministic ? 2 : 4);
   common::BoundedQueue<MappingUpdate> updates(2);
   common::BoundedQueue<FinishedKeyframe> keyframes(16);
-  common::BoundedQueue<FinishedKeyframe> constrained(16);
+  // Constraint search's keyframes, and the collaboration thread's loop closures and peer
+  // graphs, to the optimisation thread (the one writer of every pose graph).
+  common::BoundedQueue<OptimisationInput> constrained(16);
   RunRecorder recorder;
 
   TrackingStageOptions tracking_options = options.tracking;
@@ -262,11 +264,7 @@ int RunApp(const AppOptions& options) {
       if (show_map) visuals.OnMapUpdate(u);
       if (show_ar) ar_window.Publish(u);
     };
-  CollabHub hub(collab, [&constrained](const common::PoseGraphEdge& edge) {
-    FinishedKeyframe loop;
-    loop.extra_edges.push_back(edge);
-    constrained.Push(std::move(loop));
-  });
+  CollabHub hub(collab, &constrained);
   const StopArWindowOnExit stop_ar_window{&ar_window};
   if (options.ar_window) {
     ArWindowOptions a;
@@ -301,13 +299,15 @@ int RunApp(const AppOptions& options) {
   const bool index_keyframes = options.constraints || options.relocalise;
   ConstraintSearchStage constraints(feature_options, index_keyframes ? &map_index : nullptr,
                                     options.constraints, &keyframes, &constrained);
-  OptimisationStage optimisation(
-      mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained, &recorder,
-      [&hub, &visuals](std::shared_ptr<const common::Keyframe> kf) {
-        visuals.OnOwnKeyframe(kf);
-        hub.OnOwnKeyframe(std::move(kf));
-      },
-      [&hub](const common::PoseGraph& graph) { hub.OnOwnGraph(graph); });
+  OptimisationStage::Sinks to_hub;
+  to_hub.on_keyframe = [&hub, &visuals](std::shared_ptr<const common::Keyframe> kf) {
+    visuals.OnOwnKeyframe(kf);
+    hub.OnOwnKeyframe(std::move(kf));
+  };
+  to_hub.on_optimised = [&hub](std::shared_ptr<const common::PoseGraph> g) { hub.OnOwnGraph(std::move(g)); };
+  to_hub.on_peer_poses = [&hub](std::vector<common::PoseGraphVertex> v) { hub.OnPeerPoses(std::move(v)); };
+  OptimisationStage optimisation(mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained,
+                                 &recorder, std::move(to_hub));
 
   // --save-map: the map file is brought up to date now (the loaded map, journal included)
   // and a fresh journal beside it takes every keyframe before it is sent anywhere.
@@ -337,8 +337,8 @@ int RunApp(const AppOptions& options) {
   if (loaded) {
     // The loaded keyframes are this node's map: in the pose graph, the outputs, the
     // relocalisation index and (with --mnode) the mnode's database, which drops duplicates.
-    optimisation.Restore(loaded->pose_graph);
     int indexed = 0;
+    std::vector<common::KeyframePtr> restored;
     for (common::Keyframe& kf : loaded->keyframes) {
       auto ptr = std::make_shared<const common::Keyframe>(std::move(kf));
       if (const common::Status s = map_index.Restore(ptr); s.ok()) {
@@ -348,8 +348,10 @@ int RunApp(const AppOptions& options) {
       }
       recorder.AddKeyframe(ptr);
       visuals.OnOwnKeyframe(ptr);
-      hub.OnOwnKeyframe(std::move(ptr));
+      hub.OnOwnKeyframe(ptr);
+      restored.push_back(std::move(ptr));
     }
+    optimisation.Restore(loaded->pose_graph, restored);
     hub.OnOwnGraph(optimisation.graph());
     DSLAM_LOG(INFO, "app") << "loaded map " << options.load_map << ": " << loaded->keyframes.size()
                            << " keyframes (" << indexed << " indexed for relocalisation), "

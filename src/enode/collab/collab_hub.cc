@@ -6,8 +6,6 @@
 #include "common/core/logging.h"
 #include "enode/ar/ar_interaction.h"
 #include "enode/ar/object_placement.h"
-#include "enode/constraint_search/direct_refinement.h"
-#include "enode/optimisation/pose_graph_optimiser.h"
 
 namespace dslam::enode {
 namespace {
@@ -20,12 +18,14 @@ int64_t NowNs() {
 }
 }  // namespace
 
-CollabHub::CollabHub(CollabHubOptions options, LoopEdgeSink loop_edges)
+CollabHub::CollabHub(CollabHubOptions options, common::BoundedQueue<OptimisationInput>* optimiser)
     : options_(std::move(options)),
-      loop_edges_(std::move(loop_edges)),
+      optimiser_(optimiser),
       queue_(4096),
       state_(options_.node_id, nullptr) {
-  own_graph_.node = options_.node_id;
+  auto empty = std::make_shared<common::PoseGraph>();
+  empty->node = options_.node_id;
+  own_graph_ = std::move(empty);
 }
 
 CollabHub::~CollabHub() { Finish(); }
@@ -52,7 +52,13 @@ void CollabHub::OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe) 
   queue_.Push(OwnKeyframe{std::move(keyframe)});
 }
 
-void CollabHub::OnOwnGraph(const common::PoseGraph& graph) { queue_.Push(OwnGraph{graph}); }
+void CollabHub::OnOwnGraph(std::shared_ptr<const common::PoseGraph> graph) {
+  queue_.Push(OwnGraph{std::move(graph)});
+}
+
+void CollabHub::OnPeerPoses(std::vector<common::PoseGraphVertex> poses) {
+  queue_.Push(PeerPoses{std::move(poses)});
+}
 
 void CollabHub::OnArEdit(ArEdit edit, ArEditReply reply) {
   // Queued before Start() it waits for the thread; after Finish() the queue is closed.
@@ -103,20 +109,59 @@ void CollabHub::Finish() {
 }
 
 void CollabHub::Run() {
-  while (auto item = queue_.Pop()) Handle(*item);
+  // While something waits for the optimisation thread's queue, wake now and then to offer it
+  // again (its queue has no wake-up for producers that must not block).
+  constexpr auto kRetry = std::chrono::milliseconds(20);
+  while (true) {
+    std::optional<Item> item = to_optimiser_.empty() ? queue_.Pop() : queue_.PopFor(kRetry);
+    if (item) {
+      Handle(*item);
+    } else if (queue_.closed()) {
+      break;
+    }
+    FlushToOptimiser();
+  }
+}
+
+void CollabHub::ToOptimiser(OptimisationInput input) {
+  if (!optimiser_) return;
+  if (std::holds_alternative<PeerGraph>(input))
+    to_optimiser_.erase(std::remove_if(to_optimiser_.begin(), to_optimiser_.end(),
+                                       [](const OptimisationInput& i) {
+                                         return std::holds_alternative<PeerGraph>(i);
+                                       }),
+                        to_optimiser_.end());
+  to_optimiser_.push_back(std::move(input));
+  FlushToOptimiser();
+}
+
+void CollabHub::FlushToOptimiser() {
+  while (!to_optimiser_.empty()) {
+    if (optimiser_->TryPush(to_optimiser_.front())) {
+      to_optimiser_.pop_front();
+      continue;
+    }
+    if (optimiser_->closed()) {
+      DSLAM_LOG(INFO, kModule) << to_optimiser_.size()
+                               << " loop closure / joined-graph update(s) arrived after the pose graph's "
+                                  "last optimisation: not applied";
+      to_optimiser_.clear();
+    }
+    return;
+  }
 }
 
 common::MapTransfer CollabHub::Snapshot() const {
   common::MapTransfer map;
   map.node = options_.node_id;
   std::map<common::KeyframeId, common::Sim3d> poses;
-  for (const auto& v : own_graph_.vertices) poses[v.id] = v.map_from_kf;
+  for (const auto& v : own_graph_->vertices) poses[v.id] = v.map_from_kf;
   for (const auto& [id, kf] : own_keyframes_) {
     common::Keyframe copy = *kf;
     if (auto it = poses.find(id); it != poses.end()) copy.map_from_kf = it->second;
     map.keyframes.push_back(std::move(copy));
   }
-  map.pose_graph = own_graph_;
+  map.pose_graph = *own_graph_;
   map.objects = own_objects_;
   return map;
 }
@@ -125,17 +170,19 @@ void CollabHub::Handle(Item& item) {
   if (auto* own = std::get_if<OwnKeyframe>(&item)) {
     const common::Keyframe& kf = *own->keyframe;
     own_keyframes_[kf.id] = own->keyframe;
-    if (own_graph_.vertices.empty() || own_graph_.vertices.back().id != kf.id)
-      own_graph_.vertices.push_back({kf.id, kf.map_from_kf});
     state_.OnOwnKeyframe(kf);
     PlaceScripted(kf);
     NotifyMap(MapUpdate::Reason::kOwnKeyframe);
     return;
   }
   if (auto* graph = std::get_if<OwnGraph>(&item)) {
-    own_graph_ = graph->graph;
-    state_.OnOptimised(own_graph_);
-    if (state_.merges() > 0) OptimiseJoined();
+    own_graph_ = std::move(graph->graph);
+    state_.OnOptimised(*own_graph_);
+    NotifyMap(MapUpdate::Reason::kOptimised);
+    return;
+  }
+  if (auto* peers = std::get_if<PeerPoses>(&item)) {
+    state_.joined().ApplyOptimised(peers->vertices);
     NotifyMap(MapUpdate::Reason::kOptimised);
     return;
   }
@@ -145,24 +192,22 @@ void CollabHub::Handle(Item& item) {
     if (edit->reply) edit->reply(result);
     return;
   }
-  const CollabEvent& event = std::get<CollabEvent>(item);
-  if (std::holds_alternative<common::LoopClosureCommand>(event)) {
-    // A new edge stays in own_graph_ for duplicate checks and goes to the optimisation thread.
-    const size_t before = own_graph_.edges.size();
-    state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
-    if (own_graph_.edges.size() > before) {
-      RefineLoopEdge(&own_graph_.edges.back());
-      loop_edges_(own_graph_.edges.back());
-    }
+  HandleEvent(std::get<CollabEvent>(item));
+}
+
+void CollabHub::HandleEvent(const CollabEvent& event) {
+  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
+    ToOptimiser(*lc);  // the optimisation thread checks, refines and inserts it
     return;
   }
   const bool was_map = std::holds_alternative<PeerMessage>(event) &&
                        std::holds_alternative<common::MapTransfer>(std::get<PeerMessage>(event).message);
-  const CollabEventResult r = state_.OnEvent(event, &own_graph_, [this] { return Snapshot(); });
+  const CollabEventResult r = state_.OnEvent(event, [this] { return Snapshot(); });
   if (std::holds_alternative<common::MergeCommand>(event)) merges_.store(state_.merges());
   if (was_map) ++maps_received_;
   NotifyLinger();
-  if (r.reoptimise && state_.merges() > 0) OptimiseJoined();
+  if (r.reoptimise && state_.merges() > 0)
+    ToOptimiser(PeerGraph{std::make_shared<const common::PoseGraph>(state_.joined().PeerPart())});
   if (std::holds_alternative<common::MergeCommand>(event))
     NotifyMap(MapUpdate::Reason::kMergeCommand);
   else if (was_map)
@@ -178,7 +223,7 @@ MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
   u.merges = merges_.load();
   u.peer_maps = maps_received_.load();
   std::map<common::KeyframeId, common::Sim3d> poses;
-  for (const auto& v : own_graph_.vertices) poses[v.id] = v.map_from_kf;
+  for (const auto& v : own_graph_->vertices) poses[v.id] = v.map_from_kf;
   for (const auto& [id, kf] : own_keyframes_) {
     auto it = poses.find(id);
     u.keyframes.push_back({kf, it != poses.end() ? it->second : kf->map_from_kf, options_.node_id});
@@ -186,7 +231,7 @@ MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
   const JoinedMap& joined = state_.joined();
   for (const common::KeyframePtr& kf : joined.PeerKeyframes())
     if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, common::MapOwner(kf->id.node)});
-  u.edges = state_.merges() > 0 ? joined.JoinGraph(own_graph_).edges : own_graph_.edges;
+  u.edges = state_.merges() > 0 ? joined.JoinGraph(*own_graph_).edges : own_graph_->edges;
   u.objects = AllObjects();
   return u;
 }
@@ -208,26 +253,6 @@ const char* MapUpdateReasonName(MapUpdate::Reason reason) {
     case MapUpdate::Reason::kFinal: return "final";
   }
   return "?";
-}
-
-void CollabHub::RefineLoopEdge(common::PoseGraphEdge* edge) const {
-  const auto a = own_keyframes_.find(edge->from), b = own_keyframes_.find(edge->to);
-  if (a == own_keyframes_.end() || b == own_keyframes_.end()) return;
-  const std::optional<DirectRefinement> d =
-      RefineConstraintDirect(*a->second, *b->second, edge->from_from_to, DirectRefinementOptions());
-  if (!d) {
-    DSLAM_LOG(INFO, kModule) << "loop closure " << edge->from.ToString() << " - " << edge->to.ToString()
-                             << ": direct alignment does not confirm it; kept with its feature weight";
-    return;
-  }
-  // As strong as the enode's own constraints (constraint_search): the alignment's Hessian.
-  const double feature_scale_information = edge->information(6, 6);
-  edge->from_from_to = d->from_from_to;
-  edge->information.setZero();
-  edge->information.topLeftCorner<6, 6>() = d->information;
-  edge->information(6, 6) = d->scale_information > 0 ? d->scale_information : feature_scale_information;
-  DSLAM_LOG(INFO, kModule) << "loop closure " << edge->from.ToString() << " - " << edge->to.ToString()
-                           << " refined by direct alignment (good " << d->good_fraction << ")";
 }
 
 void CollabHub::PlaceScripted(const common::Keyframe& kf) {
@@ -300,21 +325,6 @@ ArEditResult CollabHub::ApplyArEdit(const ArEdit& edit) {
   DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(it->id)
                            << (it->removed ? " removed" : " resized to " + std::to_string(it->size));
   return {common::Status::Ok(), *it};
-}
-
-void CollabHub::OptimiseJoined() {
-  common::PoseGraph joined = state_.joined().JoinGraph(own_graph_);
-  PoseGraphOptimiserOptions options;
-  for (const auto& v : own_graph_.vertices) options.fixed.push_back(v.id);
-  if (options.fixed.empty()) return;
-  auto result = OptimisePoseGraph(joined, options);
-  if (!result.ok()) {
-    DSLAM_LOG(WARNING, kModule) << "joined pose graph not optimised: " << result.message();
-    return;
-  }
-  state_.joined().ApplyOptimised(result->vertices);
-  DSLAM_VLOG(1, kModule) << "joined graph: " << joined.vertices.size() << " keyframes, "
-                         << result->summary.edges_used << " edges";
 }
 
 std::vector<JoinedKeyframePose> CollabHub::PeerKeyframePoses() const {

@@ -1,16 +1,19 @@
 // The enode's collaboration thread: everything between the local SLAM pipeline and the
 // other nodes. It receives the node's own finished keyframes and optimised pose graphs
-// (from the optimisation thread) and the network's events (CollabLink), streams the map to
-// the mnode and merged peers, places AR objects (scripted ones on keyframes, the AR window's
-// on the surface clicked) and sends them to peers, joins peers' maps on
-// merge commands and keeps them current by optimising the joined pose graph with the own
-// keyframes held fixed (the own map is authoritative; peers are fitted to it through the
-// merge correspondences). Loop-closure commands go back to the optimisation thread.
+// (snapshots from the optimisation thread, never written here) and the network's events
+// (CollabLink), streams the map to the mnode and merged peers, places AR objects (scripted
+// ones on keyframes, the AR window's on the surface clicked) and sends them to peers, and
+// joins peers' maps on merge commands (JoinedMap, through CollabState). It optimises no
+// graph: the mnode's loop closures and the peers' part of the joined graph go to the
+// optimisation thread's queue, which solves the joined graph with the own keyframes held
+// fixed (the own map is authoritative; peers are fitted to it through the merge
+// correspondences) and sends the peers' poses back here.
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <mutex>
 #include <functional>
 #include <memory>
@@ -23,6 +26,7 @@
 #include "enode/collab/collab_link.h"
 #include "enode/collab/collab_state.h"
 #include "enode/collab/map_update.h"
+#include "enode/pipeline/messages.h"
 
 namespace dslam::enode {
 
@@ -38,15 +42,22 @@ struct CollabHubOptions {
 
 class CollabHub {
  public:
-  using LoopEdgeSink = std::function<void(const common::PoseGraphEdge&)>;
-
-  CollabHub(CollabHubOptions options, LoopEdgeSink loop_edges);
+  // `optimiser`: the optimisation thread's queue, which takes the mnode's loop closures and
+  // the peers' part of the joined graph (never blocking this thread: what does not fit
+  // waits here). Null: nothing is optimised (a hub without a pipeline, in tests).
+  CollabHub(CollabHubOptions options, common::BoundedQueue<OptimisationInput>* optimiser);
   ~CollabHub();
 
   common::Status Start();
-  // From the optimisation thread.
+  // From the optimisation thread (and, for a loaded map, from the app before the pipeline
+  // starts): an own keyframe once it is in the pose graph, the graph after an optimisation,
+  // the merged peers' keyframe poses after a solve of the joined graph.
   void OnOwnKeyframe(std::shared_ptr<const common::Keyframe> keyframe);
-  void OnOwnGraph(const common::PoseGraph& graph);
+  void OnOwnGraph(std::shared_ptr<const common::PoseGraph> graph);
+  void OnOwnGraph(const common::PoseGraph& graph) {
+    OnOwnGraph(std::make_shared<const common::PoseGraph>(graph));
+  }
+  void OnPeerPoses(std::vector<common::PoseGraphVertex> poses);
   // From the AR window (any thread; never blocks): place, remove or resize an own object.
   // `reply` gets the outcome on the hub thread, after the map observers have been told.
   void OnArEdit(ArEdit edit, ArEditReply reply);
@@ -71,17 +82,23 @@ class CollabHub {
     std::shared_ptr<const common::Keyframe> keyframe;
   };
   struct OwnGraph {
-    common::PoseGraph graph;
+    std::shared_ptr<const common::PoseGraph> graph;
+  };
+  struct PeerPoses {
+    std::vector<common::PoseGraphVertex> vertices;
   };
   struct ArEditItem {
     ArEdit edit;
     ArEditReply reply;
   };
-  using Item = std::variant<OwnKeyframe, OwnGraph, ArEditItem, CollabEvent>;
+  using Item = std::variant<OwnKeyframe, OwnGraph, PeerPoses, ArEditItem, CollabEvent>;
   void Run();
   void Handle(Item& item);
-  // A loop closure from the mnode between two own keyframes, refined by direct alignment.
-  void RefineLoopEdge(common::PoseGraphEdge* edge) const;
+  void HandleEvent(const CollabEvent& event);
+  // Queues `input` for the optimisation thread; a PeerGraph replaces one still waiting.
+  void ToOptimiser(OptimisationInput input);
+  // Hands what waits to the optimisation thread, as much as its queue takes.
+  void FlushToOptimiser();
   void PlaceScripted(const common::Keyframe& kf);
   ArEditResult ApplyArEdit(const ArEdit& edit);
   // Gives a newly placed object its id (owner node in the high 32 bits), owner and colour,
@@ -89,14 +106,13 @@ class CollabHub {
   const common::VirtualObject& AddOwnObject(common::VirtualObject object);
   // Own objects and every peer object known.
   std::vector<common::VirtualObject> AllObjects() const;
-  void OptimiseJoined();
   void NotifyLinger();
   common::MapTransfer Snapshot() const;
   MapUpdate MakeMapUpdate(MapUpdate::Reason reason) const;
   void NotifyMap(MapUpdate::Reason reason);
 
   CollabHubOptions options_;
-  LoopEdgeSink loop_edges_;
+  common::BoundedQueue<OptimisationInput>* optimiser_;
   common::BoundedQueue<Item> queue_;
   std::unique_ptr<CollabLink> link_;
   std::thread thread_;
@@ -106,7 +122,8 @@ class CollabHub {
   std::condition_variable linger_cv_;
   // Owned by the hub thread (read by the accessors only after Finish):
   CollabState state_;
-  common::PoseGraph own_graph_;
+  std::shared_ptr<const common::PoseGraph> own_graph_;  // the optimisation thread's latest
+  std::deque<OptimisationInput> to_optimiser_;         // not taken by its queue yet
   std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> own_keyframes_;
   std::vector<common::VirtualObject> own_objects_;
   size_t next_script_ = 0;

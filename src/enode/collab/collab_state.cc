@@ -9,11 +9,6 @@ namespace dslam::enode {
 namespace {
 constexpr const char* kModule = "merge";
 
-bool HasEdge(const common::PoseGraph& g, common::KeyframeId a, common::KeyframeId b) {
-  for (const auto& e : g.edges)
-    if ((e.from == a && e.to == b) || (e.from == b && e.to == a)) return true;
-  return false;
-}
 }  // namespace
 
 void CollabState::OnOwnKeyframe(const common::Keyframe& keyframe) {
@@ -104,31 +99,11 @@ void CollabState::SendMap(uint32_t peer, const MapSnapshot& snapshot) {
                            << map.objects.size() << " objects) to peer " << peer;
 }
 
-CollabEventResult CollabState::OnEvent(const CollabEvent& event, common::PoseGraph* own_graph,
-                                       const MapSnapshot& snapshot) {
+CollabEventResult CollabState::OnEvent(const CollabEvent& event, const MapSnapshot& snapshot) {
   CollabEventResult r;
-  if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
-    if (common::MapOwner(lc->a.node) != node_ || common::MapOwner(lc->b.node) != node_) {
-      DSLAM_LOG(WARNING, kModule) << "loop closure for other nodes' keyframes ignored";
-      return r;
-    }
-    if (HasEdge(*own_graph, lc->a, lc->b)) {
-      DSLAM_LOG(INFO, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
-                               << " already in the pose graph: ignored";
-      return r;
-    }
-    common::PoseGraphEdge e;
-    e.from = lc->a;
-    e.to = lc->b;
-    e.from_from_to = lc->a_from_b;
-    e.information = common::Matrix7d::Identity() * std::clamp(static_cast<double>(lc->inliers), 10.0, 200.0);
-    own_graph->edges.push_back(e);
-    ++loops_applied_;
-    DSLAM_LOG(INFO, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
-                             << " (" << lc->inliers << " inliers) inserted";
-    r.reoptimise = true;
-    return r;
-  }
+  // Loop closures change only the own pose graph: the hub hands them to the optimisation
+  // thread, which owns it.
+  if (std::holds_alternative<common::LoopClosureCommand>(event)) return r;
   if (const auto* merge = std::get_if<common::MergeCommand>(&event)) {
     if (joined_.HasLink(merge->peer_node)) {
       // The mnode sends a merge again when a node connects again. Only a peer that came

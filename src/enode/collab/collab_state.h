@@ -1,7 +1,7 @@
 // What the collaboration (hub) thread does with collaboration (DESIGN.md, map merge); every
 // method runs on that thread (CollabHub::Handle), which owns this state. Streams the own
 // keyframes and pose graphs out (the optimisation thread hands them to the hub's queue),
-// applies loop-closure commands (unless the edge exists), and on a merge command joins the
+// and on a merge command joins the
 // peer's map: connects (the side that sends its map), exchanges maps, then keeps the peer's
 // keyframes, pose graphs and virtual objects current and forwards them to its other peers
 // (chains: A-B, B-C lets A see C).
@@ -26,7 +26,7 @@
 namespace dslam::enode {
 
 struct CollabEventResult {
-  bool reoptimise = false;  // the graph changed (loop edge, merge, peer map)
+  bool reoptimise = false;  // the joined graph changed (merge, peer map, peer pose graph)
 };
 
 class CollabState {
@@ -40,13 +40,12 @@ class CollabState {
   void OnOwnKeyframe(const common::Keyframe& keyframe);
   void OnOwnObject(const common::VirtualObject& object);
   void OnOptimised(const common::PoseGraph& own_graph);
-  // Applies one event to `own_graph` (loop edges) and the joined map.
-  CollabEventResult OnEvent(const CollabEvent& event, common::PoseGraph* own_graph,
-                            const MapSnapshot& snapshot);
+  // Applies one event to the joined map (loop closures are not this class's: the
+  // optimisation thread applies them to the own graph).
+  CollabEventResult OnEvent(const CollabEvent& event, const MapSnapshot& snapshot);
 
   const JoinedMap& joined() const { return joined_; }
   JoinedMap& joined() { return joined_; }
-  int loop_closures_applied() const { return loops_applied_; }
   int merges() const { return static_cast<int>(joined_.Links().size()); }
   // Frame-counter of merge moments, for the AR output: peer objects appear after this.
   const std::vector<uint32_t>& merged_peers() const { return merged_order_; }
@@ -64,7 +63,6 @@ class CollabState {
   // When our map last went to each peer: a connection made before that already has it.
   std::map<uint32_t, std::chrono::steady_clock::time_point> map_sent_at_;
   std::vector<uint32_t> merged_order_;
-  int loops_applied_ = 0;
   // Map ids in the frame of the node's first map (its part of the latest own pose graph).
   std::set<uint32_t> attached_maps_{node_};
   // Own keyframes of maps not joined yet, not sent to peers, by map id.

@@ -83,10 +83,10 @@ Sim3d JoinedMap::PoseInOwnFrame(const Link& link, KeyframeId id) const {
   return link.command.own_map_from_peer_map * peer_pose;
 }
 
-common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {
-  common::PoseGraph g = own;
+common::PoseGraph JoinedMap::PeerPart() const {
+  common::PoseGraph g;
+  g.node = own_node_;
   std::map<KeyframeId, bool> present;
-  for (const auto& v : own.vertices) present[v.id] = true;
   for (const auto& [peer, link] : links_) {
     for (const auto& [id, pose] : link.peer_poses) {
       if (present.count(id)) continue;
@@ -105,6 +105,17 @@ common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {
       g.edges.push_back(e);
     }
   }
+  return g;
+}
+
+common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {
+  common::PoseGraph g = own;
+  std::map<KeyframeId, bool> present;
+  for (const auto& v : own.vertices) present[v.id] = true;
+  const common::PoseGraph peers = PeerPart();
+  for (const auto& v : peers.vertices)
+    if (!present.count(v.id)) g.vertices.push_back(v);
+  g.edges.insert(g.edges.end(), peers.edges.begin(), peers.edges.end());
   return g;
 }
 

@@ -2,7 +2,8 @@
 // link carries keyframes and pose graphs in that peer's map frame (a peer forwards what it
 // has merged itself, so chains A-B-C let A see C), the relative Sim(3) between the maps from
 // the merge command, and the keyframe correspondences. JoinGraph() builds one pose graph in
-// the node's own frame: own edges, the peers' edges, and one edge per correspondence;
+// the node's own frame: own edges, the peers' edges, and one edge per correspondence
+// (PeerPart() is the peers' share of it, which the optimisation thread solves);
 // ApplyOptimised() takes the optimised poses back. Pure data; the collaboration (hub) thread
 // owns it (through CollabState) and is its only reader and writer.
 #pragma once
@@ -46,7 +47,11 @@ class JoinedMap {
   common::Status UpdatePeerPoseGraph(uint32_t peer, const common::PoseGraph& graph);
   common::Status UpsertObject(const common::VirtualObject& object);
 
-  // One graph in our frame. `own` is our latest pose graph.
+  // The peers' part of the joined graph, in our frame: their keyframes at their current
+  // poses, their own edges and one edge per merge correspondence (to our keyframes). What
+  // the optimisation thread solves beside our own graph (pipeline/messages.h, PeerGraph).
+  common::PoseGraph PeerPart() const;
+  // One graph in our frame: `own` (our latest pose graph) and PeerPart().
   common::PoseGraph JoinGraph(const common::PoseGraph& own) const;
   // Stores optimised poses of peer keyframes (own vertices are the caller's business).
   void ApplyOptimised(const std::vector<common::PoseGraphVertex>& vertices);

@@ -3,13 +3,18 @@
 // confident-depth pixels), finds its Sim(3) constraints to neighbouring keyframes and
 // loop-closure candidates (MapIndex, shared with tracking for relocalisation) and forwards
 // it with them. Optimisation: owns the pose graph (odometry
-// edges from mapping plus any extra constraints), runs the Sim(3) pose-graph optimiser
-// (enode/optimisation) when a non-odometry constraint arrives and at the end, and publishes
-// the keyframe poses to the run recorder. Sub-maps started after tracking losses are parts
-// of the graph with their own frame until a constraint joins them (PoseGraphParts).
+// edges from mapping plus any extra constraints: its own, and loop closures the mnode
+// found), runs the Sim(3) pose-graph optimiser (enode/optimisation) when a non-odometry
+// constraint arrives and at the end, and publishes the keyframe poses to the run recorder.
+// Sub-maps started after tracking losses are parts of the graph with their own frame until
+// a constraint joins them (PoseGraphParts). After a merge it also solves the joined graph
+// (the peers' part from the collaboration thread, the own keyframes fixed): the one thread
+// that writes every pose graph of the node (DESIGN.md).
 #pragma once
 
 #include <functional>
+#include <map>
+#include <memory>
 
 #include "common/concurrency/bounded_queue.h"
 #include "common/features/feature_extraction.h"
@@ -28,7 +33,7 @@ class ConstraintSearchStage {
   // `index` may be null (features only); `search` = look for constraints (else only index).
   ConstraintSearchStage(common::FeatureExtractionOptions features, MapIndex* index, bool search,
                         common::BoundedQueue<FinishedKeyframe>* in,
-                        common::BoundedQueue<FinishedKeyframe>* out)
+                        common::BoundedQueue<OptimisationInput>* out)
       : features_(features), index_(index), search_(search), in_(in), out_(out) {}
   // Until `in` is closed. The app closes `out` (other producers may still push to it).
   void Run();
@@ -41,7 +46,7 @@ class ConstraintSearchStage {
   MapIndex* index_;
   bool search_;
   common::BoundedQueue<FinishedKeyframe>* in_;
-  common::BoundedQueue<FinishedKeyframe>* out_;
+  common::BoundedQueue<OptimisationInput>* out_;
   int failures_logged_ = 0;
   int constraints_ = 0;
   int loop_closures_ = 0;
@@ -49,27 +54,31 @@ class ConstraintSearchStage {
 
 class OptimisationStage {
  public:
-  // Optional sinks (the collaboration thread): every keyframe once it is in the graph, and
-  // the graph after every optimisation.
+  // Optional sinks (the collaboration thread): every keyframe once it is in the graph, the
+  // graph after every optimisation, and the merged peers' keyframe poses (in this node's
+  // frame) after every solve of the joined graph.
   using KeyframeSink = std::function<void(std::shared_ptr<const common::Keyframe>)>;
-  using GraphSink = std::function<void(const common::PoseGraph&)>;
+  using GraphSink = std::function<void(std::shared_ptr<const common::PoseGraph>)>;
+  using PeerPoseSink = std::function<void(std::vector<common::PoseGraphVertex>)>;
+  struct Sinks {
+    KeyframeSink on_keyframe;
+    GraphSink on_optimised;
+    PeerPoseSink on_peer_poses;
+  };
 
   OptimisationStage(uint32_t node_id, PoseGraphOptimiserOptions options,
-                    common::BoundedQueue<FinishedKeyframe>* in, RunRecorder* recorder,
-                    KeyframeSink on_keyframe = nullptr, GraphSink on_optimised = nullptr)
-      : options_(options),
-        in_(in),
-        recorder_(recorder),
-        on_keyframe_(std::move(on_keyframe)),
-        on_optimised_(std::move(on_optimised)) {
+                    common::BoundedQueue<OptimisationInput>* in, RunRecorder* recorder,
+                    Sinks sinks = {})
+      : options_(options), in_(in), recorder_(recorder), sinks_(std::move(sinks)) {
     graph_.node = node_id;
   }
-  // Before Run: starts from a loaded graph (vertices, edges, revision) instead of an empty
-  // one; its node must be this node's.
-  void Restore(common::PoseGraph graph) {
+  // Before Run: starts from a loaded graph (vertices, edges, revision) and its keyframes
+  // instead of an empty one; its node must be this node's.
+  void Restore(common::PoseGraph graph, const std::vector<common::KeyframePtr>& keyframes) {
     graph.node = graph_.node;
     graph_ = std::move(graph);
     parts_.Seed(graph_);
+    for (const common::KeyframePtr& kf : keyframes) keyframes_[kf->id] = kf;
   }
   // Before Run: every keyframe and the graph after it, and the graph after every
   // optimisation, are written to `journal` before the sinks see them (--save-map: a node
@@ -79,21 +88,36 @@ class OptimisationStage {
   void Run();
   // After Run (or before it): the graph, with the optimised poses.
   const common::PoseGraph& graph() const { return graph_; }
+  // After Run: loop closures from the mnode that entered the graph.
+  int loop_closures_applied() const { return loop_closures_applied_; }
 
  private:
+  void Handle(FinishedKeyframe& fk);
+  void Handle(const common::LoopClosureCommand& command);
+  void Handle(const PeerGraph& peers);
   void Optimise();
+  // The joined graph (own graph + peers_) with every own keyframe fixed; the peers' new
+  // poses go to on_peer_poses.
+  void SolvePeers();
   void Journal(const common::Keyframe* keyframe);
   // Adds a constraint; one that links two parts (a sub-map and the rest) joins them first.
   void AddConstraint(common::PoseGraphEdge edge);
+  // A loop closure from the mnode, refined by direct alignment when it confirms it.
+  void RefineLoopEdge(common::PoseGraphEdge* edge) const;
 
   PoseGraphOptimiserOptions options_;
-  common::BoundedQueue<FinishedKeyframe>* in_;
+  common::BoundedQueue<OptimisationInput>* in_;
   RunRecorder* recorder_;
-  KeyframeSink on_keyframe_;
-  GraphSink on_optimised_;
-  common::PoseGraph graph_;  // optimisation-thread state
+  Sinks sinks_;
+  // Optimisation-thread state:
+  common::PoseGraph graph_;
   PoseGraphParts parts_;     // which vertices share a frame (sub-maps)
+  std::map<common::KeyframeId, common::KeyframePtr> keyframes_;  // for loop refinement
   bool dirty_ = false;       // extra constraints since the last optimisation
+  std::shared_ptr<const common::PoseGraph> peers_;  // latest PeerGraph; null before a merge
+  // The peers' poses from the last joined solve: the next solve starts from them.
+  std::map<common::KeyframeId, common::Sim3d> peer_poses_;
+  int loop_closures_applied_ = 0;
   common::MapJournal* journal_ = nullptr;
   bool journal_failed_ = false;  // logged once; the run goes on without it
 };

@@ -75,4 +75,18 @@ struct FinishedKeyframe {
   std::vector<common::PoseGraphEdge> extra_edges;  // loop / neighbour constraints
 };
 
+// collaboration -> optimisation: the merged peers' part of the joined pose graph, in this
+// node's map frame (JoinedMap::PeerPart): the peers' keyframes at their current poses, the
+// peers' own edges and the edges between their keyframes and ours. The latest one replaces
+// the one before; the optimisation thread solves the joined graph with the own keyframes
+// held fixed (the own map is authoritative).
+struct PeerGraph {
+  std::shared_ptr<const common::PoseGraph> graph;
+};
+
+// What the optimisation thread takes, in order, from one queue: the node's finished
+// keyframes (constraint search), loop closures the mnode found between two own keyframes,
+// and the peers' part of the joined graph (both from the collaboration thread).
+using OptimisationInput = std::variant<FinishedKeyframe, common::LoopClosureCommand, PeerGraph>;
+
 }  // namespace dslam::enode

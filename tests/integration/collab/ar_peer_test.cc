@@ -51,7 +51,7 @@ class Node {
       }
       cv_.notify_all();
     };
-    hub_ = std::make_unique<CollabHub>(o, [](const common::PoseGraphEdge&) {});
+    hub_ = std::make_unique<CollabHub>(o, nullptr);
   }
   CollabHub& hub() { return *hub_; }
 

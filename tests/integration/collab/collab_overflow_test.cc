@@ -39,7 +39,7 @@ TEST(CollabHubOverflow, AFullQueueClosesOnlyTheFloodingConnection) {
     hold_cv.notify_all();
     hold_cv.wait(lock, [&] { return !hold; });
   };
-  CollabHub hub(o, [](const common::PoseGraphEdge&) {});
+  CollabHub hub(o, nullptr);
   ASSERT_TRUE(hub.Start().ok());
   const std::string listener = mnode.WaitForListener();
   ASSERT_TRUE(mnode.OrderMerge(1, 2).ok());

@@ -7,6 +7,7 @@
 #include <algorithm>
 
 #include "enode/collab/collab_hub.h"
+#include "support/node_maps.h"
 #include "support/plane_keyframe.h"
 #include "test_links.h"
 
@@ -21,14 +22,7 @@ common::Keyframe Keyframe(KeyframeId id, const Sim3d& map_from_kf) {
   return dslam::testing::PlaneKeyframe(id, map_from_kf, 1.0 + id.local, /*with_image=*/true);
 }
 
-common::PoseGraphEdge Edge(KeyframeId from, KeyframeId to, const Sim3d& from_from_to) {
-  common::PoseGraphEdge e;
-  e.from = from;
-  e.to = to;
-  e.from_from_to = from_from_to;
-  e.information = common::Matrix7d::Identity() * 100;
-  return e;
-}
+using dslam::testing::Edge;
 
 bool HasVertex(const common::PoseGraph& g, KeyframeId id) {
   return std::any_of(g.vertices.begin(), g.vertices.end(),
@@ -54,7 +48,7 @@ TEST(CollabSubmap, PeersGetASubMapsKeyframesOnlyOnceItIsJoined) {
   CollabHubOptions o;
   o.node_id = 1;
   o.link.mnode = mnode.address();
-  CollabHub hub(o, [](const common::PoseGraphEdge&) {});
+  CollabHub hub(o, nullptr);
   ASSERT_TRUE(hub.Start().ok());
   const std::string listener = mnode.WaitForListener();
   ASSERT_TRUE(mnode.OrderMerge(1, 2).ok());

@@ -44,7 +44,7 @@ class CollabHubArTest : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex_);
       updates_.push_back(u);
     };
-    hub_ = std::make_unique<CollabHub>(o, [](const common::PoseGraphEdge&) {});
+    hub_ = std::make_unique<CollabHub>(o, nullptr);
     ASSERT_TRUE(hub_->Start().ok());
   }
   ArEditResult Edit(ArEdit edit) {

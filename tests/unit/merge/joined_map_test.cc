@@ -2,6 +2,7 @@
 
 #include "enode/merge/joined_map.h"
 #include "enode/optimisation/pose_graph_optimiser.h"
+#include "support/node_maps.h"
 
 namespace dslam::enode {
 namespace {
@@ -9,69 +10,17 @@ namespace {
 using common::KeyframeId;
 using common::Sim3d;
 
-Sim3d Pose(double x, double yaw) {
-  return Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
-               Eigen::Vector3d(x, 0.1 * x * x, 0.0), 1.0);
-}
-
-// Node `node`'s map: n keyframes along a curve; world_from_map relates it to the world.
-struct NodeMap {
-  uint32_t node;
-  Sim3d world_from_map;
-  std::vector<Sim3d> world_from_kf;
-  common::PoseGraph graph;
-  std::vector<common::Keyframe> keyframes;
-
-  NodeMap(uint32_t n, Sim3d wfm, double x0) : node(n), world_from_map(wfm) {
-    graph.node = n;
-    for (uint32_t i = 0; i < 6; ++i) {
-      world_from_kf.push_back(Pose(x0 + 0.2 * i, 0.05 * i));
-      const Sim3d map_from_kf = world_from_map.Inverse() * world_from_kf.back();
-      graph.vertices.push_back({{n, i}, map_from_kf});
-      common::Keyframe kf;
-      kf.id = {n, i};
-      kf.timestamp_s = 100.0 * n + i;
-      kf.map_from_kf = map_from_kf;
-      keyframes.push_back(kf);
-      if (i > 0) {
-        common::PoseGraphEdge e;
-        e.from = {n, i - 1};
-        e.to = {n, i};
-        e.from_from_to = graph.vertices[i - 1].map_from_kf.Inverse() * map_from_kf;
-        e.information = common::Matrix7d::Identity() * 100.0;
-        graph.edges.push_back(e);
-      }
-    }
-  }
-};
+using testing::CurvePose;
+using testing::NodeMap;
 
 TEST(JoinedMap, JointOptimisationCorrectsAnInexactMergeTransform) {
   NodeMap own(1, Sim3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0), 1.0), 0.0);
   NodeMap peer(2, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())),
                         Eigen::Vector3d(1, 2, 3), 0.4), 0.5);
-  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;  // own_from_peer
   // The merge command's transform is 3 degrees and 5 cm off; correspondences are exact.
-  common::MergeCommand cmd;
-  cmd.peer_node = 2;
-  const Sim3d error(Eigen::Quaterniond(Eigen::AngleAxisd(3.0 * M_PI / 180, Eigen::Vector3d::UnitY())),
-                    Eigen::Vector3d(0.05, 0, 0), 1.0);
-  cmd.own_map_from_peer_map = error * truth;
-  for (uint32_t i = 0; i < 3; ++i) {
-    common::KeyframeCorrespondence c;
-    c.own = {1, i + 3};
-    c.peer = {2, i};
-    c.own_from_peer = own.graph.vertices[i + 3].map_from_kf.Inverse() * truth *
-                      peer.graph.vertices[i].map_from_kf;
-    c.inliers = 80;
-    cmd.correspondences.push_back(c);
-  }
   JoinedMap joined(1);
-  ASSERT_TRUE(joined.AddLink(cmd).ok());
-  common::MapTransfer transfer;
-  transfer.node = 2;
-  transfer.keyframes = peer.keyframes;
-  transfer.pose_graph = peer.graph;
-  ASSERT_TRUE(joined.AddPeerMap(2, transfer).ok());
+  ASSERT_TRUE(joined.AddLink(testing::InexactMerge(own, peer)).ok());
+  ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
   EXPECT_EQ(joined.NumPeerKeyframes(), 6u);
 
   const common::PoseGraph g = joined.JoinGraph(own.graph);
@@ -100,7 +49,7 @@ TEST(JoinedMap, JointOptimisationCorrectsAnInexactMergeTransform) {
   // A later peer keyframe is placed relative to the optimised ones.
   auto late = std::make_shared<common::Keyframe>();
   late->id = {2, 6};
-  const Sim3d world_from_late = Pose(0.5 + 0.2 * 6, 0.3);
+  const Sim3d world_from_late = CurvePose(0.5 + 0.2 * 6, 0.3);
   late->map_from_kf = peer.world_from_map.Inverse() * world_from_late;
   ASSERT_TRUE(joined.AddPeerKeyframe(2, late).ok());
   const Sim3d est = own.world_from_map * *joined.PeerKeyframePose({2, 6});

@@ -212,7 +212,7 @@ TEST_F(ArWindowTest, ClicksPlaceCubesOnTheSurfaceAndKeysEditThem) {
     std::lock_guard<std::mutex> lock(mutex_);
     last_update_ = u;
   };
-  CollabHub hub(hub_options, [](const common::PoseGraphEdge&) {});
+  CollabHub hub(hub_options, nullptr);
   ASSERT_TRUE(hub.Start().ok());
 
   ArWindowOptions options;
