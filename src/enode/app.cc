@@ -61,6 +61,156 @@ struct StopArWindowOnExit {
   ~StopArWindowOnExit() { window->Stop(); }
 };
 
+// Outputs are checked before any work: a run that could not write them refuses to start.
+common::Status CheckOutputs(const AppOptions& options) {
+  DSLAM_RETURN_IF_ERROR(CheckOutputDir(options.out, "--out"));
+  if (!options.save_map.empty()) {
+    const std::string dir = std::filesystem::path(options.save_map).parent_path().string();
+    DSLAM_RETURN_IF_ERROR(CheckOutputDir(dir.empty() ? "." : dir, "--save-map"));
+  }
+  if (!options.record.empty()) DSLAM_RETURN_IF_ERROR(CheckOutputDir(options.record, "--record"));
+  return common::Status::Ok();
+}
+
+// TLS files are checked before anything else is read: a bad one stops the node at once.
+// Null without --tls-*.
+common::Result<std::shared_ptr<common::TlsContext>> LoadTls(const AppOptions& options) {
+  if (!options.tls.enabled()) return std::shared_ptr<common::TlsContext>();
+  auto loaded = common::TlsContext::Load(options.tls, common::TlsUse::kAcceptAndConnect);
+  if (!loaded.ok()) return common::Status::Error("TLS: " + loaded.message());
+  if (options.mnode.empty())
+    DSLAM_LOG(WARNING, "app") << "--tls-* without --mnode: standalone, no links to protect";
+  return std::move(loaded).value();
+}
+
+// The input's calibration, checked against the images it delivers.
+common::Result<common::PinholeCamera> LoadCamera(const AppOptions& options, const AppInput& source) {
+  const cv::Size size = source.reader->image_size();
+  common::Result<common::PinholeCamera> camera =
+      common::LoadCalibration(options.calib, size.width, size.height);
+  if (!camera.ok()) return common::Status::Error("bad calibration: " + camera.message());
+  if (camera->width != size.width || camera->height != size.height)
+    return common::Status::Error("calibration is for " + std::to_string(camera->width) + "x" +
+                                 std::to_string(camera->height) +
+                                 (options.live() ? " but the camera delivers " : " but the images are ") +
+                                 std::to_string(size.width) + "x" + std::to_string(size.height));
+  if (const common::Status s = camera->Check(); !s.ok())
+    return common::Status::Error("bad calibration: " + s.message());
+  return camera;
+}
+
+// The collaboration thread's options: links, AR script, linger.
+common::Result<CollabHubOptions> MakeCollabOptions(const AppOptions& options,
+                                                   std::shared_ptr<common::TlsContext> tls) {
+  CollabHubOptions collab;
+  collab.node_id = static_cast<uint32_t>(options.node_id);
+  collab.link.mnode = options.mnode;
+  collab.link.listen_host = options.listen_host;
+  collab.link.key_file = options.key_file;
+  collab.link.tls = std::move(tls);
+  collab.link.codec = options.wire;
+  collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
+  if (!options.ar_script.empty()) {
+    auto script = ReadArScript(options.ar_script);
+    if (!script.ok()) return script.status();
+    collab.ar_script = std::move(*script);
+  }
+  return collab;
+}
+
+// --save-map: the map file is brought up to date now (the loaded map, journal included)
+// and a fresh journal beside it takes every keyframe before it is sent anywhere. Null
+// without --save-map.
+common::Result<std::unique_ptr<common::MapJournal>> StartJournal(const AppOptions& options,
+                                                                 const std::optional<common::SavedMap>& loaded) {
+  if (options.save_map.empty()) return std::unique_ptr<common::MapJournal>();
+  const std::string journal_path = common::MapJournalPath(options.save_map);
+  if (!loaded && std::filesystem::exists(journal_path))
+    return common::Status::Error(journal_path + " holds the map of a run that did not finish: continue it "
+                                 "with --load-map " + options.save_map + ", or delete the journal");
+  if (loaded)
+    if (const common::Status s = common::WriteMapFile(*loaded, options.save_map); !s.ok())
+      return common::Status::Error("cannot save the map: " + s.message());
+  auto created = common::MapJournal::Create(journal_path, static_cast<uint32_t>(options.node_id));
+  if (!created.ok()) return common::Status::Error("cannot start the map journal: " + created.message());
+  return std::move(created).value();
+}
+
+// --record: every frame the camera delivers, before undistortion, with the calibration.
+// Null without --record.
+common::Result<std::unique_ptr<RecordStage>> StartRecording(const AppOptions& options, const AppInput& source,
+                                                            const common::PinholeCamera& camera) {
+  if (options.record.empty()) return std::unique_ptr<RecordStage>();
+  RecordStageOptions r;
+  r.dir = options.record;
+  r.source = source.name;
+  return RecordStage::Start(r, camera);
+}
+
+// The keyframes' features (--descriptor, --max-features).
+common::FeatureExtractionOptions FeatureOptions(const AppOptions& options) {
+  common::FeatureExtractionOptions f;
+  f.type = options.descriptor;
+  f.max_features = options.max_features;
+  f.max_detections = 4 * options.max_features;
+  return f;
+}
+
+// The run's one-line summary in the log.
+void LogRunEnd(const RunSnapshot& snapshot, const RunSummary& summary, const std::string& out) {
+  const std::vector<double>& ms = snapshot.tracking_ms;
+  DSLAM_LOG(INFO, "app") << "done in " << summary.elapsed_s << " s: " << snapshot.frames_in << " frames in, "
+                         << snapshot.frames.size() << " tracked, " << snapshot.keyframes.size()
+                         << " keyframes, " << snapshot.tracking_lost << " lost, " << snapshot.relocalisations
+                         << " relocalised, " << summary.constraints << " constraints ("
+                         << summary.loop_closures << " loop closures), tracking median "
+                         << common::Percentile(ms, 0.5) << " ms, p95 " << common::Percentile(ms, 0.95)
+                         << " ms, " << summary.dropped_frames << " frames dropped; outputs in " << out;
+}
+
+// The loaded keyframes are this node's map: in the pose graph, the outputs, the
+// relocalisation index and (with --mnode) the mnode's database, which drops duplicates.
+struct LoadedMapSinks {
+  MapIndex* index;
+  RunRecorder* recorder;
+  MapVisuals* visuals;
+  CollabHub* hub;
+  OptimisationStage* optimisation;
+};
+void RestoreLoadedMap(common::SavedMap map, const std::string& path, common::KeyframeId first_new,
+                      const LoadedMapSinks& to) {
+  int indexed = 0;
+  std::vector<common::KeyframePtr> restored;
+  for (common::Keyframe& kf : map.keyframes) {
+    auto ptr = std::make_shared<const common::Keyframe>(std::move(kf));
+    if (const common::Status s = to.index->Restore(ptr); s.ok()) {
+      ++indexed;
+    } else {
+      DSLAM_LOG(WARNING, "app") << "loaded keyframe not usable for relocalisation: " << s.message();
+    }
+    to.recorder->AddKeyframe(ptr);
+    to.visuals->OnOwnKeyframe(ptr);
+    to.hub->OnOwnKeyframe(ptr);
+    restored.push_back(std::move(ptr));
+  }
+  to.optimisation->Restore(std::move(map.pose_graph), restored);
+  to.hub->OnOwnGraph(to.optimisation->graph());
+  DSLAM_LOG(INFO, "app") << "loaded map " << path << ": " << restored.size() << " keyframes (" << indexed
+                         << " indexed for relocalisation), " << to.optimisation->graph().edges.size()
+                         << " pose-graph edges; new keyframes from " << first_new.ToString();
+}
+
+// --save-map at the end: the whole map to the file, which then makes the journal redundant.
+common::Status SaveMapAndDropJournal(const RunSnapshot& snapshot, const common::PoseGraph& graph,
+                                     const AppOptions& options, std::unique_ptr<common::MapJournal>* journal) {
+  DSLAM_RETURN_IF_ERROR(SaveMap(snapshot, graph, static_cast<uint32_t>(options.node_id), options.save_map));
+  const std::string journal_path = (*journal)->path();
+  journal->reset();
+  std::error_code ec;
+  std::filesystem::remove(journal_path, ec);
+  return common::Status::Ok();
+}
+
 }  // namespace
 
 common::Status AppOptions::Check() const {
@@ -116,32 +266,16 @@ int RunApp(const AppOptions& options) {
     return kExitError;
   }
   common::SetLogNodeId(options.node_id);
-  // Outputs are checked before any work: a run that could not write them refuses to start.
-  {
-    common::Status s = CheckOutputDir(options.out, "--out");
-    if (s.ok() && !options.save_map.empty()) {
-      const std::string dir = std::filesystem::path(options.save_map).parent_path().string();
-      s = CheckOutputDir(dir.empty() ? "." : dir, "--save-map");
-    }
-    if (s.ok() && !options.record.empty()) s = CheckOutputDir(options.record, "--record");
-    if (!s.ok()) {
-      DSLAM_LOG(ERROR, "app") << s.message();
-      return kExitError;
-    }
+  if (const common::Status s = CheckOutputs(options); !s.ok()) {
+    DSLAM_LOG(ERROR, "app") << s.message();
+    return kExitError;
   }
   const bool live = options.live();
   const bool deterministic = options.deterministic && !live;  // a camera does not wait
-  // TLS files are checked before anything else is read: a bad one stops the node at once.
-  std::shared_ptr<common::TlsContext> tls;
-  if (options.tls.enabled()) {
-    auto loaded_tls = common::TlsContext::Load(options.tls, common::TlsUse::kAcceptAndConnect);
-    if (!loaded_tls.ok()) {
-      DSLAM_LOG(ERROR, "app") << "TLS: " << loaded_tls.message();
-      return kExitError;
-    }
-    tls = std::move(loaded_tls).value();
-    if (options.mnode.empty())
-      DSLAM_LOG(WARNING, "app") << "--tls-* without --mnode: standalone, no links to protect";
+  common::Result<std::shared_ptr<common::TlsContext>> tls = LoadTls(options);
+  if (!tls.ok()) {
+    DSLAM_LOG(ERROR, "app") << tls.message();
+    return kExitError;
   }
   common::Result<AppInput> opened = OpenAppInput(options);
   if (!opened.ok()) {
@@ -152,21 +286,9 @@ int RunApp(const AppOptions& options) {
     return kExitError;
   }
   AppInput source = std::move(opened).value();
-  const cv::Size size = source.reader->image_size();
-  common::Result<common::PinholeCamera> camera =
-      common::LoadCalibration(options.calib, size.width, size.height);
+  common::Result<common::PinholeCamera> camera = LoadCamera(options, source);
   if (!camera.ok()) {
-    DSLAM_LOG(ERROR, "app") << "bad calibration: " << camera.message();
-    return kExitError;
-  }
-  if (camera->width != size.width || camera->height != size.height) {
-    DSLAM_LOG(ERROR, "app") << "calibration is for " << camera->width << "x" << camera->height
-                            << (live ? " but the camera delivers " : " but the images are ")
-                            << size.width << "x" << size.height;
-    return kExitError;
-  }
-  if (const common::Status s = camera->Check(); !s.ok()) {
-    DSLAM_LOG(ERROR, "app") << "bad calibration: " << s.message();
+    DSLAM_LOG(ERROR, "app") << camera.message();
     return kExitError;
   }
   const common::PinholeCamera slam_camera = camera->Undistorted();
@@ -178,20 +300,12 @@ int RunApp(const AppOptions& options) {
       std::abs(source.live->fps() - options.camera_fps) > 0.5)
     DSLAM_LOG(WARNING, "app") << "camera " << source.name << " runs at " << source.live->fps()
                               << " fps, not the asked " << options.camera_fps;
-  // --record: every frame the camera delivers, before undistortion, with the calibration.
-  std::unique_ptr<RecordStage> record;
-  if (!options.record.empty()) {
-    RecordStageOptions r;
-    r.dir = options.record;
-    r.source = source.name;
-    auto started = RecordStage::Start(r, *camera);
-    if (!started.ok()) {
-      DSLAM_LOG(ERROR, "app") << started.message();
-      return kExitError;
-    }
-    record = std::move(started).value();
+  common::Result<std::unique_ptr<RecordStage>> started_record = StartRecording(options, source, *camera);
+  if (!started_record.ok()) {
+    DSLAM_LOG(ERROR, "app") << started_record.message();
+    return kExitError;
   }
-
+  std::unique_ptr<RecordStage> record = std::move(started_record).value();
   std::optional<common::SavedMap> loaded;
   if (!options.load_map.empty()) {
     common::Result<common::SavedMap> map =
@@ -223,25 +337,14 @@ int RunApp(const AppOptions& options) {
   mapping_options.first_submap = loaded ? NextSubmap(*loaded) : 1;
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;
-  input_options.realtime = options.realtime;
   input_options.live = live;
 
-  CollabHubOptions collab;
-  collab.node_id = static_cast<uint32_t>(options.node_id);
-  collab.link.mnode = options.mnode;
-  collab.link.listen_host = options.listen_host;
-  collab.link.key_file = options.key_file;
-  collab.link.tls = tls;
-  collab.link.codec = options.wire;
-  collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
-  if (!options.ar_script.empty()) {
-    auto script = ReadArScript(options.ar_script);
-    if (!script.ok()) {
-      DSLAM_LOG(ERROR, "app") << script.message();
-      return kExitError;
-    }
-    collab.ar_script = std::move(*script);
+  common::Result<CollabHubOptions> collab_options = MakeCollabOptions(options, *tls);
+  if (!collab_options.ok()) {
+    DSLAM_LOG(ERROR, "app") << collab_options.message();
+    return kExitError;
   }
+  CollabHubOptions collab = std::move(collab_options).value();
   MapVisuals visuals;
   {
     MapVisualsOptions v;
@@ -279,10 +382,7 @@ int RunApp(const AppOptions& options) {
     }
   }
 
-  common::FeatureExtractionOptions feature_options;
-  feature_options.type = options.descriptor;
-  feature_options.max_features = options.max_features;
-  feature_options.max_detections = 4 * options.max_features;
+  const common::FeatureExtractionOptions feature_options = FeatureOptions(options);
   ConstraintSearchOptions search_options;
   search_options.database.type = feature_options.type;
   search_options.relocaliser.features.type = feature_options.type;
@@ -309,55 +409,19 @@ int RunApp(const AppOptions& options) {
   OptimisationStage optimisation(mapping_options.node_id, PoseGraphOptimiserOptions(), &constrained,
                                  &recorder, std::move(to_hub));
 
-  // --save-map: the map file is brought up to date now (the loaded map, journal included)
-  // and a fresh journal beside it takes every keyframe before it is sent anywhere.
-  std::unique_ptr<common::MapJournal> journal;
-  if (!options.save_map.empty()) {
-    const std::string journal_path = common::MapJournalPath(options.save_map);
-    if (!loaded && std::filesystem::exists(journal_path)) {
-      DSLAM_LOG(ERROR, "app") << journal_path << " holds the map of a run that did not finish: continue it "
-                              << "with --load-map " << options.save_map << ", or delete the journal";
-      return kExitError;
-    }
-    if (loaded) {
-      if (const common::Status s = common::WriteMapFile(*loaded, options.save_map); !s.ok()) {
-        DSLAM_LOG(ERROR, "app") << "cannot save the map: " << s.message();
-        return kExitError;
-      }
-    }
-    auto created = common::MapJournal::Create(journal_path, static_cast<uint32_t>(options.node_id));
-    if (!created.ok()) {
-      DSLAM_LOG(ERROR, "app") << "cannot start the map journal: " << created.message();
-      return kExitError;
-    }
-    journal = std::move(created).value();
-    optimisation.SetJournal(journal.get());
+  common::Result<std::unique_ptr<common::MapJournal>> started_journal = StartJournal(options, loaded);
+  if (!started_journal.ok()) {
+    DSLAM_LOG(ERROR, "app") << started_journal.message();
+    return kExitError;
   }
+  std::unique_ptr<common::MapJournal> journal = std::move(started_journal).value();
+  if (journal) optimisation.SetJournal(journal.get());
 
-  if (loaded) {
-    // The loaded keyframes are this node's map: in the pose graph, the outputs, the
-    // relocalisation index and (with --mnode) the mnode's database, which drops duplicates.
-    int indexed = 0;
-    std::vector<common::KeyframePtr> restored;
-    for (common::Keyframe& kf : loaded->keyframes) {
-      auto ptr = std::make_shared<const common::Keyframe>(std::move(kf));
-      if (const common::Status s = map_index.Restore(ptr); s.ok()) {
-        ++indexed;
-      } else {
-        DSLAM_LOG(WARNING, "app") << "loaded keyframe not usable for relocalisation: " << s.message();
-      }
-      recorder.AddKeyframe(ptr);
-      visuals.OnOwnKeyframe(ptr);
-      hub.OnOwnKeyframe(ptr);
-      restored.push_back(std::move(ptr));
-    }
-    optimisation.Restore(loaded->pose_graph, restored);
-    hub.OnOwnGraph(optimisation.graph());
-    DSLAM_LOG(INFO, "app") << "loaded map " << options.load_map << ": " << loaded->keyframes.size()
-                           << " keyframes (" << indexed << " indexed for relocalisation), "
-                           << optimisation.graph().edges.size() << " pose-graph edges; new keyframes from "
-                           << common::KeyframeId{mapping_options.node_id, mapping_options.first_local_id}.ToString();
-  }
+  const int loaded_keyframes = loaded ? static_cast<int>(loaded->keyframes.size()) : 0;
+  if (loaded)
+    RestoreLoadedMap(std::move(*loaded), options.load_map,
+                     {mapping_options.node_id, mapping_options.first_local_id},
+                     {&map_index, &recorder, &visuals, &hub, &optimisation});
 
   // Started once the loaded map is queued to it: a merge the mnode sends at once (to a node
   // that restarted) then sees that map, and so does the peer it is sent to.
@@ -442,18 +506,11 @@ int RunApp(const AppOptions& options) {
   summary.unrecorded_frames = record ? record->not_recorded() : 0;
   summary.input_end = input_end;
   summary.deterministic = deterministic;
-  const CollabStats link = hub.link_stats();
-  summary.keyframe_bytes_median = common::Percentile(link.keyframe_bytes, 0.5);
-  summary.keyframe_bytes_p95 = common::Percentile(link.keyframe_bytes, 0.95);
-  summary.bytes_per_s = elapsed > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed : 0.0;
-  summary.bytes_to_mnode = static_cast<double>(link.bytes_to_mnode);
-  summary.bytes_to_peers = static_cast<double>(link.bytes_to_peers);
-  summary.merges = hub.merges();
-  for (const JoinedKeyframePose& p : hub.PeerKeyframePoses()) summary.peer_keyframes += p.received;
+  SummariseCollab(hub, elapsed, &summary);
   summary.constraints = constraints.constraints();
   summary.loop_closures = constraints.loop_closures();
   summary.write_keyframes = options.write_keyframes;
-  summary.loaded_keyframes = loaded ? static_cast<int>(loaded->keyframes.size()) : 0;
+  summary.loaded_keyframes = loaded_keyframes;
   if (const common::Status s = WriteRunOutputs(snapshot, summary, options.out); !s.ok()) {
     DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
     return kExitError;
@@ -462,18 +519,11 @@ int RunApp(const AppOptions& options) {
     DSLAM_LOG(ERROR, "app") << "cannot write outputs: " << s.message();
     return kExitError;
   }
-  if (!options.save_map.empty()) {
-    if (const common::Status s = SaveMap(snapshot, optimisation.graph(),
-                                         static_cast<uint32_t>(options.node_id), options.save_map);
-        !s.ok()) {
+  if (journal) {
+    if (const common::Status s = SaveMapAndDropJournal(snapshot, optimisation.graph(), options, &journal); !s.ok()) {
       DSLAM_LOG(ERROR, "app") << "cannot save the map: " << s.message();
       return kExitError;
     }
-    // The file holds everything now: the journal is not needed any more.
-    const std::string journal_path = journal->path();
-    journal.reset();
-    std::error_code ec;
-    std::filesystem::remove(journal_path, ec);
   }
   const std::string ar_dir = !options.ar_out.empty() ? options.ar_out : (options.ar ? options.out + "/ar" : "");
   if (!ar_dir.empty()) {
@@ -491,15 +541,7 @@ int RunApp(const AppOptions& options) {
     DSLAM_LOG(ERROR, "app") << record_status.message();
     return kExitError;
   }
-  const std::vector<double>& ms = snapshot.tracking_ms;
-  DSLAM_LOG(INFO, "app") << "done in " << elapsed << " s: " << snapshot.frames_in << " frames in, "
-                         << snapshot.frames.size() << " tracked, " << snapshot.keyframes.size()
-                         << " keyframes, " << snapshot.tracking_lost << " lost, " << snapshot.relocalisations
-                         << " relocalised, " << summary.constraints << " constraints ("
-                         << summary.loop_closures << " loop closures), tracking median "
-                         << common::Percentile(ms, 0.5) << " ms, p95 " << common::Percentile(ms, 0.95)
-                         << " ms, " << summary.dropped_frames << " frames dropped; outputs in "
-                         << options.out;
+  LogRunEnd(snapshot, summary, options.out);
   if (!snapshot.initialised) {
     DSLAM_LOG(ERROR, "app") << "refusing to start: " << snapshot.init_message;
     return kExitNotInitialised;

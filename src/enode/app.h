@@ -23,7 +23,6 @@ struct AppOptions {
   int last = -1;
   int stride = 1;  // every stride-th frame (emulates a lower frame rate)
   int node_id = 0;
-  bool realtime = false;
   bool deterministic = true;
   bool write_keyframes = false;
   // Live input instead of --dataset (docs/enode.md, "Live camera"): a V4L2 device, or a

@@ -4,19 +4,42 @@
 #include <map>
 
 #include "common/core/logging.h"
+#include "common/core/percentile.h"
 #include "common/io/trajectory_io.h"
 #include "enode/ar/ar_output.h"
 #include "enode/pipeline/outputs.h"
 
 namespace dslam::enode {
 
+void SummariseCollab(const CollabHub& hub, double elapsed_s, RunSummary* summary) {
+  const CollabStats link = hub.link_stats();
+  summary->keyframe_bytes_median = common::Percentile(link.keyframe_bytes, 0.5);
+  summary->keyframe_bytes_p95 = common::Percentile(link.keyframe_bytes, 0.95);
+  summary->bytes_per_s = elapsed_s > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed_s : 0.0;
+  summary->bytes_to_mnode = static_cast<double>(link.bytes_to_mnode);
+  summary->bytes_to_peers = static_cast<double>(link.bytes_to_peers);
+  summary->merges = hub.merges();
+  for (const JoinedKeyframePose& p : hub.PeerKeyframePoses()) summary->peer_keyframes += p.received;
+  summary->inter_map_edges = hub.inter_map_edges();
+  for (const CollabHub::MergeMoved& m : hub.MergeMovements()) {
+    summary->merge_moved = std::max(summary->merge_moved, m.translation);
+    summary->merge_moved_deg = std::max(summary->merge_moved_deg, m.rotation_deg);
+  }
+}
+
 common::Status WriteMergedKeyframes(const RunSnapshot& snapshot, const CollabHub& hub,
                                     const std::string& out_dir) {
   common::Trajectory own = KeyframeTrajectory(snapshot);
   DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(own, out_dir + "/own_keyframes.tum"));
-  common::Trajectory merged = own;
+  common::Trajectory peers;
   for (const JoinedKeyframePose& p : hub.PeerKeyframePoses())
-    if (p.received) merged.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});  // time known
+    if (p.received) peers.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});  // time known
+  std::sort(peers.begin(), peers.end(), [](const common::StampedPose& a, const common::StampedPose& b) {
+    return a.timestamp_s < b.timestamp_s;
+  });
+  DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(peers, out_dir + "/peer_keyframes.tum"));
+  common::Trajectory merged = own;
+  merged.insert(merged.end(), peers.begin(), peers.end());
   std::sort(merged.begin(), merged.end(),
             [](const common::StampedPose& a, const common::StampedPose& b) {
               return a.timestamp_s < b.timestamp_s;

@@ -8,11 +8,17 @@
 #include "common/core/status.h"
 #include "common/io/sequence_reader.h"
 #include "enode/collab/collab_hub.h"
+#include "enode/pipeline/outputs.h"
 #include "enode/pipeline/run_recorder.h"
 
 namespace dslam::enode {
 
-// own_keyframes.tum (this node's keyframes) and keyframes.tum (own + merged peers').
+// own_keyframes.tum (this node's keyframes), peer_keyframes.tum (the merged peers' keyframes
+// in this node's frame, empty before a merge) and keyframes.tum (both).
+// The collaboration figures of stats.json: bytes on the wire, merges, peer keyframes, edges
+// between merged maps and how far the merges moved since their decisions.
+void SummariseCollab(const CollabHub& hub, double elapsed_s, RunSummary* summary);
+
 common::Status WriteMergedKeyframes(const RunSnapshot& snapshot, const CollabHub& hub,
                                     const std::string& out_dir);
 

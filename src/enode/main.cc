@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
             "use every N-th frame from --first on, timestamps kept (emulates a lower frame "
             "rate: N times the motion per frame)");
   flags.Add("node-id", &o.node_id, "node id (high 32 bits of keyframe ids, log tag)");
-  flags.AddSwitch("realtime", &o.realtime, "replay at the recorded frame rate (drops frames)");
+  flags.AddSwitch("realtime", &o.input.realtime, "replay at the recorded frame rate (drops frames)");
   flags.AddSwitch("deterministic", &deterministic,
                   "tracking waits for mapping after every frame (default unless --realtime)");
   flags.AddSwitch("async", &asynchronous, "asynchronous mapping even without --realtime");
@@ -214,7 +214,7 @@ int main(int argc, char** argv) {
     std::cerr << "enode: --deterministic is for dataset replay: a live camera does not wait for mapping\n";
     return enode::kExitError;
   }
-  o.deterministic = deterministic || (!o.realtime && !asynchronous);
+  o.deterministic = deterministic || (!o.input.realtime && !asynchronous);
   // Keyframes spread over time are what the mnode matches; alone, distance decides.
   if (!flags.WasSet("keyframe-interval") && o.mnode.empty()) o.tracking.keyframe_max_interval_s = 0;
   if (const common::Status s = enode::InstallStopHandlers(); !s.ok()) {

@@ -64,6 +64,7 @@ common::Status App::Start() {
   overlap.detector.threads = options_.threads;
   overlap.detector.candidates_per_database = options_.candidates_per_database;
   overlap.fusion.merge_threshold = options_.merge_threshold;
+  overlap.fusion.edges_after_merge = options_.edges_after_merge;
   overlap.pending_per_node = static_cast<size_t>(options_.pending_queries);
   overlap.max_wait_ms = options_.max_query_wait_ms;
   overlap_ = std::make_unique<OverlapModule>(overlap, this, &events_);
@@ -254,7 +255,8 @@ void App::Stop() {
                            << stats.decision_ms_median << " ms, p95 " << stats.decision_ms_p95
                            << " ms, max " << stats.decision_ms_max << " ms), " << stats.shed
                            << " queries shed, " << stats.loop_closures << " loop closures, "
-                           << stats.merges << " merges";
+                           << stats.merges << " merges, " << stats.inter_map_edges
+                           << " edges between merged maps";
   events_.Write("mnode_stopped", JsonObject()
                                      .Add("node", static_cast<uint32_t>(options_.node_id))
                                      .Add("keyframes", static_cast<int64_t>(stats.keyframes))
@@ -264,7 +266,8 @@ void App::Stop() {
                                      .Add("decision_ms_p95", stats.decision_ms_p95)
                                      .Add("decision_ms_max", stats.decision_ms_max)
                                      .Add("shed_queries", static_cast<int64_t>(stats.shed))
-                                     .Add("loop_closures", stats.loop_closures));
+                                     .Add("loop_closures", stats.loop_closures)
+                                     .Add("inter_map_edges", stats.inter_map_edges));
   DSLAM_LOG(INFO, kModule) << "stopped";
 }
 

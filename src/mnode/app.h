@@ -30,6 +30,7 @@ struct AppOptions {
   int threads = 2;            // overlap-detection workers (M), used by later modules
   int io_threads = 2;
   int merge_threshold = 120;  // fusion-graph edge weight that triggers a merge
+  bool edges_after_merge = true;  // FusionGraphOptions::edges_after_merge
   // Overlap queries waiting per node before the oldest is shed (OverlapModuleOptions).
   int pending_queries = 8;
   // And a query that waited longer than this is shed (0 = no age limit).

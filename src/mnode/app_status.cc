@@ -46,6 +46,7 @@ MnodeStatus App::CurrentStatus() const {
     s.keyframes_matched = stats.keyframes;
     s.merges_issued = stats.merges;
     s.loop_closures_issued = stats.loop_closures;
+    s.inter_map_edges_issued = stats.inter_map_edges;
     s.decision_ms_p50 = stats.decision_ms_median;
     s.decision_ms_p95 = stats.decision_ms_p95;
     s.decision_ms_max = stats.decision_ms_max;

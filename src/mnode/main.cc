@@ -18,6 +18,10 @@ int main(int argc, char** argv) {
   flags.Add("threads", &options.threads, "overlap-detection worker threads (M)");
   flags.Add("merge-threshold", &options.merge_threshold,
             "fusion-graph edge weight (matched features) that triggers a merge");
+  bool decide_once = false;
+  flags.AddSwitch("no-edges-after-merge", &decide_once,
+                  "a merge is decided once: later verified keyframe pairs between merged maps are "
+                  "not sent to the nodes as edges of their joined graphs");
   flags.Add("pending-queries", &options.pending_queries,
             "overlap queries waiting per enode; when more arrive the oldest is shed (its "
             "keyframe joins the database unmatched, logged and counted in the status); 0 = "
@@ -67,6 +71,7 @@ int main(int argc, char** argv) {
     std::cerr << "mnode: " << parsed.message() << "\n\n" << flags.Help();
     return 2;
   }
+  options.edges_after_merge = !decide_once;
   if (web_token) {
     auto key = dslam::common::LoadKeyFile(options.key_file);
     if (options.key_file.empty() || !key.ok()) {

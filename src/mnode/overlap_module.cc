@@ -318,6 +318,7 @@ void OverlapModule::PublishStats() {
   for (const auto& [a, b] : graph.Edges())
     stats_.edges.push_back({a, b, graph.Weight(a, b), graph.Joined(a, b)});
   stats_.loop_closures = planner_.loops_issued();
+  stats_.inter_map_edges = planner_.inter_map_issued();
   stats_.merges = planner_.merges_issued();
 }
 

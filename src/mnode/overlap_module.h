@@ -54,6 +54,7 @@ struct OverlapModuleStats {
   uint64_t pending_max = 0;  // most ever waiting at once
   std::map<uint32_t, uint64_t> shed_per_node;
   int loop_closures = 0, merges = 0;
+  int inter_map_edges = 0;  // verified pairs between merged maps, sent to both nodes
   struct Edge {
     uint32_t a = 0, b = 0;  // a < b
     int weight = 0;         // c_ab

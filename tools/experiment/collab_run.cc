@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "common/eval/merge_eval.h"
+#include "common/geometry/umeyama.h"
 #include "common/eval/trajectory_eval.h"
 #include "experiment/process.h"
 
@@ -194,6 +195,27 @@ double AteOf(const common::Trajectory& gt, const std::string& est_path, double m
   return ate.ok() ? ate->stats.rmse : -1;
 }
 
+// The merge as a node's joined map holds it at the end of the run: the Sim(3) that carries
+// node `peer`'s own keyframe positions onto where node `holder` keeps those keyframes
+// (holder's peer_keyframes.tum), matched by timestamp: holder_map_from_peer_map.
+std::optional<common::Sim3d> FinalMergeTransform(const std::string& holder_dir, const std::string& peer_dir) {
+  auto own = common::ReadTumTrajectory(peer_dir + "/own_keyframes.tum");
+  auto held = common::ReadTumTrajectory(holder_dir + "/peer_keyframes.tum");
+  if (!own.ok() || !held.ok()) return std::nullopt;
+  std::vector<Eigen::Vector3d> src, dst;
+  for (const auto& h : *held)
+    for (const auto& o : *own)
+      if (std::abs(o.timestamp_s - h.timestamp_s) < 1e-6) {
+        src.push_back(o.world_from_cam.translation);
+        dst.push_back(h.world_from_cam.translation);
+        break;
+      }
+  if (src.size() < 3) return std::nullopt;
+  auto fit = common::AlignUmeyama(src, dst, /*estimate_scale=*/true);
+  if (!fit.ok()) return std::nullopt;
+  return *fit;
+}
+
 }  // namespace
 
 double PathLength(const common::Trajectory& t) {
@@ -247,6 +269,17 @@ common::Result<RunScore> ScoreRun(const CollabRunResult& run, double max_dt) {
   score.translation_m = err->translation_m;
   score.rotation_deg = err->rotation_deg;
   score.scale_error = err->scale;
+  // At the end of the run, as each node's joined map places the other: the worse of the two.
+  const std::optional<common::Sim3d> a_from_b = FinalMergeTransform(run.out_a, run.out_b);
+  const std::optional<common::Sim3d> b_from_a = FinalMergeTransform(run.out_b, run.out_a);
+  for (const std::optional<common::Sim3d>& t : {a_from_b, b_from_a ? std::optional<common::Sim3d>(b_from_a->Inverse()) : std::nullopt}) {
+    if (!t) continue;
+    auto end = common::ScoreMerge(*gt_b, *est_b, *gt_a, *est_a, *t, centroid, max_dt);
+    if (!end.ok()) continue;
+    score.final_scored = true;
+    score.final_translation_m = std::max(score.final_translation_m, end->translation_m);
+    score.final_rotation_deg = std::max(score.final_rotation_deg, end->rotation_deg);
+  }
   return score;
 }
 

@@ -71,7 +71,11 @@ common::Result<CollabRunResult> RunCollaborative(const CollabRunOptions& options
 struct RunScore {
   bool merged = false;
   double merge_time_s = 0;  // since the mnode started
-  double translation_m = 0, rotation_deg = 0, scale_error = 0;
+  double translation_m = 0, rotation_deg = 0, scale_error = 0;  // the decision's transform
+  // The same at the end of the run, the merge as each node's joined map holds it (its
+  // peer_keyframes.tum against the peer's own keyframes): the worse of the two nodes.
+  bool final_scored = false;
+  double final_translation_m = 0, final_rotation_deg = 0;
   double own_ate_a = -1, own_ate_b = -1;        // each node's own keyframes, Sim(3)-aligned
   double merged_ate_a = -1, merged_ate_b = -1;  // keyframes.tum (own + peer) vs both GTs
   double combined_length_m = 0;

@@ -104,6 +104,8 @@ CollabRunOptions RunOptions(const Options& o, const std::string& a, const std::s
 int RunMergeExperiment(const Options& o) {
   const auto [seq_a, seq_b] = SplitPair(o.pair);
   std::vector<double> trans, rot, scale;
+  // At the end of the run (RunScore::final_*), for the trials where it could be scored.
+  std::vector<double> end_trans, end_rot;
   int merged = 0, ok = 0;
   std::vector<TrialErrors> plotted;
   fs::create_directories(o.out);
@@ -117,13 +119,13 @@ int RunMergeExperiment(const Options& o) {
       std::vector<std::string> f;
       std::stringstream fields(line);
       for (std::string v; std::getline(fields, v, ',');) f.push_back(v);
-      while (f.size() < 6) f.emplace_back();
+      while (f.size() < 8) f.emplace_back();
       if (!f[0].empty()) done[std::atoi(f[0].c_str())] = f;
     }
     std::fprintf(stderr, "resuming: %zu trials already in %s/merge_trials.csv\n", done.size(), o.out.c_str());
   }
   std::ofstream csv(o.out + "/merge_trials.csv");
-  csv << "trial,seed,merged,translation_m,rotation_deg,scale_error\n";
+  csv << "trial,seed,merged,translation_m,rotation_deg,scale_error,final_translation_m,final_rotation_deg\n";
   for (int trial = 0; trial < o.trials; ++trial) {
     const int seed = o.seed + trial;
     if (auto it = done.find(trial); it != done.end() && std::atoi(it->second[1].c_str()) == seed) {
@@ -136,7 +138,12 @@ int RunMergeExperiment(const Options& o) {
         scale.push_back(std::atof(f[5].c_str()));
         ok += trans.back() <= o.ok_translation_m && rot.back() <= o.ok_rotation_deg;
       }
-      csv << f[0] << "," << f[1] << "," << f[2] << "," << f[3] << "," << f[4] << "," << f[5] << "\n";
+      if (!f[6].empty()) {
+        end_trans.push_back(std::atof(f[6].c_str()));
+        end_rot.push_back(std::atof(f[7].c_str()));
+      }
+      csv << f[0] << "," << f[1] << "," << f[2] << "," << f[3] << "," << f[4] << "," << f[5] << ","
+          << f[6] << "," << f[7] << "\n";
       plotted.push_back({trial, was_merged, was_scored ? trans.back() * 100 : 0, was_scored ? rot.back() : 0,
                          was_scored});
       continue;
@@ -158,16 +165,28 @@ int RunMergeExperiment(const Options& o) {
       scale.push_back(score->scale_error);
       ok += score->translation_m <= o.ok_translation_m && score->rotation_deg <= o.ok_rotation_deg;
       csv << trial << "," << seed << ",1," << score->translation_m << "," << score->rotation_deg << ","
-          << score->scale_error << "\n";
+          << score->scale_error << ",";
+      if (score->final_scored) {
+        end_trans.push_back(score->final_translation_m);
+        end_rot.push_back(score->final_rotation_deg);
+        csv << score->final_translation_m << "," << score->final_rotation_deg;
+      } else {
+        csv << ",";
+      }
+      csv << "\n";
     }
-    if (!scored) csv << trial << "," << seed << "," << (run->merge ? 1 : 0) << ",,,\n";
+    if (!scored) csv << trial << "," << seed << "," << (run->merge ? 1 : 0) << ",,,,,\n";
     csv.flush();  // a long experiment that is stopped keeps what it measured
     plotted.push_back({trial, run->merge.has_value(), scored ? trans.back() * 100 : 0,
                        scored ? rot.back() : 0, scored});
-    std::fprintf(stderr, "trial %d/%d: %s%s\n", trial + 1, o.trials, run->merge ? "merged" : "no merge",
+    std::fprintf(stderr, "trial %d/%d: %s%s%s\n", trial + 1, o.trials, run->merge ? "merged" : "no merge",
                  scored ? (", error " + std::to_string(trans.back() * 100) + " cm, " +
                            std::to_string(rot.back()) + " deg").c_str()
-                        : "");
+                        : "",
+                 scored && score->final_scored
+                     ? (" (end of the run " + std::to_string(score->final_translation_m * 100) + " cm, " +
+                        std::to_string(score->final_rotation_deg) + " deg)").c_str()
+                     : "");
   }
   auto mean_std = [](const std::vector<double>& v) {
     double m = 0, s = 0;
@@ -186,6 +205,13 @@ int RunMergeExperiment(const Options& o) {
     worst_t = std::max(worst_t, trans[i]);
     worst_r = std::max(worst_r, rot[i]);
   }
+  int end_ok = 0, end_within = 0;
+  for (size_t i = 0; i < end_trans.size(); ++i) {
+    end_ok += end_trans[i] <= o.ok_translation_m && end_rot[i] <= o.ok_rotation_deg;
+    end_within += end_trans[i] <= 0.015 && end_rot[i] <= 1.5;
+  }
+  const auto [etm, ets] = mean_std(end_trans);
+  const auto [erm, ers] = mean_std(end_rot);
   std::ostringstream report;
   report << "# Experiment I: merge of " << seq_a << " and " << seq_b << "\n\n"
          << "| trials | merges | correct merges (<= " << o.ok_translation_m * 100 << " cm, <= "
@@ -194,6 +220,13 @@ int RunMergeExperiment(const Options& o) {
          << "| " << o.trials << " | " << merged << " | " << ok << " | " << within_bar << " | " << tm * 100
          << " +- " << ts * 100 << " | " << rm << " +- " << rs << " | " << worst_t * 100 << " / " << worst_r
          << " |\n\n"
+         << "At the end of the run (the merge as each node's joined map holds it, the worse node; "
+         << end_trans.size() << " trials scored):\n\n"
+         << "| correct (<= " << o.ok_translation_m * 100 << " cm, <= " << o.ok_rotation_deg
+         << " deg) | within 1.5 cm and 1.5 deg | translation error (cm) | rotation error (deg) |\n"
+         << "|---|---|---|---|\n"
+         << "| " << end_ok << " | " << end_within << " | " << etm * 100 << " +- " << ets * 100 << " | " << erm
+         << " +- " << ers << " |\n\n"
          << "Errors are mean +- standard deviation over the merged trials.\n"
          << "Per trial: merge_trials.csv and experiment1.png (lines at 1.5 cm and 1.5 deg). "
             "Seed's figures: 96/100, 2.7 cm, 5.3 deg.\n";

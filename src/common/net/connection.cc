@@ -67,6 +67,7 @@ void Connection::OnStreamReady(const Status& status) {
   stream_ready_ = true;
   if (stream_->tls()) {
     transport_ = stream_->Describe();
+    peer_common_name_ = stream_->PeerCommonName();
     DSLAM_VLOG(1, kModule) << "TLS with " << remote_ << ": " << transport_;
   }
   DoRead();

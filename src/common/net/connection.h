@@ -96,6 +96,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   // "plain", or the TLS version and cipher. Strand only (e.g. from the envelope handler):
   // set when the TLS handshake completes, before anything is received.
   const std::string& transport() const { return transport_; }
+  // The peer certificate's subject CN (Stream::PeerCommonName); empty without one. Strand
+  // only, set with transport().
+  const std::string& peer_common_name() const { return peer_common_name_; }
   const LinkStats& stats() const { return *stats_; }
 
  private:
@@ -137,6 +140,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const char* bulk_name_ = "";
   std::string write_header_, write_payload_;
   std::string transport_ = "plain";
+  std::string peer_common_name_;
   bool stream_ready_ = false;  // TLS handshake done (at once when plain)
   bool first_bytes_ = true;    // nothing received yet
   bool writing_ = false;

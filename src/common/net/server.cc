@@ -7,6 +7,7 @@
 
 #include "common/core/logging.h"
 #include "common/net/auth.h"
+#include "common/net/tls.h"
 
 namespace dslam::common {
 namespace {
@@ -135,6 +136,13 @@ void Server::OnHello(const Connection::Ptr& connection, const Hello& hello) {
   if (!roles.empty() && std::find(roles.begin(), roles.end(), hello.role) == roles.end())
     return Refuse(connection, node, RefuseReason::kRole,
                   std::string("role ") + NodeRoleName(hello.role));
+  // Mutual TLS: the certificate names the node it was issued to, and only that node id may
+  // be claimed with it (a valid certificate does not make any free id its own).
+  const std::string& cn = connection->peer_common_name();
+  if (!cn.empty() && cn != NodeCertificateName(node))
+    return Refuse(connection, node, RefuseReason::kAuthFailed,
+                  "its TLS certificate is issued to '" + cn + "', not to node " + std::to_string(node) +
+                  " (a node's certificate must have CN=" + NodeCertificateName(node) + ")");
   const std::string& key = options_.connection.auth_key;
   if (key.empty()) return Accept(connection, hello, "");
   if (hello.auth_nonce.size() != kAuthNonceBytes)

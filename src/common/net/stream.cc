@@ -126,6 +126,14 @@ class TlsStream final : public Stream {
     return std::string(SSL_get_version(stream_.native_handle())) + " " +
            SSL_get_cipher_name(stream_.native_handle());
   }
+  std::string PeerCommonName() const override {
+    X509* cert = SSL_get1_peer_certificate(stream_.native_handle());
+    if (!cert) return "";
+    char cn[256] = {0};
+    const int n = X509_NAME_get_text_by_NID(X509_get_subject_name(cert), NID_commonName, cn, sizeof(cn));
+    X509_free(cert);
+    return n > 0 ? std::string(cn, static_cast<size_t>(n)) : "";
+  }
   bool IsEndOfStream(const boost::system::error_code& ec) const override {
     return ec == asio::error::eof || ec == ssl::error::stream_truncated;
   }

@@ -36,6 +36,9 @@ class Stream {
   // "plain", or the protocol and cipher after the handshake (e.g. "TLSv1.3
   // TLS_AES_256_GCM_SHA384").
   virtual std::string Describe() const = 0;
+  // TLS, after the handshake: the subject common name of the certificate the peer presented
+  // (verified against the CA); empty when plain or when the peer presented none.
+  virtual std::string PeerCommonName() const { return ""; }
   // True for a read error that is the peer ending the stream (EOF, or for TLS the socket
   // closed without a close_notify: the length-prefixed framing detects cut frames).
   virtual bool IsEndOfStream(const boost::system::error_code& ec) const;

@@ -193,4 +193,6 @@ Result<std::shared_ptr<TlsContext>> TlsContext::Load(const TlsOptions& options, 
   return tls;
 }
 
+std::string NodeCertificateName(uint32_t node) { return "enode-" + std::to_string(node); }
+
 }  // namespace dslam::common

@@ -6,6 +6,7 @@
 // that names the file. Connections use the contexts through common/net/stream.h.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -28,6 +29,10 @@ struct TlsOptions {
 
   bool enabled() const { return !cert_file.empty() || !key_file.empty() || !ca_file.empty(); }
 };
+
+// The subject common name of node `node`'s certificate, "enode-<node>": with mutual TLS an
+// accepting node lets a peer claim only the node id its certificate names.
+std::string NodeCertificateName(uint32_t node);
 
 // What a node does with TLS: accept (mnode), connect, or both (enode: the mnode link and
 // outgoing merge links connect, the merge listener accepts).

@@ -183,6 +183,7 @@ void CollabHub::Handle(Item& item) {
   }
   if (auto* peers = std::get_if<PeerPoses>(&item)) {
     state_.joined().ApplyOptimised(peers->vertices);
+    ReportMergeMovement();
     NotifyMap(MapUpdate::Reason::kOptimised);
     return;
   }
@@ -197,7 +198,28 @@ void CollabHub::Handle(Item& item) {
 
 void CollabHub::HandleEvent(const CollabEvent& event) {
   if (const auto* lc = std::get_if<common::LoopClosureCommand>(&event)) {
-    ToOptimiser(*lc);  // the optimisation thread checks, refines and inserts it
+    const bool own_a = common::MapOwner(lc->a.node) == options_.node_id;
+    const bool own_b = common::MapOwner(lc->b.node) == options_.node_id;
+    if (own_a && own_b) {
+      ToOptimiser(*lc);  // the optimisation thread checks, refines and inserts it
+      return;
+    }
+    // Across our map and a merged peer's: one more edge of the joined graph.
+    common::KeyframeCorrespondence pair;
+    pair.own = own_a ? lc->a : lc->b;
+    pair.peer = own_a ? lc->b : lc->a;
+    pair.own_from_peer = own_a ? lc->a_from_b : lc->a_from_b.Inverse();
+    pair.inliers = lc->inliers;
+    const common::Result<bool> added = state_.joined().AddInterMapEdge(pair);
+    if (!added.ok()) {
+      DSLAM_LOG(WARNING, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
+                                  << " ignored: " << added.message();
+    } else if (*added) {
+      DSLAM_LOG(INFO, kModule) << "edge " << pair.own.ToString() << " - " << pair.peer.ToString() << " ("
+                               << pair.inliers << " inliers) joins the merged maps' graph ("
+                               << state_.joined().NumInterMapEdges() << " since the merges)";
+      ToOptimiser(PeerGraph{std::make_shared<const common::PoseGraph>(state_.joined().PeerPart())});
+    }
     return;
   }
   const bool was_map = std::holds_alternative<PeerMessage>(event) &&
@@ -325,6 +347,26 @@ ArEditResult CollabHub::ApplyArEdit(const ArEdit& edit) {
   DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(it->id)
                            << (it->removed ? " removed" : " resized to " + std::to_string(it->size));
   return {common::Status::Ok(), *it};
+}
+
+void CollabHub::ReportMergeMovement() {
+  for (uint32_t peer : state_.joined().Links()) {
+    const JoinedMap::Movement m = state_.joined().MergeMovement(peer);
+    if (m.keyframes == 0) continue;
+    MergeMoved& last = merge_moved_[peer];
+    // Logged when it has moved on by a tenth of a degree or 1 % of the scene's unit since.
+    if (std::abs(m.rotation_deg - last.rotation_deg) > 0.1 || std::abs(m.translation - last.translation) > 0.01)
+      DSLAM_LOG(INFO, kModule) << "merge with node " << peer << " moved since its decision by "
+                               << m.translation << " (map units) and " << m.rotation_deg
+                               << " deg (median over " << m.keyframes << " of its keyframes)";
+    last = {peer, m.keyframes, m.translation, m.rotation_deg};
+  }
+}
+
+std::vector<CollabHub::MergeMoved> CollabHub::MergeMovements() const {
+  std::vector<MergeMoved> out;
+  for (const auto& [peer, m] : merge_moved_) out.push_back(m);
+  return out;
 }
 
 std::vector<JoinedKeyframePose> CollabHub::PeerKeyframePoses() const {

@@ -74,8 +74,17 @@ class CollabHub {
   std::vector<common::VirtualObject> Objects() const;
   CollabStats link_stats() const;
   int merges() const;
+  int inter_map_edges() const { return static_cast<int>(state_.joined().NumInterMapEdges()); }
   // After Finish(): the whole map as the last update showed it (reason kFinal).
   MapUpdate FinalMap() const;
+  // After Finish(): how far the joined graph moved each merge since its decision
+  // (JoinedMap::MergeMovement), by peer.
+  struct MergeMoved {
+    uint32_t peer = 0;
+    int keyframes = 0;
+    double translation = 0, rotation_deg = 0;
+  };
+  std::vector<MergeMoved> MergeMovements() const;
 
  private:
   struct OwnKeyframe {
@@ -107,6 +116,7 @@ class CollabHub {
   // Own objects and every peer object known.
   std::vector<common::VirtualObject> AllObjects() const;
   void NotifyLinger();
+  void ReportMergeMovement();
   common::MapTransfer Snapshot() const;
   MapUpdate MakeMapUpdate(MapUpdate::Reason reason) const;
   void NotifyMap(MapUpdate::Reason reason);
@@ -126,6 +136,7 @@ class CollabHub {
   std::deque<OptimisationInput> to_optimiser_;         // not taken by its queue yet
   std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> own_keyframes_;
   std::vector<common::VirtualObject> own_objects_;
+  std::map<uint32_t, MergeMoved> merge_moved_;
   size_t next_script_ = 0;
   double first_timestamp_s_ = -1;
   std::atomic<int> maps_received_{0};

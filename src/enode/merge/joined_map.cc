@@ -1,6 +1,10 @@
 #include "enode/merge/joined_map.h"
 
+#include "common/core/percentile.h"
+
 #include <algorithm>
+#include <cmath>
+#include <vector>
 
 namespace dslam::enode {
 
@@ -83,6 +87,39 @@ Sim3d JoinedMap::PoseInOwnFrame(const Link& link, KeyframeId id) const {
   return link.command.own_map_from_peer_map * peer_pose;
 }
 
+common::Result<bool> JoinedMap::AddInterMapEdge(const common::KeyframeCorrespondence& pair) {
+  if (common::MapOwner(pair.own.node) != own_node_ || common::MapOwner(pair.peer.node) == own_node_)
+    return Status::Error("edge " + pair.own.ToString() + " - " + pair.peer.ToString() +
+                         " is not between our map and a peer's");
+  if (!pair.own_from_peer.IsFinite()) return Status::Error("edge between the maps not finite");
+  const uint32_t owner = common::MapOwner(pair.peer.node);
+  bool known = links_.count(owner) > 0;
+  for (const auto& [peer, link] : links_) known |= link.peer_poses.count(pair.peer) > 0;
+  if (!known) return Status::Error("edge to node " + std::to_string(owner) + ", which is not merged with us");
+  if (!inter_map_pairs_.insert({pair.own, pair.peer}).second) return false;
+  inter_map_.push_back(pair);
+  return true;
+}
+
+JoinedMap::Movement JoinedMap::MergeMovement(uint32_t peer) const {
+  Movement m;
+  auto it = links_.find(peer);
+  if (it == links_.end()) return m;
+  const Link& link = it->second;
+  std::vector<double> moved, turned;
+  for (const auto& [id, peer_pose] : link.peer_poses) {
+    auto opt = optimised_.find(id);
+    if (opt == optimised_.end()) continue;
+    const Sim3d decided = link.command.own_map_from_peer_map * peer_pose;
+    moved.push_back((opt->second.translation - decided.translation).norm());
+    turned.push_back(Eigen::AngleAxisd(decided.rotation.inverse() * opt->second.rotation).angle() * 180.0 / M_PI);
+  }
+  m.keyframes = static_cast<int>(moved.size());
+  m.translation = common::Percentile(moved, 0.5);
+  m.rotation_deg = common::Percentile(turned, 0.5);
+  return m;
+}
+
 common::PoseGraph JoinedMap::PeerPart() const {
   common::PoseGraph g;
   g.node = own_node_;
@@ -104,6 +141,14 @@ common::PoseGraph JoinedMap::PeerPart() const {
       e.information = common::Matrix7d::Identity() * w;
       g.edges.push_back(e);
     }
+  }
+  for (const auto& c : inter_map_) {  // weighed as the merge's own correspondences
+    common::PoseGraphEdge e;
+    e.from = c.own;
+    e.to = c.peer;
+    e.from_from_to = c.own_from_peer;
+    e.information = common::Matrix7d::Identity() * std::clamp(static_cast<double>(c.inliers), 10.0, 200.0);
+    g.edges.push_back(e);
   }
   return g;
 }

@@ -2,7 +2,8 @@
 // link carries keyframes and pose graphs in that peer's map frame (a peer forwards what it
 // has merged itself, so chains A-B-C let A see C), the relative Sim(3) between the maps from
 // the merge command, and the keyframe correspondences. JoinGraph() builds one pose graph in
-// the node's own frame: own edges, the peers' edges, and one edge per correspondence
+// the node's own frame: own edges, the peers' edges, one edge per correspondence and one per
+// keyframe pair the mnode verified between the merged maps later (AddInterMapEdge)
 // (PeerPart() is the peers' share of it, which the optimisation thread solves);
 // ApplyOptimised() takes the optimised poses back. Pure data; the collaboration (hub) thread
 // owns it (through CollabState) and is its only reader and writer.
@@ -10,6 +11,7 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <vector>
 
 #include "common/core/status.h"
@@ -47,6 +49,20 @@ class JoinedMap {
   common::Status UpdatePeerPoseGraph(uint32_t peer, const common::PoseGraph& graph);
   common::Status UpsertObject(const common::VirtualObject& object);
 
+  // A verified keyframe pair between our map and a merged peer's (or one it forwards),
+  // found after the merge: one more edge of the joined graph. Refused for a node we have
+  // not merged with; false when the pair is known already.
+  common::Result<bool> AddInterMapEdge(const common::KeyframeCorrespondence& pair);
+  size_t NumInterMapEdges() const { return inter_map_.size(); }
+  // How far the joined graph has moved a merge since its decision: over the peer's
+  // keyframes with an optimised pose, the median distance (our map's units) and angle
+  // between where the merge transform put them and where they are now.
+  struct Movement {
+    int keyframes = 0;
+    double translation = 0, rotation_deg = 0;
+  };
+  Movement MergeMovement(uint32_t peer) const;
+
   // The peers' part of the joined graph, in our frame: their keyframes at their current
   // poses, their own edges and one edge per merge correspondence (to our keyframes). What
   // the optimisation thread solves beside our own graph (pipeline/messages.h, PeerGraph).
@@ -76,6 +92,8 @@ class JoinedMap {
   std::map<uint32_t, Link> links_;
   std::map<common::KeyframeId, common::Sim3d> optimised_;  // peer kfs, our frame
   std::map<uint64_t, common::VirtualObject> objects_;
+  std::vector<common::KeyframeCorrespondence> inter_map_;  // after the merges, in arrival order
+  std::set<std::pair<common::KeyframeId, common::KeyframeId>> inter_map_pairs_;
 };
 
 }  // namespace dslam::enode

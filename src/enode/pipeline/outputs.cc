@@ -206,6 +206,9 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"bytes_to_peers\": " << summary.bytes_to_peers << ",\n"
      << "  \"merges\": " << summary.merges << ",\n"
      << "  \"peer_keyframes\": " << summary.peer_keyframes << ",\n"
+     << "  \"inter_map_edges\": " << summary.inter_map_edges << ",\n"
+     << "  \"merge_moved\": " << summary.merge_moved << ",\n"
+     << "  \"merge_moved_deg\": " << summary.merge_moved_deg << ",\n"
      << "  \"elapsed_s\": " << summary.elapsed_s << "\n"
      << "}\n";
   if (!js) return common::Status::Error("cannot write " + out_dir + "/stats.json");

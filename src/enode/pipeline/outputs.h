@@ -31,6 +31,11 @@ struct RunSummary {
   double bytes_to_mnode = 0, bytes_to_peers = 0;  // per link, over the run
   int merges = 0;
   size_t peer_keyframes = 0;
+  // Edges the mnode verified between the merged maps after the merges, and how far the
+  // joined graph moved the merges since their decisions (the largest over the peers, in
+  // this map's units and degrees).
+  int inter_map_edges = 0;
+  double merge_moved = 0, merge_moved_deg = 0;
   // Constraint search: extra pose-graph edges (neighbours + loop closures), loop closures.
   int constraints = 0;
   int loop_closures = 0;

@@ -35,7 +35,8 @@ std::vector<OutgoingCommand> CommandPlanner::SetNodeAddress(uint32_t node, const
 
 void CommandPlanner::SetNodeSize(uint32_t node, int keyframes) { graph_.SetNodeSize(node, keyframes); }
 
-common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bool for_a) const {
+common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bool for_a,
+                                                      const FusionGraph::PoseLookup& poses) const {
   common::MergeCommand c;
   const uint32_t own = for_a ? d.node_a : d.node_b;
   c.peer_node = for_a ? d.node_b : d.node_a;
@@ -46,12 +47,21 @@ common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bo
     common::KeyframeCorrespondence k;
     k.own = for_a ? o.a : o.b;
     k.peer = for_a ? o.b : o.a;
-    k.own_from_peer = for_a ? o.a_from_b : o.a_from_b.Inverse();
+    k.own_from_peer = PairThroughMaps(k.own, k.peer, c.own_map_from_peer_map, poses)
+                          .value_or(for_a ? o.a_from_b : o.a_from_b.Inverse());
     k.inliers = o.inliers;
     c.correspondences.push_back(k);
   }
   c.send_map = d.receiver != own;
   return c;
+}
+
+std::optional<common::Sim3d> CommandPlanner::PairThroughMaps(common::KeyframeId a, common::KeyframeId b,
+                                                             const common::Sim3d& map_a_from_map_b,
+                                                             const FusionGraph::PoseLookup& poses) {
+  const std::optional<common::Sim3d> pa = poses(a), pb = poses(b);
+  if (!pa || !pb) return std::nullopt;
+  return pa->Inverse() * map_a_from_map_b * *pb;
 }
 
 std::optional<uint32_t> CommandPlanner::VertexOf(uint32_t map) const {
@@ -131,6 +141,7 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     k.points_in_b = o.points_in_match;
     k.sigma_a = o.depth_sigma_query;
     k.sigma_b = o.depth_sigma_match;
+    const bool young = graph_.IsYoung(k);
     graph_.AddOverlap(std::move(k));
     DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
                               << ": c = " << graph_.Weight(*va, *vb);
@@ -141,11 +152,40 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
                                  .Add("matches", o.matches)
                                  .Add("inliers", o.inliers)
                                  .Add("weight", graph_.Weight(*va, *vb)));
+    // Maps already merged keep learning: each later verified pair becomes an edge of both
+    // nodes' joined graphs (a loop closure across the maps), once per keyframe pair. Not
+    // with a node's first keyframes, whose depth is biased (as for the merge decision).
+    if (graph_.options().edges_after_merge && graph_.Joined(*va, *vb) && !young &&
+        loops_.insert(LoopKey(o.query, o.match)).second) {
+      // The pair's edge is the maps' transform refitted on every pair so far (pooled points,
+      // as the decision was fitted), seen between these two keyframes: one pair's own RANSAC
+      // estimate, from a few dozen points, is much less precise.
+      common::Sim3d query_from_match = o.query_from_match;
+      if (const auto t = graph_.MapTransform(*va, *vb, poses))
+        query_from_match = PairThroughMaps(o.query, o.match, *t, poses).value_or(query_from_match);
+      out.push_back({common::MapOwner(o.query.node),
+                     common::LoopClosureCommand{o.query, o.match, query_from_match, o.inliers}});
+      out.push_back({common::MapOwner(o.match.node),
+                     common::LoopClosureCommand{o.match, o.query, query_from_match.Inverse(), o.inliers}});
+      ++inter_map_issued_;
+      DSLAM_LOG(INFO, "commands") << "maps merged already: " << o.query.ToString() << " <-> "
+                                  << o.match.ToString() << " (" << o.inliers
+                                  << " inliers) goes to both nodes' joined graphs";
+      if (log_)
+        log_->Write("inter_map_edge", JsonObject()
+                                          .Add("node_a", common::MapOwner(o.query.node))
+                                          .Add("node_b", common::MapOwner(o.match.node))
+                                          .Add("a", o.query.ToString())
+                                          .Add("b", o.match.ToString())
+                                          .Add("matches", o.matches)
+                                          .Add("inliers", o.inliers)
+                                          .Add("a_from_b", query_from_match));
+    }
   }
   while (auto d = graph_.NextMerge(poses)) {
     ++merges_issued_;
-    out.push_back({d->node_a, MakeMergeCommand(*d, true)});
-    out.push_back({d->node_b, MakeMergeCommand(*d, false)});
+    out.push_back({d->node_a, MakeMergeCommand(*d, true, poses)});
+    out.push_back({d->node_b, MakeMergeCommand(*d, false, poses)});
     issued_merges_.push_back(out[out.size() - 2]);
     issued_merges_.push_back(out.back());
     DSLAM_LOG(INFO, "commands") << "merge nodes " << d->node_a << " and " << d->node_b

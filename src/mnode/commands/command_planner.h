@@ -2,7 +2,9 @@
 // within one node is sent to that node once per keyframe pair; overlaps between nodes feed
 // the fusion graph, and when it decides a merge both nodes get a merge command (relative
 // Sim(3), the keyframe correspondences behind it, the peer's address; the lighter map is
-// sent to the heavier node). Every decision is written to the event log.
+// sent to the heavier node). After the merge, each new verified pair between the merged
+// maps goes to both nodes as a loop closure across maps (once per keyframe pair), an edge of
+// their joined graphs. Every decision is written to the event log.
 //
 // Sub-maps (a node's fresh map after a tracking loss it could not recover from, map id
 // common::SubmapId): each is a fusion-graph vertex of its own. An overlap between two maps
@@ -71,12 +73,21 @@ class CommandPlanner {
   const FusionGraph& graph() const { return graph_; }
   int merges_issued() const { return merges_issued_; }
   int loops_issued() const { return loops_issued_; }
+  // Verified keyframe pairs between maps already merged, sent to both nodes as loop closures.
+  int inter_map_issued() const { return inter_map_issued_; }
 
  private:
   static std::pair<uint64_t, uint64_t> LoopKey(common::KeyframeId a, common::KeyframeId b) {
     return {std::min(a.Packed(), b.Packed()), std::max(a.Packed(), b.Packed())};
   }
-  common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a) const;
+  // The correspondences carry the decided map transform seen between their two keyframes
+  // (PairThroughMaps), not each pair's own RANSAC estimate.
+  common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a,
+                                        const FusionGraph::PoseLookup& poses) const;
+  // kf_a_from_kf_b implied by map_a_from_map_b at the keyframes' latest poses.
+  static std::optional<common::Sim3d> PairThroughMaps(common::KeyframeId a, common::KeyframeId b,
+                                                      const common::Sim3d& map_a_from_map_b,
+                                                      const FusionGraph::PoseLookup& poses);
 
   FusionGraph graph_;
   EventLog* log_;
@@ -89,6 +100,7 @@ class CommandPlanner {
   std::set<uint32_t> maps_seen_;
   int merges_issued_ = 0;
   int loops_issued_ = 0;
+  int inter_map_issued_ = 0;
 };
 
 }  // namespace dslam::mnode

@@ -149,6 +149,19 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
   return estimate;
 }
 
+std::optional<Sim3d> FusionGraph::MapTransform(uint32_t a, uint32_t b, const PoseLookup& poses) const {
+  const auto it = overlaps_.find(MakeKey(a, b));
+  if (it == overlaps_.end()) return std::nullopt;
+  std::vector<KeyframeOverlap> mature;
+  for (const KeyframeOverlap& o : it->second)
+    if (!IsYoung(o)) mature.push_back(o);
+  int inliers = 0;
+  std::optional<Sim3d> t = EstimateMapTransform(mature, poses, &inliers);
+  if (!t) t = EstimateMapTransform(it->second, poses, &inliers);
+  if (!t) return std::nullopt;
+  return a < b ? *t : t->Inverse();  // stored with the smaller id as side a
+}
+
 std::optional<MergeDecision> FusionGraph::NextMerge(const PoseLookup& poses) {
   // An edge is decided on its mature weight (overlaps without young keyframes), or on its
   // whole weight once that exceeds young_fallback_factor x m (maps that overlap only where

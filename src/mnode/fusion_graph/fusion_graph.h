@@ -63,6 +63,9 @@ struct FusionGraphOptions {
   // are the young overlaps used too. 0: every keyframe counts alike.
   int young_keyframes = 3;
   double young_fallback_factor = 6.0;
+  // After a merge, verified pairs between the merged maps go to both nodes as edges of their
+  // joined graphs (CommandPlanner). false: a merge is decided once and left as it is.
+  bool edges_after_merge = true;
   common::Status Check() const;
 };
 
@@ -79,6 +82,7 @@ class FusionGraph {
   // Adds an overlap between different nodes (a.node != b.node).
   void AddOverlap(KeyframeOverlap overlap);
 
+  const FusionGraphOptions& options() const { return options_; }
   int Weight(uint32_t a, uint32_t b) const;        // c_ij: all matched features
   int MatureWeight(uint32_t a, uint32_t b) const;  // without overlaps of young keyframes
   bool Joined(uint32_t a, uint32_t b) const;  // same merged group
@@ -87,6 +91,14 @@ class FusionGraph {
   // The next merge to order, heaviest eligible edge first; marks the pair merged.
   // nullopt when no edge passes the threshold (or the Sim(3) cannot be computed yet).
   std::optional<MergeDecision> NextMerge(const PoseLookup& poses);
+
+  // map_a_from_map_b fitted as a merge decision fits it (pooled inlier points, weighted,
+  // robust refits), on every overlap between a and b so far (without young keyframes when
+  // the mature ones give a fit) and the latest poses; nullopt without enough points.
+  std::optional<common::Sim3d> MapTransform(uint32_t a, uint32_t b, const PoseLookup& poses) const;
+
+  // An overlap of a node's first keyframes (FusionGraphOptions::young_keyframes).
+  bool IsYoung(const KeyframeOverlap& o) const;
 
   // Marks a pair as already merged (e.g. state reloaded after a restart).
   void MarkMerged(uint32_t a, uint32_t b);
@@ -99,7 +111,6 @@ class FusionGraph {
                                                     int* inlier_points) const;
 
   FusionGraphOptions options_;
-  bool IsYoung(const KeyframeOverlap& o) const;
 
   std::map<Key, int> weight_, mature_weight_;
   std::map<Key, std::vector<KeyframeOverlap>> overlaps_;

@@ -84,6 +84,7 @@ std::string StatusJson(const MnodeStatus& s) {
              .Add("pending_queries_max", static_cast<int64_t>(s.pending_queries_max))
              .Add("merges_issued", s.merges_issued)
              .Add("loop_closures_issued", s.loop_closures_issued)
+             .Add("inter_map_edges_issued", s.inter_map_edges_issued)
              .AddRaw("nodes", nodes)
              .AddRaw("fusion_edges", edges)
              .str() +
@@ -94,9 +95,9 @@ std::string StatusText(const MnodeStatus& s) {
   std::ostringstream out;
   char head[160];
   std::snprintf(head, sizeof(head),
-                "mnode %s  up %.0f s  | %llu keyframes matched | merges %d | loop closures %d\n",
+                "mnode %s  up %.0f s  | %llu keyframes matched | merges %d (+%d edges) | loop closures %d\n",
                 s.listen.c_str(), s.uptime_s, static_cast<unsigned long long>(s.keyframes_matched),
-                s.merges_issued, s.loop_closures_issued);
+                s.merges_issued, s.inter_map_edges_issued, s.loop_closures_issued);
   out << head;
   if (s.shed_queries > 0 || s.pending_queries > 0) {
     char load[160];

@@ -46,6 +46,7 @@ struct MnodeStatus {
   uint64_t pending_queries = 0, pending_queries_max = 0;
   int merges_issued = 0;
   int loop_closures_issued = 0;
+  int inter_map_edges_issued = 0;  // verified pairs between merged maps (both nodes told)
   std::vector<NodeStatus> nodes;       // by node id
   std::vector<FusionEdgeStatus> edges;  // by (a, b)
 };

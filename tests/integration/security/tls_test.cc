@@ -326,16 +326,22 @@ TEST_F(TlsSecurityTest, MutualTlsRefusesClientsWithoutATrustedCertificate) {
       << log.text();
   untrusted.Stop();
   EXPECT_TRUE(connected_.Items().empty());
+  // A trusted certificate claims only the node id it names (CN=enode-1 here).
+  Client impostor;
+  ASSERT_TRUE(impostor.Start(ClientFor(4, ClientTls(ca_, client_files_)), {}).ok());
+  EXPECT_TRUE(log.WaitFor("issued to 'enode-1', not to node 4")) << log.text();
+  impostor.Stop();
+  EXPECT_TRUE(connected_.Items().empty());
   Client good;
   Inbox<int> up;
-  ASSERT_TRUE(good.Start(ClientFor(4, ClientTls(ca_, client_files_)),
+  ASSERT_TRUE(good.Start(ClientFor(1, ClientTls(ca_, client_files_)),
                          {[&](const HelloAck&) { up.Add(1); }, {}, {}, {}})
                   .ok());
   ASSERT_TRUE(up.WaitForCount(1));
-  ASSERT_TRUE(good.Send(testing::MakeTestPoseGraph(4, 2), Priority::kBulk).ok());
+  ASSERT_TRUE(good.Send(testing::MakeTestPoseGraph(1, 2), Priority::kBulk).ok());
   EXPECT_TRUE(messages_.WaitForCount(1));
   ASSERT_EQ(connected_.Items().size(), 1u);
-  EXPECT_EQ(connected_.Items()[0].node_id, 4u);
+  EXPECT_EQ(connected_.Items()[0].node_id, 1u);
 }
 
 TEST_F(TlsSecurityTest, VerifyHostChecksTheServerCertificateNamesTheHost) {

@@ -110,11 +110,26 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   ASSERT_EQ(to1.correspondences.size(), 2u);
   EXPECT_EQ(to1.correspondences[0].own.node, 1u);
   EXPECT_EQ(to2.correspondences[0].own.node, 2u);
-  // The same pair is never ordered again.
-  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 7}, {1, 5}, 400)}, Identity).empty());
+  // The same pair is never ordered to merge again; a later verified pair between the
+  // merged maps goes to both nodes, each with its own keyframe first, once.
+  auto later = planner.OnOverlaps({Overlap({2, 7}, {1, 5}, 400)}, Identity);
+  ASSERT_EQ(later.size(), 2u);
+  EXPECT_EQ(later[0].to_node, 2u);
+  EXPECT_EQ(later[1].to_node, 1u);
+  const auto& at2 = std::get<common::LoopClosureCommand>(later[0].command);
+  const auto& at1 = std::get<common::LoopClosureCommand>(later[1].command);
+  EXPECT_EQ(at2.a, (KeyframeId{2, 7}));
+  EXPECT_EQ(at1.a, (KeyframeId{1, 5}));
+  EXPECT_TRUE((at1.a_from_b * at2.a_from_b).ToMatrix().isApprox(Eigen::Matrix4d::Identity(), 1e-9));
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({1, 5}, {2, 7}, 400)}, Identity).empty());
+  // Nor with a node's first keyframes (their depth is biased; FusionGraphOptions).
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 1}, {1, 6}, 400)}, Identity).empty());
   EXPECT_EQ(planner.merges_issued(), 1);
-  EXPECT_EQ(CountLines(path, "merge"), 1);
-  EXPECT_EQ(CountLines(path, "\"overlap\""), 3);
+  EXPECT_EQ(planner.inter_map_issued(), 1);
+  EXPECT_EQ(planner.loops_issued(), 0);
+  EXPECT_EQ(CountLines(path, "\"merge\""), 1);
+  EXPECT_EQ(CountLines(path, "inter_map_edge"), 1);
+  EXPECT_EQ(CountLines(path, "\"overlap\""), 5);
 }
 
 // A node that connects again gets its merges again (it may be a restarted process that knows

@@ -56,6 +56,68 @@ TEST(JoinedMap, JointOptimisationCorrectsAnInexactMergeTransform) {
   EXPECT_LT((est.translation - world_from_late.translation).norm(), 1e-3);
 }
 
+// A merge decided on a few pairs whose transform is off (its correspondences agree with it),
+// then pairs verified later between the maps: the joined graph moves the peer toward where
+// the later pairs put it, and MergeMovement says by how much.
+TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
+  NodeMap own(1, Sim3d(), 0.0);
+  NodeMap peer(2, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())),
+                        Eigen::Vector3d(1, 2, 3), 0.4), 0.5);
+  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;
+  common::MergeCommand cmd = testing::InexactMerge(own, peer);
+  for (common::KeyframeCorrespondence& c : cmd.correspondences) {  // as wrong as the transform
+    c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * cmd.own_map_from_peer_map *
+                      peer.map_from_kf(c.peer.local);
+    c.inliers = 20;
+  }
+  JoinedMap joined(1);
+  ASSERT_TRUE(joined.AddLink(cmd).ok());
+  ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
+  auto solve = [&] {
+    PoseGraphOptimiserOptions options;
+    for (const auto& v : own.graph.vertices) options.fixed.push_back(v.id);
+    auto result = OptimisePoseGraph(joined.JoinGraph(own.graph), options);
+    ASSERT_TRUE(result.ok()) << result.message();
+    joined.ApplyOptimised(result->vertices);
+  };
+  auto error = [&](uint32_t i) {
+    return ((own.world_from_map * *joined.PeerKeyframePose({2, i})).translation - peer.world_from_kf[i].translation).norm();
+  };
+  solve();
+  const double before = error(5);
+  EXPECT_GT(before, 0.04);
+  EXPECT_LT(joined.MergeMovement(2).rotation_deg, 0.1);
+
+  // Five exact pairs, better supported, verified after the merge; one of them twice.
+  for (uint32_t i = 0; i < 5; ++i) {
+    common::KeyframeCorrespondence c;
+    c.own = {1, i};
+    c.peer = {2, 5 - i};
+    c.own_from_peer = own.map_from_kf(i).Inverse() * truth * peer.map_from_kf(5 - i);
+    c.inliers = 150;
+    auto added = joined.AddInterMapEdge(c);
+    ASSERT_TRUE(added.ok()) << added.message();
+    EXPECT_TRUE(*added);
+    if (i == 0) EXPECT_FALSE(*joined.AddInterMapEdge(c));
+  }
+  EXPECT_EQ(joined.NumInterMapEdges(), 5u);
+  EXPECT_EQ(joined.PeerPart().edges.size(), 5u + 3u + 5u);
+  solve();
+  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(error(i), 0.25 * before) << i;
+  const JoinedMap::Movement moved = joined.MergeMovement(2);
+  EXPECT_EQ(moved.keyframes, 6);
+  EXPECT_GT(moved.rotation_deg, 2.0);
+  EXPECT_LT(moved.rotation_deg, 3.5);
+
+  // Not with a node we have not merged with, nor between two of our own keyframes.
+  common::KeyframeCorrespondence stranger;
+  stranger.own = {1, 0};
+  stranger.peer = {3, 0};
+  EXPECT_FALSE(joined.AddInterMapEdge(stranger).ok());
+  stranger.peer = {1, 2};
+  EXPECT_FALSE(joined.AddInterMapEdge(stranger).ok());
+}
+
 TEST(JoinedMap, ChainsAndRefusals) {
   JoinedMap joined(1);
   common::MapTransfer transfer;
