@@ -22,7 +22,8 @@ CollabHub::CollabHub(CollabHubOptions options, common::BoundedQueue<Optimisation
     : options_(std::move(options)),
       optimiser_(optimiser),
       queue_(4096),
-      state_(options_.node_id, nullptr) {
+      state_(options_.node_id, nullptr),
+      objects_(options_.node_id) {
   auto empty = std::make_shared<common::PoseGraph>();
   empty->node = options_.node_id;
   own_graph_ = std::move(empty);
@@ -162,7 +163,7 @@ common::MapTransfer CollabHub::Snapshot() const {
     map.keyframes.push_back(std::move(copy));
   }
   map.pose_graph = *own_graph_;
-  map.objects = own_objects_;
+  map.objects = objects_.objects();
   return map;
 }
 
@@ -284,10 +285,7 @@ void CollabHub::PlaceScripted(const common::Keyframe& kf) {
     if (kf.timestamp_s - first_timestamp_s_ + 1e-9 < c.time_s) break;
     ++next_script_;
     if (c.kind == ArCommand::Kind::kRemove) {
-      if (c.index >= 0 && static_cast<size_t>(c.index) < own_objects_.size()) {
-        own_objects_[c.index].removed = true;
-        state_.OnOwnObject(own_objects_[c.index]);
-      }
+      if (const auto removed = objects_.RemoveAt(c.index); removed.ok()) state_.OnOwnObject(*removed);
       continue;
     }
     auto object = PlaceOnSurface(kf, kf.map_from_kf.Inverse(), kf.camera, {c.u, c.v}, {}, c.size_rel);
@@ -303,12 +301,9 @@ void CollabHub::PlaceScripted(const common::Keyframe& kf) {
 }
 
 const common::VirtualObject& CollabHub::AddOwnObject(common::VirtualObject object) {
-  object.owner = options_.node_id;
-  object.id = (static_cast<uint64_t>(options_.node_id) << 32) | own_objects_.size();
-  object.rgba = options_.node_id % 2 == 1 ? 0xff8020ffu : 0x2080ffffu;
-  own_objects_.push_back(object);
-  state_.OnOwnObject(object);
-  return own_objects_.back();
+  const common::VirtualObject& placed = objects_.Add(std::move(object));
+  state_.OnOwnObject(placed);
+  return placed;
 }
 
 ArEditResult CollabHub::ApplyArEdit(const ArEdit& edit) {
@@ -330,23 +325,14 @@ ArEditResult CollabHub::ApplyArEdit(const ArEdit& edit) {
                              << ", " << edit.pixel.y() << ")";
     return {common::Status::Ok(), placed};
   }
-  auto it = std::find_if(own_objects_.begin(), own_objects_.end(),
-                         [&](const common::VirtualObject& o) { return o.id == edit.object; });
-  if (it == own_objects_.end() || it->removed)
-    return {common::Status::Error("AR: " + ObjectName(edit.object) +
-                                  " is not one of this node's cubes"),
-            std::nullopt};
-  if (edit.kind == ArEdit::Kind::kRemove) {
-    it->removed = true;
-  } else {
-    if (!(edit.factor > 0) || !std::isfinite(edit.factor))
-      return {common::Status::Error("AR: bad size factor"), std::nullopt};
-    it->size *= edit.factor;
-  }
-  state_.OnOwnObject(*it);
-  DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(it->id)
-                           << (it->removed ? " removed" : " resized to " + std::to_string(it->size));
-  return {common::Status::Ok(), *it};
+  const common::Result<common::VirtualObject> changed = edit.kind == ArEdit::Kind::kRemove
+                                                           ? objects_.Remove(edit.object)
+                                                           : objects_.Resize(edit.object, edit.factor);
+  if (!changed.ok()) return {changed.status(), std::nullopt};
+  state_.OnOwnObject(*changed);
+  DSLAM_LOG(INFO, kModule) << "AR window: cube " << ObjectName(changed->id)
+                           << (changed->removed ? " removed" : " resized to " + std::to_string(changed->size));
+  return {common::Status::Ok(), *changed};
 }
 
 void CollabHub::ReportMergeMovement() {
@@ -376,7 +362,7 @@ std::vector<JoinedKeyframePose> CollabHub::PeerKeyframePoses() const {
 std::vector<common::VirtualObject> CollabHub::Objects() const { return AllObjects(); }
 
 std::vector<common::VirtualObject> CollabHub::AllObjects() const {
-  std::vector<common::VirtualObject> out = own_objects_;
+  std::vector<common::VirtualObject> out = objects_.objects();
   for (const auto& [id, o] : state_.joined().objects())
     if (o.owner != options_.node_id) out.push_back(o);
   return out;

@@ -23,6 +23,7 @@
 #include "common/concurrency/bounded_queue.h"
 #include "enode/ar/ar_edit.h"
 #include "enode/ar/ar_script.h"
+#include "enode/ar/object_store.h"
 #include "enode/collab/collab_link.h"
 #include "enode/collab/collab_state.h"
 #include "enode/collab/map_update.h"
@@ -110,8 +111,8 @@ class CollabHub {
   void FlushToOptimiser();
   void PlaceScripted(const common::Keyframe& kf);
   ArEditResult ApplyArEdit(const ArEdit& edit);
-  // Gives a newly placed object its id (owner node in the high 32 bits), owner and colour,
-  // keeps it and sends it to peers: one path for scripted and interactive placement.
+  // Keeps a newly placed object (the store gives it its id, owner and colour) and sends it
+  // to peers: one path for scripted and interactive placement.
   const common::VirtualObject& AddOwnObject(common::VirtualObject object);
   // Own objects and every peer object known.
   std::vector<common::VirtualObject> AllObjects() const;
@@ -135,7 +136,7 @@ class CollabHub {
   std::shared_ptr<const common::PoseGraph> own_graph_;  // the optimisation thread's latest
   std::deque<OptimisationInput> to_optimiser_;         // not taken by its queue yet
   std::map<common::KeyframeId, std::shared_ptr<const common::Keyframe>> own_keyframes_;
-  std::vector<common::VirtualObject> own_objects_;
+  ArObjectStore objects_;  // own objects
   std::map<uint32_t, MergeMoved> merge_moved_;
   size_t next_script_ = 0;
   double first_timestamp_s_ = -1;
