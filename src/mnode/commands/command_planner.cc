@@ -1,5 +1,7 @@
 #include "mnode/commands/command_planner.h"
 
+#include <cmath>
+
 #include "common/core/logging.h"
 
 namespace dslam::mnode {
@@ -161,8 +163,8 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
       // as the decision was fitted), seen between these two keyframes: one pair's own RANSAC
       // estimate, from a few dozen points, is much less precise.
       common::Sim3d query_from_match = o.query_from_match;
-      if (const auto t = graph_.MapTransform(*va, *vb, poses))
-        query_from_match = PairThroughMaps(o.query, o.match, *t, poses).value_or(query_from_match);
+      const std::optional<common::Sim3d> refit = graph_.MapTransform(*va, *vb, poses);
+      if (refit) query_from_match = PairThroughMaps(o.query, o.match, *refit, poses).value_or(query_from_match);
       out.push_back({common::MapOwner(o.query.node),
                      common::LoopClosureCommand{o.query, o.match, query_from_match, o.inliers}});
       out.push_back({common::MapOwner(o.match.node),
@@ -171,15 +173,26 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
       DSLAM_LOG(INFO, "commands") << "maps merged already: " << o.query.ToString() << " <-> "
                                   << o.match.ToString() << " (" << o.inliers
                                   << " inliers) goes to both nodes' joined graphs";
-      if (log_)
-        log_->Write("inter_map_edge", JsonObject()
-                                          .Add("node_a", common::MapOwner(o.query.node))
-                                          .Add("node_b", common::MapOwner(o.match.node))
-                                          .Add("a", o.query.ToString())
-                                          .Add("b", o.match.ToString())
-                                          .Add("matches", o.matches)
-                                          .Add("inliers", o.inliers)
-                                          .Add("a_from_b", query_from_match));
+      if (log_) {
+        JsonObject event;
+        event.Add("node_a", common::MapOwner(o.query.node))
+            .Add("node_b", common::MapOwner(o.match.node))
+            .Add("a", o.query.ToString())
+            .Add("b", o.match.ToString())
+            .Add("matches", o.matches)
+            .Add("inliers", o.inliers)
+            .Add("a_from_b", query_from_match);
+        // How far the refitted transform has moved from the decision (direct merges only).
+        const auto decided = decided_.find({std::min(*va, *vb), std::max(*va, *vb)});
+        if (refit && decided != decided_.end()) {
+          const common::Sim3d a_from_b = *va < *vb ? decided->second : decided->second.Inverse();
+          const common::Sim3d moved = a_from_b.Inverse() * *refit;
+          event.Add("refit_moved_deg", Eigen::AngleAxisd(moved.rotation).angle() * 180.0 / M_PI)
+              .Add("refit_moved_translation", moved.translation.norm())
+              .Add("refit_scale_ratio", moved.scale);
+        }
+        log_->Write("inter_map_edge", event);
+      }
     }
   }
   while (auto d = graph_.NextMerge(poses)) {
@@ -188,6 +201,7 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     out.push_back({d->node_b, MakeMergeCommand(*d, false, poses)});
     issued_merges_.push_back(out[out.size() - 2]);
     issued_merges_.push_back(out.back());
+    decided_[{d->node_a, d->node_b}] = d->map_a_from_map_b;
     DSLAM_LOG(INFO, "commands") << "merge nodes " << d->node_a << " and " << d->node_b
                                 << " (c = " << d->weight << ", " << d->overlaps.size()
                                 << " keyframe pairs, " << d->inlier_points

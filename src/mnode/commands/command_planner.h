@@ -94,6 +94,8 @@ class CommandPlanner {
   std::function<std::optional<double>(common::KeyframeId)> timestamp_of_;
   std::map<uint32_t, std::string> addresses_;
   std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
+  // The transform of each merge decided in this process, map_a_from_map_b by (a, b), a < b.
+  std::map<std::pair<uint32_t, uint32_t>, common::Sim3d> decided_;
   std::set<std::pair<uint64_t, uint64_t>> loops_;
   // Joins between maps of one node; a group is known by its first map (the smallest id).
   common::UnionFind<uint32_t> joined_maps_;

@@ -129,6 +129,7 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   EXPECT_EQ(planner.loops_issued(), 0);
   EXPECT_EQ(CountLines(path, "\"merge\""), 1);
   EXPECT_EQ(CountLines(path, "inter_map_edge"), 1);
+  EXPECT_EQ(CountLines(path, "refit_moved_deg"), 1);  // how far the merge moved since
   EXPECT_EQ(CountLines(path, "\"overlap\""), 5);
 }
 
