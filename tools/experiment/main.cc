@@ -365,6 +365,10 @@ int RunDemo(const Options& o) {
                   "later\n", *first, score->merge_time_s - *first);
     std::printf("merged maps' relative transform error: %.2f cm, %.3f deg, scale %.4f\n",
                 100 * score->translation_m, score->rotation_deg, score->scale_error);
+    if (score->final_scored)
+      std::printf("the same at the end of the run, as the joined maps hold it after the edges found "
+                  "since: %.2f cm, %.3f deg\n",
+                  100 * score->final_translation_m, score->final_rotation_deg);
   } else {
     std::printf("no merge happened (see %s/mnode/events.jsonl)\n", o.out.c_str());
   }
