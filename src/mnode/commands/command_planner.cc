@@ -58,6 +58,22 @@ common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bo
   return c;
 }
 
+std::optional<common::Sim3d> CommandPlanner::RefittedTransform(uint32_t a, uint32_t b,
+                                                               const FusionGraph::PoseLookup& poses) {
+  // Refitted once the pair's overlaps have grown by a quarter (at least 4) since the last
+  // fit: a fit pools every point of every pair, so refitting on each one would cost the
+  // decision latency of a large fleet O(pairs^2).
+  const std::pair<uint32_t, uint32_t> key{std::min(a, b), std::max(a, b)};
+  const size_t n = graph_.NumOverlaps(a, b);
+  auto cached = refits_.find(key);
+  if (cached == refits_.end() || n >= cached->second.overlaps + std::max<size_t>(4, cached->second.overlaps / 4)) {
+    const std::optional<common::Sim3d> fit = graph_.MapTransform(key.first, key.second, poses);
+    if (!fit) return std::nullopt;
+    cached = refits_.insert_or_assign(key, Refit{n, *fit}).first;
+  }
+  return a == key.first ? cached->second.map_a_from_map_b : cached->second.map_a_from_map_b.Inverse();
+}
+
 std::optional<common::Sim3d> CommandPlanner::PairThroughMaps(common::KeyframeId a, common::KeyframeId b,
                                                              const common::Sim3d& map_a_from_map_b,
                                                              const FusionGraph::PoseLookup& poses) {
@@ -163,7 +179,7 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
       // as the decision was fitted), seen between these two keyframes: one pair's own RANSAC
       // estimate, from a few dozen points, is much less precise.
       common::Sim3d query_from_match = o.query_from_match;
-      const std::optional<common::Sim3d> refit = graph_.MapTransform(*va, *vb, poses);
+      const std::optional<common::Sim3d> refit = RefittedTransform(*va, *vb, poses);
       if (refit) query_from_match = PairThroughMaps(o.query, o.match, *refit, poses).value_or(query_from_match);
       out.push_back({common::MapOwner(o.query.node),
                      common::LoopClosureCommand{o.query, o.match, query_from_match, o.inliers}});

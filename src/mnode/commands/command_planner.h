@@ -84,6 +84,9 @@ class CommandPlanner {
   // (PairThroughMaps), not each pair's own RANSAC estimate.
   common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a,
                                         const FusionGraph::PoseLookup& poses) const;
+  // map_a_from_map_b of two merged maps, refitted on their pairs so far (FusionGraph::
+  // MapTransform), or the last fit while few pairs have come since.
+  std::optional<common::Sim3d> RefittedTransform(uint32_t a, uint32_t b, const FusionGraph::PoseLookup& poses);
   // kf_a_from_kf_b implied by map_a_from_map_b at the keyframes' latest poses.
   static std::optional<common::Sim3d> PairThroughMaps(common::KeyframeId a, common::KeyframeId b,
                                                       const common::Sim3d& map_a_from_map_b,
@@ -96,6 +99,11 @@ class CommandPlanner {
   std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
   // The transform of each merge decided in this process, map_a_from_map_b by (a, b), a < b.
   std::map<std::pair<uint32_t, uint32_t>, common::Sim3d> decided_;
+  struct Refit {
+    size_t overlaps = 0;  // the pair's overlaps when fitted
+    common::Sim3d map_a_from_map_b;
+  };
+  std::map<std::pair<uint32_t, uint32_t>, Refit> refits_;  // by (a, b), a < b
   std::set<std::pair<uint64_t, uint64_t>> loops_;
   // Joins between maps of one node; a group is known by its first map (the smallest id).
   common::UnionFind<uint32_t> joined_maps_;

@@ -83,6 +83,10 @@ class FusionGraph {
   void AddOverlap(KeyframeOverlap overlap);
 
   const FusionGraphOptions& options() const { return options_; }
+  size_t NumOverlaps(uint32_t a, uint32_t b) const {
+    const auto it = overlaps_.find(MakeKey(a, b));
+    return it == overlaps_.end() ? 0 : it->second.size();
+  }
   int Weight(uint32_t a, uint32_t b) const;        // c_ij: all matched features
   int MatureWeight(uint32_t a, uint32_t b) const;  // without overlaps of young keyframes
   bool Joined(uint32_t a, uint32_t b) const;  // same merged group
