@@ -57,7 +57,7 @@ MnodeStatus App::CurrentStatus() const {
     for (NodeStatus& n : s.nodes)
       if (auto it = stats.shed_per_node.find(n.node); it != stats.shed_per_node.end())
         n.shed_queries = it->second;
-    for (const auto& e : stats.edges) s.edges.push_back({e.a, e.b, e.weight, e.joined});
+    for (const auto& e : stats.edges) s.edges.push_back({e.a, e.b, e.weight, e.joined, e.moved_deg});
   }
   return s;
 }

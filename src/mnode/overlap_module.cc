@@ -316,7 +316,7 @@ void OverlapModule::PublishStats() {
   stats_.keyframes = match_ms_.size();
   stats_.edges.clear();
   for (const auto& [a, b] : graph.Edges())
-    stats_.edges.push_back({a, b, graph.Weight(a, b), graph.Joined(a, b)});
+    stats_.edges.push_back({a, b, graph.Weight(a, b), graph.Joined(a, b), planner_.MergeMovedDeg(a, b).value_or(-1)});
   stats_.loop_closures = planner_.loops_issued();
   stats_.inter_map_edges = planner_.inter_map_issued();
   stats_.merges = planner_.merges_issued();

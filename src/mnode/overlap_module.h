@@ -59,6 +59,7 @@ struct OverlapModuleStats {
     uint32_t a = 0, b = 0;  // a < b
     int weight = 0;         // c_ab
     bool joined = false;    // same merged group
+    double moved_deg = -1;  // the merge's latest refit against its decision; -1: none yet
   };
   std::vector<Edge> edges;  // the fusion graph's edges
 };

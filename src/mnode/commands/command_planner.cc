@@ -189,6 +189,13 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
       DSLAM_LOG(INFO, "commands") << "maps merged already: " << o.query.ToString() << " <-> "
                                   << o.match.ToString() << " (" << o.inliers
                                   << " inliers) goes to both nodes' joined graphs";
+      // How far the refitted transform has moved from the decision (direct merges only).
+      const auto decided = decided_.find({std::min(*va, *vb), std::max(*va, *vb)});
+      std::optional<common::Sim3d> moved;
+      if (refit && decided != decided_.end()) {
+        moved = (*va < *vb ? decided->second : decided->second.Inverse()).Inverse() * *refit;
+        moved_deg_[decided->first] = Eigen::AngleAxisd(moved->rotation).angle() * 180.0 / M_PI;
+      }
       if (log_) {
         JsonObject event;
         event.Add("node_a", common::MapOwner(o.query.node))
@@ -198,15 +205,10 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
             .Add("matches", o.matches)
             .Add("inliers", o.inliers)
             .Add("a_from_b", query_from_match);
-        // How far the refitted transform has moved from the decision (direct merges only).
-        const auto decided = decided_.find({std::min(*va, *vb), std::max(*va, *vb)});
-        if (refit && decided != decided_.end()) {
-          const common::Sim3d a_from_b = *va < *vb ? decided->second : decided->second.Inverse();
-          const common::Sim3d moved = a_from_b.Inverse() * *refit;
-          event.Add("refit_moved_deg", Eigen::AngleAxisd(moved.rotation).angle() * 180.0 / M_PI)
-              .Add("refit_moved_translation", moved.translation.norm())
-              .Add("refit_scale_ratio", moved.scale);
-        }
+        if (moved)
+          event.Add("refit_moved_deg", moved_deg_[decided->first])
+              .Add("refit_moved_translation", moved->translation.norm())
+              .Add("refit_scale_ratio", moved->scale);
         log_->Write("inter_map_edge", event);
       }
     }

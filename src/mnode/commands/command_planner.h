@@ -75,6 +75,12 @@ class CommandPlanner {
   int loops_issued() const { return loops_issued_; }
   // Verified keyframe pairs between maps already merged, sent to both nodes as loop closures.
   int inter_map_issued() const { return inter_map_issued_; }
+  // How far (degrees) the latest refit of a merge decided here has turned from the
+  // decision; nullopt before any later pair.
+  std::optional<double> MergeMovedDeg(uint32_t a, uint32_t b) const {
+    const auto it = moved_deg_.find({std::min(a, b), std::max(a, b)});
+    return it == moved_deg_.end() ? std::nullopt : std::optional<double>(it->second);
+  }
 
  private:
   static std::pair<uint64_t, uint64_t> LoopKey(common::KeyframeId a, common::KeyframeId b) {
@@ -104,6 +110,7 @@ class CommandPlanner {
     common::Sim3d map_a_from_map_b;
   };
   std::map<std::pair<uint32_t, uint32_t>, Refit> refits_;  // by (a, b), a < b
+  std::map<std::pair<uint32_t, uint32_t>, double> moved_deg_;  // by (a, b), a < b
   std::set<std::pair<uint64_t, uint64_t>> loops_;
   // Joins between maps of one node; a group is known by its first map (the smallest id).
   common::UnionFind<uint32_t> joined_maps_;

@@ -40,16 +40,20 @@ void WriteAll(const std::string& bytes) {
 }
 }  // namespace
 
+static std::string FormatDeg(double deg) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.2f deg", deg);
+  return text;
+}
+
 std::string FusionEdgesJson(const std::vector<FusionEdgeStatus>& edges) {
   std::string out = "[";
   for (const FusionEdgeStatus& e : edges) {
     if (out.size() > 1) out += ", ";
-    out += JsonObject()
-               .Add("a", e.a)
-               .Add("b", e.b)
-               .Add("weight", e.weight)
-               .AddRaw("merged", e.merged ? "true" : "false")
-               .str();
+    JsonObject edge;
+    edge.Add("a", e.a).Add("b", e.b).Add("weight", e.weight).AddRaw("merged", e.merged ? "true" : "false");
+    if (e.moved_deg >= 0) edge.Add("moved_deg", e.moved_deg);
+    out += edge.str();
   }
   return out + "]";
 }
@@ -119,7 +123,8 @@ std::string StatusText(const MnodeStatus& s) {
   if (!s.edges.empty()) {
     out << "  fusion graph (merge at c > " << s.merge_threshold << "):";
     for (const FusionEdgeStatus& e : s.edges)
-      out << "  " << e.a << "-" << e.b << " c=" << e.weight << (e.merged ? " merged" : "");
+      out << "  " << e.a << "-" << e.b << " c=" << e.weight << (e.merged ? " merged" : "")
+          << (e.moved_deg >= 0 ? " (moved " + FormatDeg(e.moved_deg) + ")" : "");
     out << "\n";
   }
   return out.str();

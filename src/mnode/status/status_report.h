@@ -31,6 +31,9 @@ struct FusionEdgeStatus {
   uint32_t a = 0, b = 0;  // a < b
   int weight = 0;         // c_ab: matched features summed over keyframe pairs
   bool merged = false;    // a merge between the two maps was ordered
+  // Degrees the merge's transform, refitted on the pairs found since, has turned from its
+  // decision (-1: no later pair yet, or not a merge decided by this process).
+  double moved_deg = -1;
 };
 
 struct MnodeStatus {

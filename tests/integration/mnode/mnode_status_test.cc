@@ -113,6 +113,11 @@ TEST(MnodeStatus, FusionEdgesAndAnUnwritableFile) {
   EXPECT_NE(json.find("{\"a\": 1, \"b\": 2, \"weight\": 140, \"merged\": true}"), std::string::npos)
       << json;
   EXPECT_NE(StatusText(s).find("1-2 c=140 merged"), std::string::npos) << StatusText(s);
+  // A merge that has learnt from later pairs says how far it turned since its decision.
+  s.edges.push_back({1, 3, 200, true, 0.4});
+  EXPECT_NE(StatusJson(s).find("\"weight\": 200, \"merged\": true, \"moved_deg\": 0.4}"), std::string::npos)
+      << StatusJson(s);
+  EXPECT_NE(StatusText(s).find("1-3 c=200 merged (moved 0.40 deg)"), std::string::npos) << StatusText(s);
   const common::Status bad = WriteStatusFile(s, "/nonexistent-dir/status.json");
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.message().find("/nonexistent-dir/status.json"), std::string::npos);
