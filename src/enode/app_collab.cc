@@ -34,16 +34,14 @@ common::Status WriteMergedKeyframes(const RunSnapshot& snapshot, const CollabHub
   common::Trajectory peers;
   for (const JoinedKeyframePose& p : hub.PeerKeyframePoses())
     if (p.received) peers.push_back({p.timestamp_s, p.map_from_kf.ToRigid()});  // time known
-  std::sort(peers.begin(), peers.end(), [](const common::StampedPose& a, const common::StampedPose& b) {
+  const auto by_time = [](const common::StampedPose& a, const common::StampedPose& b) {
     return a.timestamp_s < b.timestamp_s;
-  });
+  };
+  std::sort(peers.begin(), peers.end(), by_time);
   DSLAM_RETURN_IF_ERROR(common::WriteTumTrajectory(peers, out_dir + "/peer_keyframes.tum"));
   common::Trajectory merged = own;
   merged.insert(merged.end(), peers.begin(), peers.end());
-  std::sort(merged.begin(), merged.end(),
-            [](const common::StampedPose& a, const common::StampedPose& b) {
-              return a.timestamp_s < b.timestamp_s;
-            });
+  std::sort(merged.begin(), merged.end(), by_time);
   return common::WriteTumTrajectory(merged, out_dir + "/keyframes.tum");
 }
 

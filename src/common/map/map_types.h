@@ -86,6 +86,14 @@ struct KeyframeCorrespondence {
   int inliers = 0;
 };
 
+// The information of a pose-graph edge measured from matched features between two
+// keyframes (the mnode's loop closures and merge correspondences): more inliers, more
+// confident, within [10, 200] on every axis.
+inline Matrix7d FeatureEdgeInformation(int inliers) {
+  const double w = inliers < 10 ? 10.0 : inliers > 200 ? 200.0 : static_cast<double>(inliers);
+  return Matrix7d::Identity() * w;
+}
+
 struct MergeCommand {
   uint32_t peer_node = 0;
   std::string peer_address;  // host:port of the peer's map-merge listener

@@ -7,6 +7,19 @@
 #include <vector>
 
 namespace dslam::enode {
+namespace {
+
+// An edge from our keyframe to the peer's, measured by the mnode's features.
+common::PoseGraphEdge CorrespondenceEdge(const common::KeyframeCorrespondence& c) {
+  common::PoseGraphEdge e;
+  e.from = c.own;
+  e.to = c.peer;
+  e.from_from_to = c.own_from_peer;
+  e.information = common::FeatureEdgeInformation(c.inliers);
+  return e;
+}
+
+}  // namespace
 
 using common::KeyframeId;
 using common::Sim3d;
@@ -131,25 +144,9 @@ common::PoseGraph JoinedMap::PeerPart() const {
       present[id] = true;
     }
     for (const auto& e : link.edges) g.edges.push_back(e);
-    for (const auto& c : link.command.correspondences) {
-      common::PoseGraphEdge e;
-      e.from = c.own;
-      e.to = c.peer;
-      e.from_from_to = c.own_from_peer;
-      // Feature-based constraints: confident, more so with more inliers.
-      const double w = std::clamp(static_cast<double>(c.inliers), 10.0, 200.0);
-      e.information = common::Matrix7d::Identity() * w;
-      g.edges.push_back(e);
-    }
+    for (const auto& c : link.command.correspondences) g.edges.push_back(CorrespondenceEdge(c));
   }
-  for (const auto& c : inter_map_) {  // weighed as the merge's own correspondences
-    common::PoseGraphEdge e;
-    e.from = c.own;
-    e.to = c.peer;
-    e.from_from_to = c.own_from_peer;
-    e.information = common::Matrix7d::Identity() * std::clamp(static_cast<double>(c.inliers), 10.0, 200.0);
-    g.edges.push_back(e);
-  }
+  for (const auto& c : inter_map_) g.edges.push_back(CorrespondenceEdge(c));  // as the merge's own
   return g;
 }
 

@@ -107,7 +107,7 @@ void OptimisationStage::Handle(const common::LoopClosureCommand& lc) {
   e.from = lc.a;
   e.to = lc.b;
   e.from_from_to = lc.a_from_b;
-  e.information = common::Matrix7d::Identity() * std::clamp(static_cast<double>(lc.inliers), 10.0, 200.0);
+  e.information = common::FeatureEdgeInformation(lc.inliers);
   RefineLoopEdge(&e);
   DSLAM_LOG(INFO, "optimisation") << "loop closure " << lc.a.ToString() << " - " << lc.b.ToString()
                                   << " (" << lc.inliers << " inliers) inserted";
