@@ -182,12 +182,13 @@ R=$OUT/descriptors.md
   echo "## Keyframes on the wire and the mnode's query, Experiment I's runs"
   echo
   echo "\`dslam-experiment merge --trials N --resume --out $OUT/exp1-CONFIG --enode-args FLAGS\`: per node"
-  echo "and trial, stats.json's keyframe_bytes_median / _p95 and bytes_to_mnode / bytes_to_peers over"
+  echo "and trial, stats.json's keyframe_bytes_median / _p95 (to the mnode: features only, no image or"
+  echo "depth), peer_keyframe_bytes_median (to the peer, with image and depth) and bytes_to_mnode / bytes_to_peers over"
   echo "the 10 s of camera time; medians over nodes and trials. Query = the mnode's match time per"
   echo "keyframe (events.jsonl mnode_stopped: 2 databases), median over trials of the runs' median / p95."
   echo
-  echo "| config | trials | keyframe KB median | keyframe KB p95 | to mnode KB/s | to peer KB/s | keyframes per node | mnode query ms median | mnode query ms p95 |"
-  echo "|---|---|---|---|---|---|---|---|---|"
+  echo "| config | trials | keyframe KB median | keyframe KB p95 | peer keyframe KB median | to mnode KB/s | to peer KB/s | keyframes per node | mnode query ms median | mnode query ms p95 |"
+  echo "|---|---|---|---|---|---|---|---|---|---|"
   for c in $CONFIGS; do
     d=$OUT/exp1-$c/merge
     [ -d "$d" ] || continue
@@ -196,13 +197,14 @@ R=$OUT/descriptors.md
     trials=$(ls -d "$d"/trial* | wc -l)
     med=$(for s in $stats; do json "$s" keyframe_bytes_median; done | pct 0.5 | kb)
     p95=$(for s in $stats; do json "$s" keyframe_bytes_p95; done | pct 0.5 | kb)
+    peer=$(for s in $stats; do json "$s" peer_keyframe_bytes_median; done | awk '$1 > 0' | pct 0.5 | kb)
     to_m=$(for s in $stats; do json "$s" bytes_to_mnode | awk '{print $1 / 10}'; done | pct 0.5 | kb)
     to_p=$(for s in $stats; do json "$s" bytes_to_peers | awk '{print $1 / 10}'; done | pct 0.5 | kb)
     kfs=$(for s in $stats; do json "$s" keyframes; done | pct 0.5)
     ev=$(ls "$d"/trial*/mnode/events.jsonl)
     qm=$(for e in $ev; do json "$e" match_ms_median; done | pct 0.5 | fmt)
     qp=$(for e in $ev; do json "$e" match_ms_p95; done | pct 0.5 | fmt)
-    echo "| $c | $trials | $med | $p95 | $to_m | $to_p | $kfs | $qm | $qp |"
+    echo "| $c | $trials | $med | $p95 | ${peer:-n/a} | $to_m | $to_p | $kfs | $qm | $qp |"
   done
   echo
   if [ -f "$OUT/features/features.md" ]; then

@@ -109,6 +109,8 @@ common::Result<CollabHubOptions> MakeCollabOptions(const AppOptions& options,
   collab.link.key_file = options.key_file;
   collab.link.tls = std::move(tls);
   collab.link.codec = options.wire;
+  collab.link.mnode_pixels = options.mnode_pixels;
+  collab.link.peer_descriptors = options.peer_descriptors;
   collab.linger_s = options.mnode.empty() ? 0.0 : options.linger_s;
   if (!options.ar_script.empty()) {
     auto script = ReadArScript(options.ar_script);

@@ -67,6 +67,10 @@ struct AppOptions {
   // Keyframes on the wire (to the mnode and peers): the strongest `max_features` features,
   // SIFT components on `descriptor_bits` (common/wire/keyframe_codec.h for the rest).
   common::CodecOptions wire;
+  // The mnode gets the image and depth too (it never uses them; peers always get them).
+  bool mnode_pixels = false;
+  // Peers get the descriptors too (they never match them).
+  bool peer_descriptors = false;
   // Constraint search: neighbour and loop-closure edges for every keyframe; relocalisation
   // against the keyframes after a tracking loss.
   bool constraints = true;

@@ -15,6 +15,7 @@ void SummariseCollab(const CollabHub& hub, double elapsed_s, RunSummary* summary
   const CollabStats link = hub.link_stats();
   summary->keyframe_bytes_median = common::Percentile(link.keyframe_bytes, 0.5);
   summary->keyframe_bytes_p95 = common::Percentile(link.keyframe_bytes, 0.95);
+  summary->peer_keyframe_bytes_median = common::Percentile(link.peer_keyframe_bytes, 0.5);
   summary->bytes_per_s = elapsed_s > 0 ? (link.bytes_to_mnode + link.bytes_to_peers) / elapsed_s : 0.0;
   summary->bytes_to_mnode = static_cast<double>(link.bytes_to_mnode);
   summary->bytes_to_peers = static_cast<double>(link.bytes_to_peers);

@@ -110,6 +110,14 @@ int main(int argc, char** argv) {
             "peers take either");
   flags.Add("wire-features", &o.wire.depth.max_features,
             "features a keyframe keeps on the wire to the mnode and peers, strongest first (0 = all)");
+  flags.AddSwitch("mnode-pixels", &o.mnode_pixels,
+                  "send keyframes to the mnode with their image and depth too (by default it "
+                  "gets pose, camera and features with their depth sigma: it matches features, "
+                  "never pixels; peers always get image and depth)");
+  flags.AddSwitch("peer-descriptors", &o.peer_descriptors,
+                  "send keyframes to merged peers with their descriptors (by default peers get "
+                  "image, depth and feature points without descriptors: they never match "
+                  "received keyframes)");
   flags.Add("wire-descriptor-bits", &o.wire.depth.descriptor_bits,
             "SIFT bits per descriptor component on the wire, 2..8 (8 = exact bytes; ORB is always 32 bytes)");
   bool no_constraints = false, no_relocalise = false;

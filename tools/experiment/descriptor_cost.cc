@@ -74,7 +74,8 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
   const DescriptorType types[2] = {DescriptorType::kSift, DescriptorType::kOrb};
   std::vector<double> wall[2], cpu[2], count[2];
   std::vector<std::vector<double>> total(o.variants.size()), feat(o.variants.size()),
-      desc(o.variants.size()), image(o.variants.size()), depth(o.variants.size());
+      desc(o.variants.size()), image(o.variants.size()), depth(o.variants.size()),
+      mnode(o.variants.size()), peer(o.variants.size());
   DescriptorCostResult result;
   for (size_t k = 0; k < o.keyframe_files.size(); ++k) {
     Result<common::Keyframe> read = common::ReadKeyframeFile(o.keyframe_files[k]);
@@ -120,6 +121,15 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
       desc[v].push_back(static_cast<double>(size->descriptors));
       image[v].push_back(static_cast<double>(size->image));
       depth[v].push_back(static_cast<double>(size->depth_mask + size->depth_inv_depth + size->depth_variance));
+      codec.depth.features_only = true;
+      auto slim = common::MeasureKeyframe(1, wire, codec);
+      if (!slim.ok()) return slim.status().WithContext(o.keyframe_files[k]);
+      mnode[v].push_back(static_cast<double>(slim->total));
+      codec.depth.features_only = false;
+      codec.depth.without_descriptors = true;
+      auto to_peer = common::MeasureKeyframe(1, wire, codec);
+      if (!to_peer.ok()) return to_peer.status().WithContext(o.keyframe_files[k]);
+      peer[v].push_back(static_cast<double>(to_peer->total));
     }
   }
   result.keyframes = static_cast<int>(o.keyframe_files.size());
@@ -127,7 +137,8 @@ Result<DescriptorCostResult> MeasureDescriptorCost(const DescriptorCostOptions& 
     result.timings.push_back({types[t], SpreadOf(wall[t]), SpreadOf(cpu[t]), SpreadOf(count[t])});
   for (size_t v = 0; v < o.variants.size(); ++v)
     result.wire.push_back({o.variants[v], SpreadOf(total[v]), SpreadOf(feat[v]), SpreadOf(desc[v]),
-                           SpreadOf(image[v]), SpreadOf(depth[v])});
+                           SpreadOf(image[v]), SpreadOf(depth[v]), SpreadOf(mnode[v]),
+                           SpreadOf(peer[v])});
   return result;
 }
 
@@ -142,14 +153,17 @@ std::string FormatDescriptorCost(const DescriptorCostResult& r) {
   for (const DescriptorTiming& t : r.timings)
     s << "| " << TypeName(t.type) << " | " << t.wall_ms.median << " | " << t.wall_ms.p95 << " | "
       << t.cpu_ms.median << " | " << t.cpu_ms.p95 << " | " << t.features.median << " |\n";
-  s << "\nKeyframe bytes on the wire (the same keyframes, depth filtered as the enode sends it; "
-       "KB = 1000 bytes):\n\n"
-    << "| features on the wire | total KB median | total KB p95 | features KB median | descriptors KB median | image KB median | depth KB median |\n"
-    << "|---|---|---|---|---|---|---|\n";
+  s << "\nKeyframe bytes (the same keyframes, depth filtered as the enode sends it; the whole "
+       "keyframe, then the two forms that go on the wire: to the mnode features only, without "
+       "image and depth; to peers without descriptors; KB = 1000 bytes):\n\n"
+    << "| features on the wire | total KB median | total KB p95 | features KB median | descriptors KB median | image KB median | depth KB median | to the mnode (features only) KB median | KB p95 | to peers (no descriptors) KB median | KB p95 |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const WireCost& w : r.wire)
     s << "| " << w.variant.name << " | " << w.total_bytes.median / 1e3 << " | " << w.total_bytes.p95 / 1e3
       << " | " << w.feature_bytes.median / 1e3 << " | " << w.descriptor_bytes.median / 1e3 << " | "
-      << w.image_bytes.median / 1e3 << " | " << w.depth_bytes.median / 1e3 << " |\n";
+      << w.image_bytes.median / 1e3 << " | " << w.depth_bytes.median / 1e3 << " | "
+      << w.mnode_bytes.median / 1e3 << " | " << w.mnode_bytes.p95 / 1e3 << " | "
+      << w.peer_bytes.median / 1e3 << " | " << w.peer_bytes.p95 / 1e3 << " |\n";
   return s.str();
 }
 

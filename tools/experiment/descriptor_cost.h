@@ -46,6 +46,8 @@ struct WireCost {
   WireVariant variant;
   Spread total_bytes, feature_bytes, descriptor_bytes;
   Spread image_bytes, depth_bytes;  // the rest of the keyframe: JPEG, semi-dense depth
+  Spread mnode_bytes;  // the keyframe as the mnode gets it: features only (no image, no depth)
+  Spread peer_bytes;   // as peers get it: image, depth, features without descriptors
 };
 
 struct DescriptorCostResult {

@@ -30,6 +30,12 @@
 
 namespace dslam::tools {
 
+inline common::CodecOptions MnodeWireCodec() {
+  common::CodecOptions codec;
+  codec.depth.features_only = true;
+  return codec;
+}
+
 struct RecallBenchmarkOptions {
   int shared_pairs = 600;
   int disjoint_pairs = 1000;  // of each kind: other scene, same scene
@@ -44,7 +50,8 @@ struct RecallBenchmarkOptions {
   double relative_depth_sigma = 0.02;  // sqrt(V) / D written with the ground-truth depth
   // The enode's features (enode --max-features 600, 4x detections) and wire encoding.
   common::FeatureExtractionOptions features = DefaultFeatures();
-  common::CodecOptions codec;
+  // As the enode sends keyframes to the mnode: features only, no image and depth.
+  common::CodecOptions codec = MnodeWireCodec();
   double noise_sigma = 1.0;  // sensor read noise, grey levels
   mnode::OverlapDetectorOptions detector = DefaultDetector();
 

@@ -39,34 +39,6 @@ double MedianFeatureDepth(const Keyframe& kf) {
   return z[z.size() / 2];
 }
 
-double FeatureDepthSigma(const Keyframe& kf, int index, int radius_px) {
-  if (index < 0 || index >= static_cast<int>(kf.features.size())) return 0.0;
-  const Feature& f = kf.features[index];
-  const double z = f.point_in_kf.z();
-  if (!(z > 0.0) || kf.inv_depth.empty() || kf.variance.size() != kf.inv_depth.size() ||
-      kf.inv_depth.type() != CV_32FC1 || kf.variance.type() != CV_32FC1)
-    return 0.0;
-  // Maps smaller than the camera (decimated depth) are sampled at the scaled position.
-  const double sx = kf.camera.width > 0 ? static_cast<double>(kf.inv_depth.cols) / kf.camera.width : 1.0;
-  const double sy = kf.camera.height > 0 ? static_cast<double>(kf.inv_depth.rows) / kf.camera.height : 1.0;
-  const int u0 = static_cast<int>(std::lround(f.px.x() * sx));
-  const int v0 = static_cast<int>(std::lround(f.px.y() * sy));
-  const double d_point = 1.0 / z;
-  double best = std::numeric_limits<double>::max(), variance = -1.0;
-  for (int v = std::max(0, v0 - radius_px); v <= std::min(kf.inv_depth.rows - 1, v0 + radius_px); ++v)
-    for (int u = std::max(0, u0 - radius_px); u <= std::min(kf.inv_depth.cols - 1, u0 + radius_px); ++u) {
-      const float d = kf.inv_depth.at<float>(v, u), var = kf.variance.at<float>(v, u);
-      if (!(d > 0.f) || !(var > 0.f)) continue;
-      const double gap = std::abs(d - d_point);
-      if (gap < best) {
-        best = gap;
-        variance = var;
-      }
-    }
-  if (variance <= 0.0) return 0.0;
-  return z * z * std::sqrt(variance);
-}
-
 Result<KeyframeSim3> EstimateKeyframeSim3(const Keyframe& a, const Keyframe& b,
                                           const KeyframeMatchOptions& options,
                                           const std::vector<FeatureMatch>& given_matches) {

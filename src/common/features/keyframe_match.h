@@ -8,6 +8,7 @@
 #include "common/core/status.h"
 #include "common/features/descriptor_matching.h"
 #include "common/features/ransac_sim3.h"
+#include "common/map/feature_depth.h"
 #include "common/map/map_types.h"
 
 namespace dslam::common {
@@ -50,10 +51,6 @@ Result<KeyframeSim3> EstimateKeyframeSim3Bidirectional(const Keyframe& a, const 
 // Median depth (z) of the keyframe's feature points, 0 without features.
 double MedianFeatureDepth(const Keyframe& kf);
 
-// Standard deviation of feature `index`'s depth z, from the keyframe's inverse-depth
-// variance at the semi-dense pixel the point was taken from (within `radius_px` of the
-// keypoint, the one whose inverse depth is closest to the point's): sigma_z = z^2 sigma_d.
-// 0 when the keyframe has no depth there (e.g. it was sent without depth).
-double FeatureDepthSigma(const Keyframe& kf, int index, int radius_px = 2);
+
 
 }  // namespace dslam::common

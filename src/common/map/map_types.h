@@ -24,6 +24,10 @@ struct Feature {
   Eigen::Vector3f point_in_kf = Eigen::Vector3f::Zero();  // 3D point, keyframe coordinates
   float size = 0.f, angle = 0.f, response = 0.f;
   int octave = 0;
+  // Standard deviation of the point's depth z, when the keyframe travelled without its
+  // depth maps (the mnode's form); 0: read it from the keyframe's variance
+  // (common::FeatureDepthSigma).
+  float depth_sigma = 0.f;
 };
 
 struct Keyframe {

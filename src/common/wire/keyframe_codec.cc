@@ -394,6 +394,52 @@ Status DecompressFeatures(const CompressedFeatures& in, size_t max_count, int by
   return Status::Ok();
 }
 
+CompressedFeatureSigma CompressFeatureSigma(const std::vector<Feature>& features) {
+  CompressedFeatureSigma out;
+  auto relative = [](const Feature& f) {
+    const float z = f.point_in_kf.z();
+    return f.depth_sigma > 0.f && z > 0.f && std::isfinite(f.depth_sigma / z) ? f.depth_sigma / z : 0.f;
+  };
+  float lo = std::numeric_limits<float>::max(), hi = 0.f;
+  for (const Feature& f : features) {
+    const float r = relative(f);
+    if (r <= 0.f) continue;
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  if (hi <= 0.f) return out;
+  out.min = lo;
+  out.max = hi;
+  const double span = std::log(static_cast<double>(hi) / lo);
+  out.codes.assign(features.size(), '\0');
+  for (size_t i = 0; i < features.size(); ++i) {
+    const float r = relative(features[i]);
+    if (r <= 0.f) continue;
+    const double t = span > 0 ? std::log(static_cast<double>(r) / lo) / span : 0.0;
+    out.codes[i] = static_cast<char>(1 + std::lround(254.0 * std::clamp(t, 0.0, 1.0)));
+  }
+  return out;
+}
+
+Status DecompressFeatureSigma(const CompressedFeatureSigma& in, std::vector<Feature>* features) {
+  if (in.codes.empty()) return Status::Ok();
+  if (in.codes.size() != features->size())
+    return Status::Error("feature depth sigma: " + std::to_string(in.codes.size()) + " codes for " +
+                         std::to_string(features->size()) + " features");
+  if (!(std::isfinite(in.min) && std::isfinite(in.max) && in.min > 0.f && in.max >= in.min))
+    return Status::Error("feature depth sigma: range is not finite and positive");
+  const double span = std::log(static_cast<double>(in.max) / in.min);
+  for (size_t i = 0; i < features->size(); ++i) {
+    const auto code = static_cast<uint8_t>(in.codes[i]);
+    Feature& f = (*features)[i];
+    f.depth_sigma = 0.f;
+    if (code == 0 || !(f.point_in_kf.z() > 0.f)) continue;
+    const double r = in.min * std::exp(span * (code - 1) / 254.0);
+    f.depth_sigma = static_cast<float>(r * f.point_in_kf.z());
+  }
+  return Status::Ok();
+}
+
 Result<CompressedDepth> CompressDepth(const cv::Mat& inv_depth, const cv::Mat& variance,
                                       const DepthCodecOptions& options) {
   if (inv_depth.type() != CV_32FC1 || variance.type() != CV_32FC1 ||

@@ -63,6 +63,16 @@ struct DepthCodecOptions {
   // SIFT components on 2..7 bits on a square-root scale (RootSIFT-like: fine steps for
   // the many small components) or 8 (whole bytes, exact for OpenCV's SIFT).
   int descriptor_bits = 3;
+  // The keyframe travels without its image and depth maps: pose, camera and features, each
+  // feature with the depth standard deviation a receiver would have read from the depth
+  // this codec sends (FeatureDepthSigma over the decoded maps). The mnode's form: it
+  // matches features and weighs their points by that sigma, never looks at pixels; peers
+  // need the image and depth (display, PLY points, AR placement).
+  bool features_only = false;
+  // Features travel without descriptors (descriptor type none): the peers' form. A peer
+  // places, shows and forwards the keyframes it receives and never matches them (the mnode
+  // does); their descriptors were 14 of a keyframe's 38 KB.
+  bool without_descriptors = false;
   // Feature pixel positions rounded to 1/64 px, 3D points to 16 significant bits
   // (1.5e-5 relative), size/angle/response to 11 bits: the low bytes then deflate to
   // almost nothing.
@@ -122,6 +132,19 @@ Result<CompressedFeatures> CompressFeatures(const std::vector<Feature>& features
 // Fails on truncated or corrupt data, non-finite values or more than max_count features.
 Status DecompressFeatures(const CompressedFeatures& in, size_t max_count, int bytes_per_descriptor,
                           std::vector<Feature>* features, std::string* descriptor_bytes);
+
+// Per-feature depth standard deviations (Feature::depth_sigma), one byte each (mirrors the
+// depth_sigma fields of proto PackedFeatures): the relative sigma r = sigma / z of every
+// feature with sigma > 0 and z > 0, log-quantised over the keyframe's [min, max] of r on
+// codes 1..255 (worst relative error LogQuantisationRelativeError(min, max, 255): 0.9 % over
+// a 100:1 range); code 0 = no sigma. Empty `codes` when no feature has one.
+struct CompressedFeatureSigma {
+  std::string codes;
+  float min = 0, max = 0;
+};
+CompressedFeatureSigma CompressFeatureSigma(const std::vector<Feature>& features);
+// Fails unless there is one code per feature and min, max are a finite positive range.
+Status DecompressFeatureSigma(const CompressedFeatureSigma& in, std::vector<Feature>* features);
 
 // One sample per factor x factor block (DepthCodecOptions::depth_downscale); output maps are
 // ceil(w / factor) x ceil(h / factor). Blocks without depth stay 0.

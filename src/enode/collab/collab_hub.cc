@@ -254,7 +254,11 @@ MapUpdate CollabHub::MakeMapUpdate(MapUpdate::Reason reason) const {
   const JoinedMap& joined = state_.joined();
   for (const common::KeyframePtr& kf : joined.PeerKeyframes())
     if (auto pose = joined.PeerKeyframePose(kf->id)) u.keyframes.push_back({kf, *pose, common::MapOwner(kf->id.node)});
-  u.edges = state_.merges() > 0 ? joined.JoinGraph(*own_graph_).edges : own_graph_->edges;
+  u.edges = own_graph_->edges;
+  if (state_.merges() > 0) {
+    const std::vector<common::PoseGraphEdge> peer_edges = joined.PeerEdges();
+    u.edges.insert(u.edges.end(), peer_edges.begin(), peer_edges.end());
+  }
   u.objects = AllObjects();
   return u;
 }

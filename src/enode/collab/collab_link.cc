@@ -9,6 +9,21 @@
 
 namespace dslam::enode {
 namespace {
+
+// The mnode matches features and reads their depth sigma: no image, no depth.
+common::CodecOptions MnodeCodec(const CollabLinkOptions& o) {
+  common::CodecOptions codec = o.codec;
+  codec.depth.features_only = !o.mnode_pixels;
+  return codec;
+}
+
+// Peers place, show and forward keyframes, never match them: no descriptors.
+common::CodecOptions PeerCodec(const CollabLinkOptions& o) {
+  common::CodecOptions codec = o.codec;
+  codec.depth.without_descriptors = !o.peer_descriptors;
+  return codec;
+}
+
 constexpr const char* kModule = "collab";
 constexpr const char* kOverloaded = "enode overloaded (collaboration queue full)";
 
@@ -79,7 +94,7 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
   server.accepted_roles = {common::NodeRole::kEnode};
   server.connection.auth_key = auth_key_;
   server.connection.tls = options.tls;
-  server.connection.codec = options.codec;
+  server.connection.codec = PeerCodec(options);
   common::ServerCallbacks callbacks;
   callbacks.on_connected = [this](const common::PeerInfo& peer) {
     {
@@ -123,7 +138,7 @@ common::Status CollabLink::Start(const CollabLinkOptions& options, Sink sink) {
     common::MnodeLinkOptions link_options;
     link_options.key_file = options.key_file;
     link_options.connection.tls = options.tls;
-    link_options.connection.codec = options.codec;
+    link_options.connection.codec = MnodeCodec(options);
     DSLAM_RETURN_IF_ERROR(mnode_->Start(endpoint->host, endpoint->port, options.node_id,
                                         listen_address_, handlers, link_options));
   }
@@ -159,7 +174,7 @@ common::Status CollabLink::ConnectPeer(uint32_t peer, const std::string& address
   o.listen_address = listen_address_;
   o.connection.auth_key = auth_key_;
   o.connection.tls = options_.tls;
-  o.connection.codec = options_.codec;
+  o.connection.codec = PeerCodec(options_);
   common::ClientCallbacks callbacks;
   callbacks.on_connected = [this, peer](const common::HelloAck&) {
     DSLAM_LOG(INFO, kModule) << "connected to peer " << peer;
@@ -182,7 +197,7 @@ bool CollabLink::HasPeer(uint32_t peer) const {
 }
 
 common::Status CollabLink::SendToPeer(uint32_t peer, const common::Message& message,
-                                      common::Priority priority) {
+                                      common::Priority priority, size_t* queued_bytes) {
   common::Client* client = nullptr;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -196,10 +211,12 @@ common::Status CollabLink::SendToPeer(uint32_t peer, const common::Message& mess
     std::lock_guard<std::mutex> lock(mutex_);
     stats_.bytes_to_peers += bytes;
   }
+  if (queued_bytes) *queued_bytes = sent.ok() ? bytes : 0;
   return sent;
 }
 
-void CollabLink::SendToPeers(const common::Message& message, common::Priority priority) {
+void CollabLink::SendToPeers(const common::Message& message, common::Priority priority,
+                             std::vector<double>* sizes) {
   std::vector<uint32_t> peers;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -208,8 +225,10 @@ void CollabLink::SendToPeers(const common::Message& message, common::Priority pr
       if (!peer_clients_.count(p)) peers.push_back(p);
   }
   for (uint32_t p : peers) {
-    const common::Status s = SendToPeer(p, message, priority);
+    size_t bytes = 0;
+    const common::Status s = SendToPeer(p, message, priority, &bytes);
     if (!s.ok()) DSLAM_LOG(WARNING, kModule) << "to peer " << p << ": " << s.message();
+    else if (sizes) sizes->push_back(static_cast<double>(bytes));
   }
 }
 
@@ -226,7 +245,11 @@ void CollabLink::SendKeyframe(const common::Keyframe& full, To to) {
       ++stats_.keyframes_dropped;
     }
   }
-  if (to != To::kMnode) SendToPeers(keyframe, common::Priority::kBulk);
+  if (to == To::kMnode) return;
+  std::vector<double> sizes;
+  SendToPeers(keyframe, common::Priority::kBulk, &sizes);
+  std::lock_guard<std::mutex> lock(mutex_);
+  stats_.peer_keyframe_bytes.insert(stats_.peer_keyframe_bytes.end(), sizes.begin(), sizes.end());
 }
 
 void CollabLink::SendPoseGraph(const common::PoseGraph& graph, To to) {

@@ -60,11 +60,20 @@ struct CollabLinkOptions {
   // How keyframes are encoded for the mnode and the peers: features kept, SIFT bits per
   // component, ... (enode --wire-features, --wire-descriptor-bits; docs/descriptors.md).
   common::CodecOptions codec;
+  // The mnode gets keyframes without image and depth (codec.depth.features_only): it matches
+  // features and reads their depth sigma, never pixels; about half the bytes. true: the
+  // image and depth go to the mnode too (enode --mnode-pixels).
+  bool mnode_pixels = false;
+  // Peers get keyframes with image and depth but without descriptors
+  // (codec.depth.without_descriptors): they never match a received keyframe. true: with
+  // descriptors (enode --peer-descriptors).
+  bool peer_descriptors = false;
 };
 
 // Encoded bytes of the messages the links queued (the net layer's count), over the run.
 struct CollabStats {
   std::vector<double> keyframe_bytes;  // encoded size of each keyframe queued for the mnode
+  std::vector<double> peer_keyframe_bytes;  // of each keyframe queued for a peer (with pixels)
   uint64_t bytes_to_mnode = 0;
   uint64_t bytes_to_peers = 0;
   uint64_t keyframes_dropped = 0;  // not queued for the mnode (its link's bound was full)
@@ -95,7 +104,8 @@ class CollabLink {
   void SendPoseGraph(const common::PoseGraph& graph, To to = To::kMnodeAndPeers);
   void SendObject(const common::VirtualObject& object);
   // To one peer.
-  common::Status SendToPeer(uint32_t peer, const common::Message& message, common::Priority priority);
+  common::Status SendToPeer(uint32_t peer, const common::Message& message, common::Priority priority,
+                            size_t* queued_bytes = nullptr);
 
   std::string listen_address() const { return listen_address_; }
   bool has_mnode() const { return mnode_ != nullptr; }
@@ -108,7 +118,9 @@ class CollabLink {
   bool Deliver(Source source, uint32_t node, CollabEvent event);
   // A new connection (Source, node) is up: its events are taken again.
   void Reopened(Source source, uint32_t node);
-  void SendToPeers(const common::Message& message, common::Priority priority);
+  // `sizes`: if given, receives the encoded size of each message queued.
+  void SendToPeers(const common::Message& message, common::Priority priority,
+                   std::vector<double>* sizes = nullptr);
 
   CollabLinkOptions options_;
   Sink sink_;

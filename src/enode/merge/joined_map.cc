@@ -143,11 +143,19 @@ common::PoseGraph JoinedMap::PeerPart() const {
       g.vertices.push_back({id, PoseInOwnFrame(link, id)});
       present[id] = true;
     }
-    for (const auto& e : link.edges) g.edges.push_back(e);
-    for (const auto& c : link.command.correspondences) g.edges.push_back(CorrespondenceEdge(c));
   }
-  for (const auto& c : inter_map_) g.edges.push_back(CorrespondenceEdge(c));  // as the merge's own
+  g.edges = PeerEdges();
   return g;
+}
+
+std::vector<common::PoseGraphEdge> JoinedMap::PeerEdges() const {
+  std::vector<common::PoseGraphEdge> edges;
+  for (const auto& [peer, link] : links_) {
+    for (const auto& e : link.edges) edges.push_back(e);
+    for (const auto& c : link.command.correspondences) edges.push_back(CorrespondenceEdge(c));
+  }
+  for (const auto& c : inter_map_) edges.push_back(CorrespondenceEdge(c));  // as the merge's own
+  return edges;
 }
 
 common::PoseGraph JoinedMap::JoinGraph(const common::PoseGraph& own) const {

@@ -67,6 +67,9 @@ class JoinedMap {
   // poses, their own edges and one edge per merge correspondence (to our keyframes). What
   // the optimisation thread solves beside our own graph (pipeline/messages.h, PeerGraph).
   common::PoseGraph PeerPart() const;
+  // PeerPart's edges alone (the peers' own, the merge correspondences, the inter-map edges):
+  // what a map view draws, without placing every peer vertex.
+  std::vector<common::PoseGraphEdge> PeerEdges() const;
   // One graph in our frame: `own` (our latest pose graph) and PeerPart().
   common::PoseGraph JoinGraph(const common::PoseGraph& own) const;
   // Stores optimised poses of peer keyframes (own vertices are the caller's business).

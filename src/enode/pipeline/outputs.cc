@@ -201,6 +201,7 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"deterministic\": " << (summary.deterministic ? "true" : "false") << ",\n"
      << "  \"keyframe_bytes_median\": " << summary.keyframe_bytes_median << ",\n"
      << "  \"keyframe_bytes_p95\": " << summary.keyframe_bytes_p95 << ",\n"
+     << "  \"peer_keyframe_bytes_median\": " << summary.peer_keyframe_bytes_median << ",\n"
      << "  \"bytes_per_s\": " << summary.bytes_per_s << ",\n"
      << "  \"bytes_to_mnode\": " << summary.bytes_to_mnode << ",\n"
      << "  \"bytes_to_peers\": " << summary.bytes_to_peers << ",\n"

@@ -26,7 +26,8 @@ struct RunSummary {
   // Also write keyframes/<local id>_{image.png,inv_depth.tiff,variance.tiff}.
   bool write_keyframes = false;
   // Collaboration (0 when standalone): encoded keyframe sizes and traffic.
-  double keyframe_bytes_median = 0, keyframe_bytes_p95 = 0;
+  double keyframe_bytes_median = 0, keyframe_bytes_p95 = 0;  // to the mnode
+  double peer_keyframe_bytes_median = 0;  // to peers (with image and depth)
   double bytes_per_s = 0;  // to the mnode and peers, over the run
   double bytes_to_mnode = 0, bytes_to_peers = 0;  // per link, over the run
   int merges = 0;

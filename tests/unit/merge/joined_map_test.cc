@@ -98,7 +98,9 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
     auto added = joined.AddInterMapEdge(c);
     ASSERT_TRUE(added.ok()) << added.message();
     EXPECT_TRUE(*added);
-    if (i == 0) EXPECT_FALSE(*joined.AddInterMapEdge(c));
+    if (i == 0) {
+      EXPECT_FALSE(*joined.AddInterMapEdge(c));  // deduplicated
+    }
   }
   EXPECT_EQ(joined.NumInterMapEdges(), 5u);
   EXPECT_EQ(joined.PeerPart().edges.size(), 5u + 3u + 5u);

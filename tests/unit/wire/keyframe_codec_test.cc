@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "common/map/feature_depth.h"
 #include "common/wire/codec.h"
 #include "common/wire/keyframe_codec.h"
 #include "test_messages.h"
@@ -229,6 +230,92 @@ TEST(KeyframeCodec, FeaturesRoundTripExactly) {
   bad = *c;
   bad.count += 1;
   EXPECT_FALSE(DecompressFeatures(bad, 1000, 32, &features, &back).ok());
+}
+
+// The mnode's form: no image, no depth, each feature's depth sigma as a receiver of the
+// whole keyframe would have read it from the decoded depth; the sigma survives re-encoding
+// (the mnode's state store) and the bytes are a fraction of the whole keyframe's.
+TEST(KeyframeCodec, FeaturesOnlyCarriesTheDepthSigmaOfTheWholeForm) {
+  Keyframe kf = testing::MakeTestKeyframe(1, 1, 640, 480, 300, DescriptorType::kSift);
+  // Features at semi-dense pixels, their points at the pixels' depth (as the enode takes them).
+  std::vector<cv::Point> depth_pixels;
+  for (int y = 0; y < kf.inv_depth.rows; y += 3)
+    for (int x = 0; x < kf.inv_depth.cols; x += 3)
+      if (kf.inv_depth.at<float>(y, x) > 0.f) depth_pixels.push_back({x, y});
+  ASSERT_GT(depth_pixels.size(), kf.features.size());
+  const size_t step = depth_pixels.size() / kf.features.size();
+  for (size_t i = 0; i < kf.features.size(); ++i) {
+    const cv::Point p = depth_pixels[i * step];
+    const float z = 1.f / kf.inv_depth.at<float>(p);
+    kf.features[i].px = {static_cast<float>(p.x), static_cast<float>(p.y)};
+    kf.features[i].point_in_kf = {0.1f * z, -0.2f * z, z};
+  }
+  CodecOptions whole_options, slim_options;
+  slim_options.depth.features_only = true;
+  auto whole_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, whole_options);
+  auto slim_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, slim_options);
+  ASSERT_TRUE(whole_bytes.ok() && slim_bytes.ok());
+  // Saves the image and the depth, costs a byte per feature.
+  auto parts = MeasureKeyframe(1, kf, whole_options);
+  ASSERT_TRUE(parts.ok()) << parts.message();
+  const size_t pixels = parts->image + parts->depth_mask + parts->depth_inv_depth + parts->depth_variance;
+  ASSERT_GT(pixels, 5000u);
+  EXPECT_LE(slim_bytes->size(), whole_bytes->size() - pixels + kf.features.size() + 16)
+      << slim_bytes->size() << " of " << whole_bytes->size() << ", pixels " << pixels;
+  auto whole = Decode(*whole_bytes);
+  auto slim = Decode(*slim_bytes);
+  ASSERT_TRUE(whole.ok() && slim.ok()) << whole.message() << slim.message();
+  const Keyframe& w = std::get<Keyframe>(whole->payload);
+  const Keyframe& f = std::get<Keyframe>(slim->payload);
+  EXPECT_TRUE(f.image.empty());
+  EXPECT_TRUE(f.inv_depth.empty());
+  ASSERT_EQ(f.features.size(), w.features.size());
+  EXPECT_EQ(cv::norm(f.descriptors, w.descriptors, cv::NORM_INF), 0.0);
+  int with_sigma = 0;
+  for (size_t i = 0; i < w.features.size(); ++i) {
+    const double expected = FeatureDepthSigma(w, static_cast<int>(i));
+    const double got = FeatureDepthSigma(f, static_cast<int>(i));
+    if (expected > 0) ++with_sigma;
+    // 255 log codes over the keyframe's range of sigma / z.
+    EXPECT_NEAR(got, expected, 0.01 * expected) << "feature " << i;
+  }
+  EXPECT_GT(with_sigma, static_cast<int>(0.9 * w.features.size()));
+  auto again = Encode(Envelope{kProtocolVersion, 1, 1, f}, whole_options);
+  ASSERT_TRUE(again.ok()) << again.message();
+  auto back = Decode(*again);
+  ASSERT_TRUE(back.ok()) << back.message();
+  const Keyframe& b = std::get<Keyframe>(back->payload);
+  ASSERT_EQ(b.features.size(), f.features.size());
+  for (size_t i = 0; i < f.features.size(); ++i)
+    EXPECT_NEAR(b.features[i].depth_sigma, f.features[i].depth_sigma,
+                1e-5 * f.features[i].depth_sigma) << "feature " << i;
+}
+
+// The peers' form: image, depth and feature points as before, no descriptors.
+TEST(KeyframeCodec, WithoutDescriptorsKeepsPixelsAndPoints) {
+  const Keyframe kf = testing::MakeTestKeyframe(1, 1, 320, 240, 200, DescriptorType::kSift);
+  CodecOptions whole, peer;
+  peer.depth.without_descriptors = true;
+  auto whole_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, whole);
+  auto peer_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, peer);
+  ASSERT_TRUE(whole_bytes.ok() && peer_bytes.ok());
+  auto parts = MeasureKeyframe(1, kf, whole);
+  ASSERT_TRUE(parts.ok()) << parts.message();
+  EXPECT_LE(peer_bytes->size(), whole_bytes->size() - parts->descriptors + 16);
+  auto w = Decode(*whole_bytes);
+  auto p = Decode(*peer_bytes);
+  ASSERT_TRUE(w.ok() && p.ok()) << w.message() << p.message();
+  const Keyframe& a = std::get<Keyframe>(w->payload);
+  const Keyframe& b = std::get<Keyframe>(p->payload);
+  EXPECT_EQ(b.descriptor_type, DescriptorType::kNone);
+  EXPECT_TRUE(b.descriptors.empty());
+  ASSERT_EQ(b.features.size(), a.features.size());
+  for (size_t i = 0; i < a.features.size(); ++i) {
+    EXPECT_EQ(b.features[i].px, a.features[i].px);
+    EXPECT_EQ(b.features[i].point_in_kf, a.features[i].point_in_kf);
+  }
+  EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.inv_depth, b.inv_depth, cv::NORM_INF), 0.0);
 }
 
 TEST(KeyframeCodec, RejectsNonFiniteDepth) {

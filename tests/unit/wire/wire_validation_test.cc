@@ -140,7 +140,23 @@ TEST(WireValidation, KeyframeSizesAndDescriptors) {
   ExpectError(e, "not a JPEG");
   e = EnvelopeOf(kf);
   e.mutable_keyframe()->set_image_png("garbage");  // both forms at once
-  ExpectError(e, "exactly one of a PNG or a JPEG");
+  ExpectError(e, "both a PNG and a JPEG");
+  e = EnvelopeOf(kf);
+  e.mutable_keyframe()->clear_image_jpeg();  // depth, but no image to hold it
+  ExpectError(e, "depth without an image");
+  CodecOptions features_only;
+  features_only.depth.features_only = true;
+  auto slim = Encode(Envelope{kProtocolVersion, 1, 2, kf}, features_only);
+  ASSERT_TRUE(slim.ok()) << slim.message();
+  proto::Envelope s;
+  ASSERT_TRUE(s.ParseFromString(*slim));
+  ASSERT_FALSE(s.keyframe().packed_features().depth_sigma().empty());
+  e = s;
+  e.mutable_keyframe()->mutable_packed_features()->mutable_depth_sigma()->pop_back();
+  ExpectError(e, "codes for");
+  e = s;
+  e.mutable_keyframe()->mutable_packed_features()->set_depth_sigma_min(-1.f);
+  ExpectError(e, "range is not finite and positive");
   e = EnvelopeOf(kf);
   e.mutable_keyframe()->clear_image_jpeg();
   e.mutable_keyframe()->set_image_png("garbage");
