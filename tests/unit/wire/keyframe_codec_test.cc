@@ -232,6 +232,28 @@ TEST(KeyframeCodec, FeaturesRoundTripExactly) {
   EXPECT_FALSE(DecompressFeatures(bad, 1000, 32, &features, &back).ok());
 }
 
+// `kf` encoded in the whole form and in `other`, decoded, with the whole form's parts.
+struct TwoForms {
+  size_t whole_bytes = 0, other_bytes = 0;
+  KeyframeWireSize parts;
+  Keyframe whole, other;
+};
+void EncodeBoth(const Keyframe& kf, const CodecOptions& other, TwoForms* out) {
+  auto whole_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, CodecOptions{});
+  auto other_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, other);
+  ASSERT_TRUE(whole_bytes.ok() && other_bytes.ok());
+  auto parts = MeasureKeyframe(1, kf, CodecOptions{});
+  ASSERT_TRUE(parts.ok()) << parts.message();
+  auto whole = Decode(*whole_bytes);
+  auto decoded = Decode(*other_bytes);
+  ASSERT_TRUE(whole.ok() && decoded.ok()) << whole.message() << decoded.message();
+  out->whole_bytes = whole_bytes->size();
+  out->other_bytes = other_bytes->size();
+  out->parts = *parts;
+  out->whole = std::get<Keyframe>(whole->payload);
+  out->other = std::get<Keyframe>(decoded->payload);
+}
+
 // The mnode's form: no image, no depth, each feature's depth sigma as a receiver of the
 // whole keyframe would have read it from the decoded depth; the sigma survives re-encoding
 // (the mnode's state store) and the bytes are a fraction of the whole keyframe's.
@@ -250,23 +272,18 @@ TEST(KeyframeCodec, FeaturesOnlyCarriesTheDepthSigmaOfTheWholeForm) {
     kf.features[i].px = {static_cast<float>(p.x), static_cast<float>(p.y)};
     kf.features[i].point_in_kf = {0.1f * z, -0.2f * z, z};
   }
-  CodecOptions whole_options, slim_options;
+  CodecOptions slim_options;
   slim_options.depth.features_only = true;
-  auto whole_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, whole_options);
-  auto slim_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, slim_options);
-  ASSERT_TRUE(whole_bytes.ok() && slim_bytes.ok());
+  TwoForms forms;
+  ASSERT_NO_FATAL_FAILURE(EncodeBoth(kf, slim_options, &forms));
   // Saves the image and the depth, costs a byte per feature.
-  auto parts = MeasureKeyframe(1, kf, whole_options);
-  ASSERT_TRUE(parts.ok()) << parts.message();
-  const size_t pixels = parts->image + parts->depth_mask + parts->depth_inv_depth + parts->depth_variance;
+  const KeyframeWireSize& parts = forms.parts;
+  const size_t pixels = parts.image + parts.depth_mask + parts.depth_inv_depth + parts.depth_variance;
   ASSERT_GT(pixels, 5000u);
-  EXPECT_LE(slim_bytes->size(), whole_bytes->size() - pixels + kf.features.size() + 16)
-      << slim_bytes->size() << " of " << whole_bytes->size() << ", pixels " << pixels;
-  auto whole = Decode(*whole_bytes);
-  auto slim = Decode(*slim_bytes);
-  ASSERT_TRUE(whole.ok() && slim.ok()) << whole.message() << slim.message();
-  const Keyframe& w = std::get<Keyframe>(whole->payload);
-  const Keyframe& f = std::get<Keyframe>(slim->payload);
+  EXPECT_LE(forms.other_bytes, forms.whole_bytes - pixels + kf.features.size() + 16)
+      << forms.other_bytes << " of " << forms.whole_bytes << ", pixels " << pixels;
+  const Keyframe& w = forms.whole;
+  const Keyframe& f = forms.other;
   EXPECT_TRUE(f.image.empty());
   EXPECT_TRUE(f.inv_depth.empty());
   ASSERT_EQ(f.features.size(), w.features.size());
@@ -280,7 +297,7 @@ TEST(KeyframeCodec, FeaturesOnlyCarriesTheDepthSigmaOfTheWholeForm) {
     EXPECT_NEAR(got, expected, 0.01 * expected) << "feature " << i;
   }
   EXPECT_GT(with_sigma, static_cast<int>(0.9 * w.features.size()));
-  auto again = Encode(Envelope{kProtocolVersion, 1, 1, f}, whole_options);
+  auto again = Encode(Envelope{kProtocolVersion, 1, 1, f}, CodecOptions{});
   ASSERT_TRUE(again.ok()) << again.message();
   auto back = Decode(*again);
   ASSERT_TRUE(back.ok()) << back.message();
@@ -294,19 +311,13 @@ TEST(KeyframeCodec, FeaturesOnlyCarriesTheDepthSigmaOfTheWholeForm) {
 // The peers' form: image, depth and feature points as before, no descriptors.
 TEST(KeyframeCodec, WithoutDescriptorsKeepsPixelsAndPoints) {
   const Keyframe kf = testing::MakeTestKeyframe(1, 1, 320, 240, 200, DescriptorType::kSift);
-  CodecOptions whole, peer;
+  CodecOptions peer;
   peer.depth.without_descriptors = true;
-  auto whole_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, whole);
-  auto peer_bytes = Encode(Envelope{kProtocolVersion, 1, 1, kf}, peer);
-  ASSERT_TRUE(whole_bytes.ok() && peer_bytes.ok());
-  auto parts = MeasureKeyframe(1, kf, whole);
-  ASSERT_TRUE(parts.ok()) << parts.message();
-  EXPECT_LE(peer_bytes->size(), whole_bytes->size() - parts->descriptors + 16);
-  auto w = Decode(*whole_bytes);
-  auto p = Decode(*peer_bytes);
-  ASSERT_TRUE(w.ok() && p.ok()) << w.message() << p.message();
-  const Keyframe& a = std::get<Keyframe>(w->payload);
-  const Keyframe& b = std::get<Keyframe>(p->payload);
+  TwoForms forms;
+  ASSERT_NO_FATAL_FAILURE(EncodeBoth(kf, peer, &forms));
+  EXPECT_LE(forms.other_bytes, forms.whole_bytes - forms.parts.descriptors + 16);
+  const Keyframe& a = forms.whole;
+  const Keyframe& b = forms.other;
   EXPECT_EQ(b.descriptor_type, DescriptorType::kNone);
   EXPECT_TRUE(b.descriptors.empty());
   ASSERT_EQ(b.features.size(), a.features.size());
