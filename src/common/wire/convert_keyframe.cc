@@ -57,8 +57,6 @@ Result<std::vector<float>> SigmaFromWireDepth(const Keyframe& in, const DepthCod
                                               const std::vector<Feature>& features) {
   std::vector<float> sigma(features.size(), 0.f);
   if (in.inv_depth.empty()) return sigma;
-  if (in.inv_depth.size() != in.variance.size())
-    return Status::Error("depth and variance sizes differ");
   auto compressed = CompressDepth(in.inv_depth, in.variance, options);
   if (!compressed.ok()) return compressed.status();
   Keyframe decoded;
@@ -172,19 +170,18 @@ Status ToProto(const Keyframe& in, const DepthCodecOptions& options, proto::Keyf
   ToProto(in.camera, out->mutable_camera());
   if (options.image_downscale < 1 || options.image_downscale > 2)
     return Status::Error("image_downscale must be 1 or 2");
+  const bool with_image = !options.features_only && !in.image.empty();
   cv::Mat image = in.image;
-  if (options.image_downscale == 2 && !in.image.empty()) {
+  if (options.image_downscale == 2 && with_image) {
     cv::resize(in.image, image, cv::Size((in.image.cols + 1) / 2, (in.image.rows + 1) / 2), 0, 0,
                cv::INTER_AREA);
     out->set_image_downscale(2);
   }
-  if (options.features_only || in.image.empty()) {
-    out->clear_image_downscale();
-  } else if (options.jpeg_quality > 0) {
+  if (with_image && options.jpeg_quality > 0) {
     auto jpeg = EncodeJpeg(image, options.jpeg_quality);
     if (!jpeg.ok()) return jpeg.status().WithContext("keyframe " + in.id.ToString());
     out->set_image_jpeg(std::move(jpeg).value());
-  } else {
+  } else if (with_image) {
     auto png = EncodePng(image, options.png_compression);
     if (!png.ok()) return png.status().WithContext("keyframe " + in.id.ToString());
     out->set_image_png(std::move(png).value());
