@@ -1,5 +1,7 @@
 // enode: the exploring node: semi-dense direct monocular SLAM over a recorded sequence or a
 // live camera, standalone or joined to an mnode. See docs/enode.md.
+#include <malloc.h>
+
 #include <iostream>
 
 #include "common/core/flags.h"
@@ -9,6 +11,11 @@
 
 int main(int argc, char** argv) {
   using namespace dslam;
+  // Every frame allocates its image pyramid and every keyframe its depth arrays, several MB
+  // each: served from freed heap memory instead of fresh mappings that fault in page by page
+  // (docs/enode.md, "Where the time goes"). The heap keeps what the run has used at most.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the largest glibc accepts
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   common::InitLogging(argv[0]);
   enode::AppOptions o;
   bool deterministic = false, asynchronous = false;
@@ -149,6 +156,12 @@ int main(int argc, char** argv) {
             "--mnode, 0 standalone)");
   flags.Add("track-max-points", &o.mapping.tracking_max_points,
             "points per pyramid level used by tracking (0 = all semi-dense pixels)");
+  flags.Add("mapping-lag", &o.tracking.mapping_lag,
+            "deterministic replay: a frame is tracked against the depth mapping left this many "
+            "frames before the last (tracking and mapping then overlap; 0 = lock-step)");
+  flags.Add("mapping-refresh", &o.mapping.refresh_every,
+            "regularise the depth and hand it to tracking after every this many frames "
+            "(a keyframe's always; 1 = every frame)");
   flags.Add("track-iterations", &o.tracking.tracker.max_iterations,
             "Levenberg-Marquardt iterations per pyramid level");
   double min_baseline = o.mapping.depth.min_relative_baseline;
@@ -169,6 +182,9 @@ int main(int argc, char** argv) {
   double var_growth = o.mapping.depth.prediction_var_growth;
   flags.Add("depth-var-growth", &var_growth,
             "depth filter: prior variance inflation per observation");
+  flags.Add("depth-converged-stride", &o.mapping.depth.converged_stride,
+            "depth filter: a long-consistent pixel is searched in one of this many frames "
+            "(1 = every frame)");
   double sigma_intensity = o.tracking.tracker.sigma_intensity;
   flags.Add("track-sigma", &sigma_intensity, "image noise assumed by tracking, grey levels");
   flags.Add("window-keyframes", &o.mapping.window_keyframes,

@@ -11,17 +11,27 @@ void ComputeGradients(ImageLevel* level) {
   const float* in = level->intensity.data();
   Texel* out = level->texels.data();
   float* g2 = level->gradient_sq.data();
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const int i = y * w + x;
-      Texel t;
-      t.intensity = in[i];
-      if (x > 0 && x < w - 1 && y > 0 && y < h - 1) {
-        t.gx = 0.5f * (in[i + 1] - in[i - 1]);
-        t.gy = 0.5f * (in[i + w] - in[i - w]);
-      }
-      out[i] = t;
-      g2[i] = t.gx * t.gx + t.gy * t.gy;
+  // Border pixels: intensity, zero gradient; the interior without a per-pixel branch.
+  auto border = [&](size_t i) {
+    out[i].intensity = in[i];
+    out[i].gx = out[i].gy = 0.f;
+    g2[i] = 0.f;
+  };
+  for (int x = 0; x < w; ++x) {
+    border(x);
+    border(static_cast<size_t>(h - 1) * w + x);
+  }
+  for (int y = 1; y < h - 1; ++y) {
+    const size_t row = static_cast<size_t>(y) * w;
+    border(row);
+    border(row + w - 1);
+    for (size_t i = row + 1; i < row + w - 1; ++i) {
+      const float gx = 0.5f * (in[i + 1] - in[i - 1]);
+      const float gy = 0.5f * (in[i + w] - in[i - w]);
+      out[i].intensity = in[i];
+      out[i].gx = gx;
+      out[i].gy = gy;
+      g2[i] = gx * gx + gy * gy;
     }
   }
 }

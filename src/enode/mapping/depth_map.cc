@@ -42,10 +42,15 @@ void DepthMap::SetHypothesis(int x, int y, float inv_depth, float variance, int 
 }
 
 void DepthMap::ObservePixel(int i, const EpipolarStereo& stereo, float n2, float mean_id,
-                            bool create, ObserveStats* stats) {
+                            bool create, int turn, ObserveStats* stats) {
   DepthPixel& p = pixels_[i];
   const int x = i % width_, y = i / width_;
   if (p.valid) {
+    if (options_.converged_stride > 1 && p.validity >= options_.validity_max &&
+        (x + y + turn) % options_.converged_stride != 0) {
+      ++stats->skipped;
+      return;
+    }
     const float sd = std::sqrt(p.variance);
     const float lo = std::max(p.inv_depth - 2.f * sd, options_.min_inv_depth * 0.5f);
     const float hi = p.inv_depth + 2.f * sd;
@@ -94,6 +99,7 @@ ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
   EpipolarStereo stereo(camera_, pyramid_->level(0), frame.level(0), frame_from_kf, affine_a,
                         affine_b, options_.stereo);
   const float n2 = options_.outlier_sigmas * options_.outlier_sigmas;
+  const int turn = observed_frames_++;
   // Every pixel's update reads the images and writes that pixel only, so the candidates are
   // searched in parallel chunks (a fixed split: the same result on any number of threads);
   // the counts are summed afterwards.
@@ -105,7 +111,7 @@ ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
       ObserveStats& st = chunk_stats[c];
       const int begin = static_cast<int>(static_cast<int64_t>(num_candidates) * c / chunks);
       const int end = static_cast<int>(static_cast<int64_t>(num_candidates) * (c + 1) / chunks);
-      for (int k = begin; k < end; ++k) ObservePixel(candidates_[k], stereo, n2, mean_id, create, &st);
+      for (int k = begin; k < end; ++k) ObservePixel(candidates_[k], stereo, n2, mean_id, create, turn, &st);
     }
   }, chunks);
   for (const ObserveStats& st : chunk_stats) {
@@ -288,13 +294,16 @@ void DepthMap::ScaleInvDepth(float factor) {
 }
 
 void DepthMap::Export(std::vector<float>* inv_depth, std::vector<float>* variance) const {
-  inv_depth->assign(pixels_.size(), 0.f);
-  variance->assign(pixels_.size(), 0.f);
-  for (size_t i = 0; i < pixels_.size(); ++i)
-    if (pixels_[i].valid) {
-      (*inv_depth)[i] = pixels_[i].smoothed > 0.f ? pixels_[i].smoothed : pixels_[i].inv_depth;
-      (*variance)[i] = pixels_[i].variance;
-    }
+  inv_depth->resize(pixels_.size());
+  variance->resize(pixels_.size());
+  float* d = inv_depth->data();
+  float* v = variance->data();
+  for (size_t i = 0; i < pixels_.size(); ++i) {  // selects, not branches (scattered pixels)
+    const DepthPixel& p = pixels_[i];
+    const float value = p.smoothed > 0.f ? p.smoothed : p.inv_depth;
+    d[i] = p.valid ? value : 0.f;
+    v[i] = p.valid ? p.variance : 0.f;
+  }
 }
 
 }  // namespace dslam::enode

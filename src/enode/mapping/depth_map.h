@@ -31,6 +31,11 @@ struct DepthMapOptions {
   float propagation_noise = 0.01f;  // relative (d'^2 * noise^2) added when propagating
   float max_propagation_intensity_diff = 40.f;
   float max_initial_variance = 0.5f;  // new hypotheses with more variance are not created
+  // A pixel at validity_max (long consistent) is searched in one of this many frames, the
+  // pixels taking turns in a checkerboard (1: every frame). Such a pixel's estimate changes
+  // little from one frame to the next, and the searches of pixels with depth are most of the
+  // filter's time (docs/enode.md, "Where the time goes").
+  int converged_stride = 2;
 };
 
 struct DepthPixel {
@@ -87,7 +92,7 @@ class DepthMap {
   static constexpr int kObserveChunks = 16;
   // One candidate pixel's stereo search and filter update (writes pixels_[i] only).
   void ObservePixel(int i, const EpipolarStereo& stereo, float n2, float mean_id, bool create,
-                    ObserveStats* stats);
+                    int turn, ObserveStats* stats);
   // Regularise's smoothing of rows [y0, y1): smoothed[i] and keep[i] of every pixel there,
   // from packed inverse depths (0 = none), variances and weights (1 / variance).
   void RegulariseRows(int y0, int y1, const float* depth, const float* variance,
@@ -99,6 +104,7 @@ class DepthMap {
   int width_, height_;
   std::vector<DepthPixel> pixels_;
   std::vector<int> candidates_;  // pixel indices with enough gradient for stereo
+  int observed_frames_ = 0;      // frames searched so far (whose turn it is, converged_stride)
 };
 
 }  // namespace dslam::enode

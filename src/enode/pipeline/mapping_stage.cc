@@ -102,7 +102,7 @@ void MappingStage::HandleInit(const InitRequest& req) {
     std::vector<float> d, v;
     kf.depth->Export(&d, &v);
     const TrackingReferencePtr ref = BuildTrackingReference(
-        kf.id, Sim3d(), camera_, *req.keyframe->pyramid, d, v, options_.tracking_max_points);
+        kf.id, Sim3d(), camera_, *req.keyframe->pyramid, std::move(d), v, options_.tracking_max_points);
     const TrackResult r = tracker.Track(*ref, *req.second->pyramid, second_from_kf, 1.f, 0.f);
     if (r.lost) break;
     const double len = second_from_kf.translation.norm();
@@ -130,10 +130,16 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
   }
   current_->depth->Observe(*tf.frame->pyramid, tf.frame_from_kf, tf.affine_a, tf.affine_b,
                            /*create=*/true);
-  current_->depth->Regularise();
+  const bool young = ++current_->frames_observed <= options_.refresh_young_frames;
+  const bool refresh = tf.make_keyframe || young ||
+                       ++frames_since_refresh_ >= std::max(1, options_.refresh_every);
+  if (refresh) {
+    current_->depth->Regularise();
+    frames_since_refresh_ = 0;
+  }
   if (!tf.make_keyframe) {
     last_tracked_ = tf;
-    Publish(std::nullopt);
+    Publish(std::nullopt, std::nullopt, refresh);
     return;
   }
   // New keyframe at the tracked frame, its pose refined in the window first.
@@ -201,7 +207,7 @@ void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
   std::vector<float> d, v;
   depth->Export(&d, &v);
   const TrackingReferencePtr ref = BuildTrackingReference(
-      old.id, old.map_from_kf, camera_, *pyramid, d, v, options_.tracking_max_points);
+      old.id, old.map_from_kf, camera_, *pyramid, std::move(d), v, options_.tracking_max_points);
   DirectTracker tracker(options_.init_tracker);
   const TrackResult r = tracker.Track(*ref, *req.frame->pyramid, req.frame_from_kf, 1.f, 0.f);
   const double correction = (r.frame_from_kf.Inverse().translation -
@@ -227,19 +233,26 @@ void MappingStage::HandleRelocalise(const RelocaliseRequest& req) {
   Publish(std::nullopt, true);
 }
 
-void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<bool> relocalised) {
+void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<bool> relocalised,
+                           bool with_reference) {
   if (!current_ && !relocalised) return;  // an answer to a relocalisation is always sent
+  if (!with_reference && !options_.deterministic) return;
   MappingUpdate up;
-  if (current_) {
+  if (current_ && with_reference) {
     std::vector<float> d, v;
     current_->depth->Export(&d, &v);
     up.reference = BuildTrackingReference(current_->id, current_->world_from_kf, camera_,
-                                          *current_->frame->pyramid, d, v,
+                                          *current_->frame->pyramid, std::move(d), v,
                                           options_.tracking_max_points);
   }
   up.second_from_kf = second_from_kf;
   up.relocalised = relocalised;
-  // The update channel is a mailbox: only the newest snapshot matters.
+  // Deterministic mode: tracking takes every answer, in order. Otherwise the update
+  // channel is a mailbox: only the newest snapshot matters.
+  if (options_.deterministic) {
+    updates_->Push(std::move(up));
+    return;
+  }
   while (!updates_->TryPush(up)) {
     if (updates_->closed()) return;
     updates_->TryPop();

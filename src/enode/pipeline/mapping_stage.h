@@ -56,6 +56,12 @@ struct MappingStageOptions {
   // --realtime) mapping that falls behind takes the newest frame and skips the frames queued
   // before it, so that a keyframe request waits for no older frame.
   bool deterministic = true;
+  // The depth is regularised and handed to tracking after every this many tracked frames;
+  // in between the frames only refine the filter (1: every frame). Always after a keyframe's
+  // first `refresh_young_frames` frames, when its depth changes fastest, and at a new
+  // keyframe.
+  int refresh_every = 2;
+  int refresh_young_frames = 3;
 };
 
 class MappingStage {
@@ -78,6 +84,7 @@ class MappingStage {
     std::unique_ptr<DepthMap> depth;
     std::optional<common::PoseGraphEdge> edge_from_previous;
     double log_a = 0.0, b = 0.0;  // brightness in the window (a = exp(log_a))
+    int frames_observed = 0;      // tracked frames its depth has been refined with
   };
   // A finished keyframe still in the local window (not handed on yet).
   struct WindowEntry {
@@ -99,8 +106,10 @@ class MappingStage {
                                const common::Sim3d& world_from_from, const FramePtr& frame,
                                const common::Rigid3d& frame_from_kf,
                                const Eigen::Matrix<double, 6, 6>& information);
+  // Answers tracking: with the current keyframe's snapshot unless `with_reference` is false
+  // (deterministic mode still answers, to keep the count; otherwise nothing is sent).
   void Publish(std::optional<common::Rigid3d> second_from_kf,
-               std::optional<bool> relocalised = std::nullopt);
+               std::optional<bool> relocalised = std::nullopt, bool with_reference = true);
   // Finishes the current keyframe: into the window, or on to constraint search.
   void FinishCurrent();
   // The window's photometric bundle adjustment when a keyframe is made at `tf`'s frame:
@@ -127,6 +136,7 @@ class MappingStage {
   // The last frame tracked against the current keyframe that made no keyframe: the
   // closing window solve when the stream ends.
   std::optional<TrackedFrame> last_tracked_;
+  int frames_since_refresh_ = 0;  // tracked frames observed since the last regularisation
   // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
   // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
   std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;

@@ -46,6 +46,7 @@ void TrackingStage::Run() {
       recorder_->SetInitialised(false, msg.str());
     }
   }
+  AwaitReplies(0);
   if (keyframe_waits_ > 0)
     DSLAM_LOG(INFO, "tracking") << keyframe_waits_ << " times waited for a new keyframe "
                                 << "(the camera was leaving the keyframe's view)";
@@ -91,6 +92,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   req.new_submap = starts_submap;
   submap_pending_ = false;
   const Rigid3d unit_second_from_kf = tv->second_from_reference;
+  AwaitReplies(0);
   mapping_->Push(MappingRequest(std::move(req)));
   // The first keyframe is needed before anything can be tracked: wait for it. After a
   // sub-map start (asynchronous mode) snapshots of the lost map may still be queued: the
@@ -149,6 +151,7 @@ void TrackingStage::SwitchReference(TrackingReferencePtr ref) {
 }
 
 bool TrackingStage::TryRelocalise(const FramePtr& frame) {
+  AwaitReplies(0);
   if (options_.deterministic &&
       !index_->WaitForProcessed(keyframes_finished_, options_.relocalise_wait_s))
     DSLAM_LOG(WARNING, "tracking") << "constraint search is behind; relocalising without "
@@ -187,6 +190,7 @@ bool TrackingStage::TryRelocalise(const FramePtr& frame) {
 }
 
 void TrackingStage::StartSubmap(const FramePtr& frame) {
+  AwaitReplies(0);  // the lost map's last answers, before its reference is dropped
   DSLAM_LOG(WARNING, "tracking") << "lost since t = " << lost_since_s_ << " s and not relocalised: "
                                  << "frame " << frame->index << " starts a new sub-map (keyframe "
                                  << ref_->id.ToString() << " was the last of the lost one)";
@@ -225,6 +229,18 @@ bool TrackingStage::WaitForKeyframe(bool lost) {
   DSLAM_VLOG(1, "tracking") << "waited for a new keyframe: "
                             << (ref_->id == old ? "none came" : "now " + ref_->id.ToString());
   return ref_->id != old;
+}
+
+void TrackingStage::AwaitReplies(int keep) {
+  while (replies_due_ > keep) {
+    std::optional<MappingUpdate> up = updates_->Pop();
+    if (!up) {
+      replies_due_ = 0;
+      return;
+    }
+    --replies_due_;
+    if (up->reference) SwitchReference(up->reference);
+  }
 }
 
 bool TrackingStage::ReceiveUpdates(bool wait) {
@@ -374,7 +390,8 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   }
   if (options_.deterministic) {
     mapping_->Push(MappingRequest(std::move(tf)));
-    ReceiveUpdates(true);
+    ++replies_due_;
+    AwaitReplies(need_kf ? 0 : std::max(0, options_.mapping_lag));
     keyframe_pending_ = false;
   } else if (need_kf) {
     mapping_->Push(MappingRequest(std::move(tf)));  // a keyframe request is never dropped

@@ -3,8 +3,8 @@
 // and detects loss. Input: frames; output: requests to mapping; feedback: keyframe
 // snapshots from mapping. After a loss it relocalises against the keyframes indexed by
 // constraint search (MapIndex) and asks mapping to continue from the keyframe found. In
-// deterministic mode it waits for mapping's answer to every frame, so the same input gives
-// the same output.
+// deterministic mode it waits for mapping's answer to every frame, at most mapping_lag
+// frames behind (a keyframe's answer at once), so the same input gives the same output.
 #pragma once
 
 #include <deque>
@@ -24,6 +24,11 @@ struct TrackingStageOptions {
   TrackerOptions tracker;
   InitializerOptions initializer;
   bool deterministic = true;
+  // Deterministic mode: frame k is tracked against the keyframe depth as mapping left it
+  // after frame k - 1 - mapping_lag, so that tracking one frame and mapping the one before
+  // run at the same time (0: tracking waits for mapping after every frame). A keyframe
+  // request is always answered before the next frame.
+  int mapping_lag = 1;
   // New keyframe when |t| * mean inverse depth exceeds this, or when the fraction of
   // keyframe points still inside the frame falls below min_inside_fraction.
   double keyframe_distance = 0.15;
@@ -108,6 +113,8 @@ class TrackingStage {
   void HandleLost(const FramePtr& frame, bool may_recover, bool may_start_submap, const std::string& why);
   // Gives up the lost map: the next frames initialise a new sub-map.
   void StartSubmap(const FramePtr& frame);
+  // Deterministic mode: takes mapping's answers until at most `keep` are still due.
+  void AwaitReplies(int keep);
 
   const common::PinholeCamera camera_;
   const TrackingStageOptions options_;
@@ -144,6 +151,7 @@ class TrackingStage {
   int lost_run_ = 0;             // consecutive lost frames
   int suspect_run_ = 0;          // consecutive suspect frames
   int keyframes_finished_ = 0;   // keyframes mapping has handed on (reference changes)
+  int replies_due_ = 0;          // deterministic mode: requests mapping has not answered yet
   int start_relocalise_tried_ = 0;  // frames tried against the loaded map before initialising
   double lost_since_s_ = -1.0;      // timestamp of the first frame of the current loss
   bool submap_pending_ = false;     // the next initialisation starts a sub-map

@@ -8,7 +8,7 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const common::Sim3d& world_from_kf,
                                             const common::PinholeCamera& camera,
                                             const common::ImagePyramid& pyramid,
-                                            const std::vector<float>& inv_depth,
+                                            std::vector<float> inv_depth,
                                             const std::vector<float>& variance,
                                             int max_points_per_level) {
   auto ref = std::make_shared<TrackingReference>();
@@ -16,26 +16,34 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
   ref->world_from_kf = world_from_kf;
   const int levels = pyramid.num_levels();
   ref->levels.resize(levels);
-  // Per-level dense buffers of (sum d/v, sum 1/v, count), merged level by level.
   int w = pyramid.level(0).width, h = pyramid.level(0).height;
   CHECK_EQ(static_cast<size_t>(w) * h, inv_depth.size());
-  ref->full_inv_depth = std::make_shared<const std::vector<float>>(inv_depth);
-  std::vector<float> d(inv_depth), v(variance);
+  CHECK_EQ(variance.size(), inv_depth.size());
   double sum_d = 0.0;
   int count_d = 0;
-  for (size_t i = 0; i < d.size(); ++i)
-    if (d[i] > 0.f) {
-      sum_d += d[i];
-      ++count_d;
-    }
+  for (const float x : inv_depth) {  // without a branch: the valid pixels are scattered
+    const bool valid = x > 0.f;
+    sum_d += valid ? x : 0.f;
+    count_d += valid;
+  }
   ref->mean_inv_depth = count_d > 0 ? static_cast<float>(sum_d / count_d) : 1.f;
+  auto full = std::make_shared<const std::vector<float>>(std::move(inv_depth));
+  ref->full_inv_depth = full;
+  // Level l reads d / v: level 0 the inputs themselves, coarser levels the 2x2 merges of
+  // the level before (inverse-variance weighted mean of the block's valid pixels).
+  const float* d = full->data();
+  const float* v = variance.data();
+  std::vector<float> merged_d[2], merged_v[2];
   for (int l = 0; l < levels; ++l) {
     const common::ImageLevel& img = pyramid.level(l);
     if (l > 0) {
       const int pw = w;
       w = img.width;
       h = img.height;
-      std::vector<float> nd(static_cast<size_t>(w) * h, 0.f), nv(nd.size(), 0.f);
+      std::vector<float>& nd = merged_d[l % 2];
+      std::vector<float>& nv = merged_v[l % 2];
+      nd.assign(static_cast<size_t>(w) * h, 0.f);
+      nv.assign(nd.size(), 0.f);
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
           float sw = 0.f, swd = 0.f;
@@ -43,18 +51,19 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
           for (int dy = 0; dy < 2; ++dy)
             for (int dx = 0; dx < 2; ++dx) {
               const size_t j = static_cast<size_t>(2 * y + dy) * pw + 2 * x + dx;
-              if (d[j] <= 0.f) continue;
-              const float iw = 1.f / v[j];
+              const bool valid = d[j] > 0.f;
+              const float iw = valid ? 1.f / v[j] : 0.f;
               sw += iw;
-              swd += iw * d[j];
-              ++n;
+              swd += valid ? iw * d[j] : 0.f;
+              n += valid;
             }
-          if (n == 0) continue;
-          nd[static_cast<size_t>(y) * w + x] = swd / sw;
-          nv[static_cast<size_t>(y) * w + x] = n / sw;
+          const size_t o = static_cast<size_t>(y) * w + x;
+          const float safe = n > 0 ? sw : 1.f;
+          nd[o] = n > 0 ? swd / safe : 0.f;
+          nv[o] = n > 0 ? n / safe : 0.f;
         }
-      d.swap(nd);
-      v.swap(nv);
+      d = nd.data();
+      v = nv.data();
     }
     const common::PinholeCamera cam = camera.Scaled(l);
     ReferenceLevel& out = ref->levels[l];
@@ -65,12 +74,18 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
     out.width = w;
     out.height = h;
     int count = 0;
-    for (int y = 1; y < h - 1; ++y)
-      for (int x = 1; x < w - 1; ++x) count += d[static_cast<size_t>(y) * w + x] > 0.f ? 1 : 0;
+    for (int y = 1; y < h - 1; ++y) {
+      const float* row = d + static_cast<size_t>(y) * w;
+      for (int x = 1; x < w - 1; ++x) count += row[x] > 0.f ? 1 : 0;
+    }
     const int stride = max_points_per_level > 0 && count > max_points_per_level
                            ? (count + max_points_per_level - 1) / max_points_per_level
                            : 1;
-    int seen = 0;
+    const size_t kept = static_cast<size_t>((count + stride - 1) / stride);
+    for (std::vector<float>* a : {&out.ray_x, &out.ray_y, &out.inv_depth, &out.depth, &out.variance,
+                                  &out.intensity})
+      a->reserve(kept);
+    int seen = 0;  // every stride-th point in scan order, the first one included
     for (int y = 1; y < h - 1; ++y)
       for (int x = 1; x < w - 1; ++x) {
         const size_t j = static_cast<size_t>(y) * w + x;

@@ -35,7 +35,8 @@ struct TrackingReference {
 };
 using TrackingReferencePtr = std::shared_ptr<const TrackingReference>;
 
-// Builds the per-level points from a level-0 inverse depth / variance (0 = no depth).
+// Builds the per-level points from a level-0 inverse depth / variance (0 = no depth); the
+// inverse depth becomes full_inv_depth (pass it by std::move when it is not needed after).
 // Coarser levels merge each 2x2 block of valid pixels (inverse-variance weighted mean).
 // A level with more than max_points_per_level points keeps an evenly spread subset (every
 // k-th point in scan order), which bounds the tracking cost per frame.
@@ -43,7 +44,7 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const common::Sim3d& world_from_kf,
                                             const common::PinholeCamera& camera,
                                             const common::ImagePyramid& pyramid,
-                                            const std::vector<float>& inv_depth,
+                                            std::vector<float> inv_depth,
                                             const std::vector<float>& variance,
                                             int max_points_per_level = 0);
 

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
@@ -159,6 +161,43 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   EXPECT_EQ(matched, 300);
   const double length = tools::PathLength(*gt);
   EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
+}
+
+std::string FileText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Deterministic replay with tracking and mapping overlapped (frame k tracked while frame
+// k - 1 is mapped, the default): the same input gives the same trajectory, to the byte, and
+// as accurate as the lock-step order.
+TEST(EnodeReplayTest, OverlappedMappingIsDeterministicAndAsAccurate) {
+  const std::string seq = testing::RenderedSequence("S01-A-0", 4.0, 30.0);
+  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
+  ASSERT_TRUE(gt.ok());
+  const double length = tools::PathLength(*gt);
+  std::vector<std::string> runs;
+  std::vector<double> errors;
+  for (const int lag : {1, 1, 0}) {
+    AppOptions o = Replay(seq, "tum", "camera.yaml", "overlap_" + std::to_string(runs.size()));
+    ASSERT_EQ(o.tracking.mapping_lag, 1) << "the default overlaps";
+    o.tracking.mapping_lag = lag;
+    ASSERT_EQ(RunApp(o), kExitOk);
+    EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
+    runs.push_back(FileText(o.out + "/frames.tum"));
+    auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+    ASSERT_TRUE(est.ok());
+    int matched = 0;
+    errors.push_back(AlignedRmse(*gt, *est, &matched));
+    EXPECT_EQ(matched, 120);
+  }
+  ASSERT_FALSE(runs[0].empty());
+  EXPECT_EQ(runs[0], runs[1]) << "two overlapped runs differ";
+  EXPECT_LT(errors[0], 0.002 * length) << "overlapped ATE (m) " << errors[0];
+  EXPECT_LT(errors[0], 1.5 * errors[2] + 1e-5)
+      << "overlapped " << errors[0] << " m against lock-step " << errors[2] << " m";
 }
 
 TEST(EnodeReplayTest, StaticEurocRefusesToStart) {
