@@ -19,6 +19,7 @@ common::Status AppOptions::Check() const {
   if (!endpoint.ok()) return endpoint.status().WithContext("--listen");
   if (threads < 1 || threads > 256) return common::Status::Error("--threads must be 1..256");
   if (merge_threshold < 1) return common::Status::Error("--merge-threshold must be >= 1");
+  if (!(young_fallback >= 1)) return common::Status::Error("--young-fallback must be >= 1");
   if (pending_queries < 0) return common::Status::Error("--pending-queries must be >= 0");
   if (!(max_query_wait_ms >= 0)) return common::Status::Error("--max-query-wait-ms must be >= 0");
   if (candidates_per_database < 1) return common::Status::Error("--candidates-per-database must be >= 1");
@@ -64,6 +65,7 @@ common::Status App::Start() {
   overlap.detector.threads = options_.threads;
   overlap.detector.candidates_per_database = options_.candidates_per_database;
   overlap.fusion.merge_threshold = options_.merge_threshold;
+  overlap.fusion.young_fallback_factor = options_.young_fallback;
   overlap.fusion.edges_after_merge = options_.edges_after_merge;
   overlap.pending_per_node = static_cast<size_t>(options_.pending_queries);
   overlap.max_wait_ms = options_.max_query_wait_ms;

@@ -30,6 +30,9 @@ struct AppOptions {
   int threads = 2;            // overlap-detection workers (M), used by later modules
   int io_threads = 2;
   int merge_threshold = 120;  // fusion-graph edge weight that triggers a merge
+  // Overlaps of the nodes' first keyframes alone merge past this many times the threshold
+  // (FusionGraphOptions::young_fallback_factor).
+  double young_fallback = mnode::FusionGraphOptions().young_fallback_factor;
   bool edges_after_merge = true;  // FusionGraphOptions::edges_after_merge
   // Overlap queries waiting per node before the oldest is shed (OverlapModuleOptions).
   int pending_queries = 8;

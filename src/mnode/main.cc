@@ -18,6 +18,9 @@ int main(int argc, char** argv) {
   flags.Add("threads", &options.threads, "overlap-detection worker threads (M)");
   flags.Add("merge-threshold", &options.merge_threshold,
             "fusion-graph edge weight (matched features) that triggers a merge");
+  flags.Add("young-fallback", &options.young_fallback,
+            "overlaps that involve only the nodes' first keyframes (least refined depth) merge "
+            "once the edge weight passes this many times --merge-threshold");
   bool decide_once = false;
   flags.AddSwitch("no-edges-after-merge", &decide_once,
                   "a merge is decided once: later verified keyframe pairs between merged maps are "

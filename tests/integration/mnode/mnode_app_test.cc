@@ -101,6 +101,10 @@ TEST(MnodeApp, RejectsBadOptions) {
   options.listen = "127.0.0.1:0";
   options.node_id = 0;
   EXPECT_FALSE(options.Check().ok());
+  options = AppOptions();
+  EXPECT_TRUE(options.Check().ok());
+  options.young_fallback = 0.5;  // young overlaps would merge below the threshold itself
+  EXPECT_FALSE(options.Check().ok());
 }
 
 }  // namespace
