@@ -27,8 +27,9 @@ struct TrackingStageOptions {
   // Deterministic mode: frame k is tracked against the keyframe depth as mapping left it
   // after frame k - 1 - mapping_lag, so that tracking one frame and mapping the one before
   // run at the same time (0: tracking waits for mapping after every frame). A keyframe
-  // request is always answered before the next frame.
-  int mapping_lag = 1;
+  // request is always answered before the next frame. 1 gains 1-2 ms a frame on 2 cores but
+  // moved the KITTI two-agent experiment's merge beyond 1 deg (docs/enode.md).
+  int mapping_lag = 0;
   // New keyframe when |t| * mean inverse depth exceeds this, or when the fraction of
   // keyframe points still inside the frame falls below min_inside_fraction.
   double keyframe_distance = 0.15;

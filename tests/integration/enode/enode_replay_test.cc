@@ -171,8 +171,8 @@ std::string FileText(const std::string& path) {
 }
 
 // Deterministic replay with tracking and mapping overlapped (frame k tracked while frame
-// k - 1 is mapped, the default): the same input gives the same trajectory, to the byte, and
-// as accurate as the lock-step order.
+// k - 1 is mapped, --mapping-lag 1): the same input gives the same trajectory, to the byte,
+// and as accurate as the lock-step order.
 TEST(EnodeReplayTest, OverlappedMappingIsDeterministicAndAsAccurate) {
   const std::string seq = testing::RenderedSequence("S01-A-0", 4.0, 30.0);
   auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
@@ -182,7 +182,6 @@ TEST(EnodeReplayTest, OverlappedMappingIsDeterministicAndAsAccurate) {
   std::vector<double> errors;
   for (const int lag : {1, 1, 0}) {
     AppOptions o = Replay(seq, "tum", "camera.yaml", "overlap_" + std::to_string(runs.size()));
-    ASSERT_EQ(o.tracking.mapping_lag, 1) << "the default overlaps";
     o.tracking.mapping_lag = lag;
     ASSERT_EQ(RunApp(o), kExitOk);
     EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
