@@ -18,7 +18,7 @@ void TrackingStage::Run() {
     if (!ref_) {
       HandleUninitialised(*frame);
     } else {
-      if (!options_.deterministic) ReceiveUpdates(false);
+      if (!options_.deterministic) ReceiveUpdates();
       WaitForKeyframe();
       TrackFrame(*frame, nullptr, /*replaying=*/false);
     }
@@ -125,7 +125,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / n));
     // Asynchronous mode: keyframes made meanwhile are taken up here too, not only once the
     // buffer is replayed (a live camera has moved on by then).
-    if (!options_.deterministic) ReceiveUpdates(false);
+    if (!options_.deterministic) ReceiveUpdates();
     WaitForKeyframe();
     TrackFrame(init_buffer_[i], ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
@@ -243,12 +243,8 @@ void TrackingStage::AwaitReplies(int keep) {
   }
 }
 
-bool TrackingStage::ReceiveUpdates(bool wait) {
+bool TrackingStage::ReceiveUpdates() {
   std::optional<MappingUpdate> latest;
-  if (wait) {
-    latest = updates_->Pop();
-    if (!latest) return false;
-  }
   while (std::optional<MappingUpdate> u = updates_->TryPop()) latest = std::move(u);
   if (latest && latest->reference) SwitchReference(latest->reference);
   return latest.has_value();

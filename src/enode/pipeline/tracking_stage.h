@@ -100,8 +100,9 @@ class TrackingStage {
   // `replaying`: a frame buffered before the two-view start, with its pose interpolated
   // along the two-view motion (when still in the first keyframe's coordinates).
   void TrackFrame(const FramePtr& frame, const common::Rigid3d* interpolated, bool replaying);
-  // Applies the newest mapping update (waits for one when `wait`).
-  bool ReceiveUpdates(bool wait);
+  // Asynchronous mode: applies the newest mapping update, if any (deterministic mode takes
+  // every answer in order: AwaitReplies).
+  bool ReceiveUpdates();
   void SwitchReference(TrackingReferencePtr ref);
   // Asynchronous mode: waits (wait_inside_fraction, keyframe_wait_s) for the pending
   // keyframe; `lost`: the last frame was lost, wait whatever it saw. True when it came.
