@@ -155,6 +155,7 @@ common::FeatureExtractionOptions FeatureOptions(const AppOptions& options) {
   f.type = options.descriptor;
   f.max_features = options.max_features;
   f.max_detections = 4 * options.max_features;
+  f.max_width = options.feature_max_width;
   return f;
 }
 

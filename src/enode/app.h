@@ -63,6 +63,7 @@ struct AppOptions {
   // each costs on the wire and in time, and what it finds); the mnode indexes each node's
   // keyframes by the type they carry.
   int max_features = 600;
+  int feature_max_width = 0;  // detect on the image halved to at most this width (0: full)
   common::DescriptorType descriptor = common::DescriptorType::kSift;
   // Keyframes on the wire (to the mnode and peers): the strongest `max_features` features,
   // SIFT components on `descriptor_bits` (common/wire/keyframe_codec.h for the rest).

@@ -111,6 +111,9 @@ int main(int argc, char** argv) {
                   "coloured by node, current camera; keys g edges, k keyframes, m points, o "
                   "peers; stays open after the run until closed");
   flags.Add("max-features", &o.max_features, "features per keyframe (at confident depth)");
+  flags.Add("feature-max-width", &o.feature_max_width,
+            "features are detected on the image halved until it is at most this many pixels "
+            "wide (0 = the full image)");
   std::string descriptor = "sift";
   flags.Add("descriptor", &descriptor,
             "keyframe features: sift (default) or orb (docs/descriptors.md); the mnode and "

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace dslam::common {
 namespace {
@@ -59,6 +60,8 @@ Status FeatureExtractionOptions::Check() const {
   if (search_radius_px < 0 || search_radius_px > 8)
     return Status::Error("features: search_radius_px must be in [0, 8]");
   if (border_px < 0) return Status::Error("features: border_px must be >= 0");
+  if (max_width != 0 && max_width < 64)
+    return Status::Error("features: max_width must be 0 (full image) or at least 64");
   if (orb_levels < 1 || !(orb_scale_factor > 1.f))
     return Status::Error("features: bad ORB pyramid settings");
   return Status::Ok();
@@ -70,7 +73,22 @@ Result<ExtractedFeatures> DetectAndDescribe(const cv::Mat& image,
   DSLAM_RETURN_IF_ERROR(CheckImage(image));
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
-  MakeDetector(options)->detectAndCompute(image, cv::noArray(), keypoints, descriptors);
+  cv::Mat work = image;
+  float scale = 1.f;  // full-image pixels per working pixel
+  while (options.max_width > 0 && work.cols > options.max_width) {
+    cv::Mat half;
+    cv::resize(work, half, cv::Size(work.cols / 2, work.rows / 2), 0, 0, cv::INTER_AREA);
+    work = half;
+    scale *= 2.f;
+  }
+  MakeDetector(options)->detectAndCompute(work, cv::noArray(), keypoints, descriptors);
+  if (scale != 1.f) {
+    for (cv::KeyPoint& k : keypoints) {  // pixel centres: x_full + 0.5 = scale * (x + 0.5)
+      k.pt.x = scale * (k.pt.x + 0.5f) - 0.5f;
+      k.pt.y = scale * (k.pt.y + 0.5f) - 0.5f;
+      k.size *= scale;
+    }
+  }
 
   std::vector<int> order;
   for (int i = 0; i < static_cast<int>(keypoints.size()); ++i) {

@@ -26,6 +26,10 @@ struct FeatureExtractionOptions {
   int search_radius_px = 2;
   // Keypoints closer than this to the image border are dropped.
   int border_px = 8;
+  // Detection and description run on the image halved until it is at most this wide
+  // (0: the full image); keypoints are reported in full-image pixels. SIFT doubles its
+  // input first, so a 1226-pixel-wide frame costs a 2452-pixel pyramid.
+  int max_width = 0;
   // SIFT detector thresholds (OpenCV defaults).
   double sift_contrast_threshold = 0.04;
   double sift_edge_threshold = 10.0;

@@ -14,7 +14,7 @@ void ComputeGradients(ImageLevel* level) {
   // Border pixels: intensity, zero gradient; the interior without a per-pixel branch.
   auto border = [&](size_t i) {
     out[i].intensity = in[i];
-    out[i].gx = out[i].gy = 0.f;
+    out[i].gx = out[i].gy = out[i].pad = 0.f;
     g2[i] = 0.f;
   };
   for (int x = 0; x < w; ++x) {
@@ -31,6 +31,7 @@ void ComputeGradients(ImageLevel* level) {
       out[i].intensity = in[i];
       out[i].gx = gx;
       out[i].gy = gy;
+      out[i].pad = 0.f;
       g2[i] = gx * gx + gy * gy;
     }
   }

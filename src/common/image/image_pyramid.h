@@ -2,6 +2,8 @@
 // average, so a level-l pixel centre matches PinholeCamera::Scaled(l)).
 #pragma once
 
+#include <memory>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -10,12 +12,36 @@
 
 namespace dslam::common {
 
+// An allocator whose resize() leaves new elements default-initialised (for float and Texel:
+// not written): Build fills every element, so zeroing megabytes per frame first is waste.
+template <typename T>
+struct NoZeroAllocator : std::allocator<T> {
+  template <typename U>
+  struct rebind {
+    using other = NoZeroAllocator<U>;
+  };
+  NoZeroAllocator() = default;
+  template <typename U>
+  NoZeroAllocator(const NoZeroAllocator<U>&) noexcept {}
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
+template <typename T>
+using PixelVector = std::vector<T, NoZeroAllocator<T>>;
+
 struct ImageLevel {
   int width = 0;
   int height = 0;
-  std::vector<float> intensity;  // width * height, grey levels 0..255
-  std::vector<Texel> texels;     // intensity + gradient, width * height
-  std::vector<float> gradient_sq;  // gx^2 + gy^2 per pixel
+  PixelVector<float> intensity;    // width * height, grey levels 0..255
+  PixelVector<Texel> texels;       // intensity + gradient, width * height
+  PixelVector<float> gradient_sq;  // gx^2 + gy^2 per pixel
 
   float At(int x, int y) const { return intensity[y * width + x]; }
   const Texel& TexelAt(int x, int y) const { return texels[y * width + x]; }

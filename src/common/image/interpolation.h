@@ -16,11 +16,13 @@ namespace dslam::common {
 
 // Intensity and its gradient at one pixel, interleaved so that one bilinear lookup reads
 // all three values from the same cache lines (tracking interpolates them together).
+// No default member values: a pyramid's texel array is allocated without zeroing
+// (ImageLevel), and every producer writes all four fields.
 struct alignas(16) Texel {
-  float intensity = 0.f;
-  float gx = 0.f;
-  float gy = 0.f;
-  float pad = 0.f;
+  float intensity;
+  float gx;
+  float gy;
+  float pad;
 };
 
 inline bool InsideForInterpolation(float x, float y, int width, int height, float border = 0.f) {
@@ -44,6 +46,7 @@ DSLAM_ALWAYS_INLINE Texel InterpolateBilinear(const Texel* data, int width, floa
   const float w00 = (1.f - dx) * (1.f - dy), w01 = dx * (1.f - dy);
   const float w10 = (1.f - dx) * dy, w11 = dx * dy;
   Texel t;
+  t.pad = 0.f;
   t.intensity = w00 * p[0].intensity + w01 * p[1].intensity + w10 * p[width].intensity +
                 w11 * p[width + 1].intensity;
   t.gx = w00 * p[0].gx + w01 * p[1].gx + w10 * p[width].gx + w11 * p[width + 1].gx;

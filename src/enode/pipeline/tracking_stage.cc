@@ -53,6 +53,26 @@ void TrackingStage::Run() {
   mapping_->Close();
 }
 
+namespace {
+
+// Frames wait in the two-view start's buffer without their pyramids (14 MB a frame at
+// 1226x370, and a start can take tens of frames: fresh memory the kernel faults in page by
+// page); a buffered frame's pyramid is built again, to the same values, when it is used.
+FramePtr WithoutPyramid(const FramePtr& frame) {
+  auto packet = std::make_shared<FramePacket>(*frame);
+  packet->pyramid.reset();
+  return packet;
+}
+
+FramePtr WithPyramid(const FramePtr& frame, int levels) {
+  if (frame->pyramid) return frame;
+  auto packet = std::make_shared<FramePacket>(*frame);
+  packet->pyramid = std::make_shared<common::ImagePyramid>(packet->image, levels);
+  return packet;
+}
+
+}  // namespace
+
 void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   if (index_ && start_relocalise_tried_ < options_.start_relocalise_frames) {
     ++start_relocalise_tried_;
@@ -71,11 +91,14 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
              "closure)";
     return;
   }
-  init_buffer_.push_back(frame);
+  init_pyramid_levels_ = frame->pyramid->num_levels();
+  init_buffer_.push_back(WithoutPyramid(frame));
   std::optional<TwoViewResult> tv = initializer_.AddFrame(frame->index, frame->image);
   while (!init_buffer_.empty() && init_buffer_.front()->index < initializer_.reference_id())
     init_buffer_.pop_front();
   if (!tv) return;
+  init_buffer_.back() = frame;
+  init_buffer_.front() = WithPyramid(init_buffer_.front(), init_pyramid_levels_);
   DSLAM_LOG(INFO, "tracking") << "two-view initialisation between frames " << tv->reference_id
                               << " and " << tv->second_id << ": " << tv->inliers
                               << " inliers, median parallax " << tv->median_parallax_deg << " deg";
@@ -127,7 +150,8 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     // buffer is replayed (a live camera has moved on by then).
     if (!options_.deterministic) ReceiveUpdates();
     WaitForKeyframe();
-    TrackFrame(init_buffer_[i], ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
+    TrackFrame(WithPyramid(init_buffer_[i], init_pyramid_levels_),
+               ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
   init_buffer_.clear();
 }

@@ -137,7 +137,8 @@ class TrackingStage {
   TwoViewInitializer initializer_;
 
   // Tracking-thread state.
-  std::deque<FramePtr> init_buffer_;
+  std::deque<FramePtr> init_buffer_;  // frames since the two-view reference, without pyramids
+  int init_pyramid_levels_ = 1;
   TrackingReferencePtr ref_;
   common::Rigid3d last_from_kf_, prev_from_kf_;
   double last_ts_ = 0.0, prev_ts_ = 0.0;  // timestamps of those two frames

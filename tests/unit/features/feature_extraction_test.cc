@@ -63,6 +63,45 @@ TEST_F(FeatureExtractionTest, FeaturesOnlyAtConfidentPixelsWithConsistentPoints)
   }
 }
 
+TEST_F(FeatureExtractionTest, HalvedImageGivesFeaturesInFullImagePixels) {
+  FeatureExtractionOptions full;
+  full.max_features = 300;
+  FeatureExtractionOptions half = full;
+  half.max_width = camera_.width / 2;  // detected on the image halved once
+  const Result<ExtractedFeatures> a = DetectAndDescribe(view_.image, full);
+  const Result<ExtractedFeatures> b = DetectAndDescribe(view_.image, half);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_GE(b->features.size(), 50u);
+  // A keypoint found on the halved image whose descriptor clearly matches one found on the
+  // full image (mutual nearest, ratio test) sits where that one is, in full-image pixels.
+  int pairs = 0, close = 0;
+  for (int i = 0; i < b->descriptors.rows; ++i) {
+    double best = 1e30, second = 1e30;
+    int arg = -1;
+    for (int j = 0; j < a->descriptors.rows; ++j) {
+      const double d = cv::norm(b->descriptors.row(i), a->descriptors.row(j), cv::NORM_L2);
+      if (d < best) {
+        second = best;
+        best = d;
+        arg = j;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (arg < 0 || best > 0.7 * second) continue;
+    ++pairs;
+    const float dist = (b->features[i].px - a->features[arg].px).norm();
+    close += dist < 2.f;
+    EXPECT_GT(b->features[i].size, 2.f * 1.6f) << "sizes are in full-image pixels too";
+  }
+  EXPECT_GE(pairs, 20);
+  EXPECT_GE(close, 0.9 * pairs) << close << " of " << pairs << " matched keypoints within 2 px";
+  for (const Feature& f : b->features) {
+    EXPECT_GE(f.px.x(), full.border_px);
+    EXPECT_LT(f.px.x(), camera_.width - full.border_px);
+  }
+}
+
 TEST_F(FeatureExtractionTest, NoConfidentDepthNoFeatures) {
   const cv::Mat variance = cv::Mat::ones(view_.variance.size(), CV_32F);
   const Result<ExtractedFeatures> r =
@@ -98,6 +137,9 @@ TEST_F(FeatureExtractionTest, RejectsBadInputs) {
   EXPECT_FALSE(bad.Check().ok());
   bad = {};
   bad.confidence_t = -1;
+  EXPECT_FALSE(bad.Check().ok());
+  bad = {};
+  bad.max_width = 10;
   EXPECT_FALSE(bad.Check().ok());
   EXPECT_TRUE(FeatureExtractionOptions{}.Check().ok());
   const cv::Mat wrong_size = cv::Mat::zeros(10, 10, CV_32F);
