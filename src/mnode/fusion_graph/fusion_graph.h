@@ -59,12 +59,11 @@ struct FusionGraphOptions {
   // depth filter started from the two-view initialisation, and their features' depths are
   // biased by a few percent (S01 pairs: merge error 1.0 cm with them, 0.5 cm without). An
   // edge is decided on its mature weight (overlaps between later keyframes) and its
-  // transform fitted on those; only when the whole weight exceeds young_fallback_factor (6) x m
-  // are the young overlaps used too (3 merges the main job sooner at the same Experiment I
-  // quality, but the KITTI two-agent merge 0.15 deg worse: docs/merge.md). 0: every keyframe
-  // counts alike.
+  // transform fitted on those; only when the whole weight exceeds young_fallback_factor (3) x m
+  // are the young overlaps used too (6 merges the main job 2.26 s after the first overlap
+  // instead of 0.80 s: docs/merge.md). 0: every keyframe counts alike.
   int young_keyframes = 3;
-  double young_fallback_factor = 6.0;
+  double young_fallback_factor = 3.0;
   // After a merge, verified pairs between the merged maps go to both nodes as edges of their
   // joined graphs (CommandPlanner). false: a merge is decided once and left as it is.
   bool edges_after_merge = true;
