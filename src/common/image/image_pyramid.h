@@ -3,7 +3,6 @@
 #pragma once
 
 #include <memory>
-#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -23,13 +22,11 @@ struct NoZeroAllocator : std::allocator<T> {
   NoZeroAllocator() = default;
   template <typename U>
   NoZeroAllocator(const NoZeroAllocator<U>&) noexcept {}
+  // Only the value-initialising form is replaced; copies and the rest take the standard
+  // placement new (std::allocator_traits falls back to it).
   template <typename U>
   void construct(U* p) noexcept {
     ::new (static_cast<void*>(p)) U;
-  }
-  template <typename U, typename... Args>
-  void construct(U* p, Args&&... args) {
-    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
   }
 };
 

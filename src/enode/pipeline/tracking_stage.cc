@@ -91,14 +91,14 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
              "closure)";
     return;
   }
-  init_pyramid_levels_ = frame->pyramid->num_levels();
   init_buffer_.push_back(WithoutPyramid(frame));
   std::optional<TwoViewResult> tv = initializer_.AddFrame(frame->index, frame->image);
   while (!init_buffer_.empty() && init_buffer_.front()->index < initializer_.reference_id())
     init_buffer_.pop_front();
   if (!tv) return;
+  const int levels = frame->pyramid->num_levels();
   init_buffer_.back() = frame;
-  init_buffer_.front() = WithPyramid(init_buffer_.front(), init_pyramid_levels_);
+  init_buffer_.front() = WithPyramid(init_buffer_.front(), levels);
   DSLAM_LOG(INFO, "tracking") << "two-view initialisation between frames " << tv->reference_id
                               << " and " << tv->second_id << ": " << tv->inliers
                               << " inliers, median parallax " << tv->median_parallax_deg << " deg";
@@ -150,7 +150,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     // buffer is replayed (a live camera has moved on by then).
     if (!options_.deterministic) ReceiveUpdates();
     WaitForKeyframe();
-    TrackFrame(WithPyramid(init_buffer_[i], init_pyramid_levels_),
+    TrackFrame(WithPyramid(init_buffer_[i], levels),
                ref_->id == first_kf ? &guess : nullptr, /*replaying=*/true);
   }
   init_buffer_.clear();

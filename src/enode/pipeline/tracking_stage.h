@@ -138,7 +138,6 @@ class TrackingStage {
 
   // Tracking-thread state.
   std::deque<FramePtr> init_buffer_;  // frames since the two-view reference, without pyramids
-  int init_pyramid_levels_ = 1;
   TrackingReferencePtr ref_;
   common::Rigid3d last_from_kf_, prev_from_kf_;
   double last_ts_ = 0.0, prev_ts_ = 0.0;  // timestamps of those two frames

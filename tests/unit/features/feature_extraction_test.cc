@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/features/descriptor_matching.h"
 #include "textured_scene.h"
 
 namespace dslam::common {
@@ -74,25 +75,16 @@ TEST_F(FeatureExtractionTest, HalvedImageGivesFeaturesInFullImagePixels) {
   ASSERT_GE(b->features.size(), 50u);
   // A keypoint found on the halved image whose descriptor clearly matches one found on the
   // full image (mutual nearest, ratio test) sits where that one is, in full-image pixels.
-  int pairs = 0, close = 0;
-  for (int i = 0; i < b->descriptors.rows; ++i) {
-    double best = 1e30, second = 1e30;
-    int arg = -1;
-    for (int j = 0; j < a->descriptors.rows; ++j) {
-      const double d = cv::norm(b->descriptors.row(i), a->descriptors.row(j), cv::NORM_L2);
-      if (d < best) {
-        second = best;
-        best = d;
-        arg = j;
-      } else if (d < second) {
-        second = d;
-      }
-    }
-    if (arg < 0 || best > 0.7 * second) continue;
-    ++pairs;
-    const float dist = (b->features[i].px - a->features[arg].px).norm();
-    close += dist < 2.f;
-    EXPECT_GT(b->features[i].size, 2.f * 1.6f) << "sizes are in full-image pixels too";
+  MatchOptions match;
+  match.ratio = 0.7;
+  const Result<std::vector<FeatureMatch>> m =
+      MatchDescriptors(b->descriptors, a->descriptors, DescriptorType::kSift, match);
+  ASSERT_TRUE(m.ok()) << m.message();
+  const int pairs = static_cast<int>(m->size());
+  int close = 0;
+  for (const FeatureMatch& fm : *m) {
+    close += (b->features[fm.query].px - a->features[fm.train].px).norm() < 2.f;
+    EXPECT_GT(b->features[fm.query].size, 2.f * 1.6f) << "sizes are in full-image pixels too";
   }
   EXPECT_GE(pairs, 20);
   EXPECT_GE(close, 0.9 * pairs) << close << " of " << pairs << " matched keypoints within 2 px";
