@@ -211,14 +211,19 @@ void CollabHub::HandleEvent(const CollabEvent& event) {
     pair.peer = own_a ? lc->b : lc->a;
     pair.own_from_peer = own_a ? lc->a_from_b : lc->a_from_b.Inverse();
     pair.inliers = lc->inliers;
+    const size_t edges_before = state_.joined().NumInterMapEdges();
     const common::Result<bool> added = state_.joined().AddInterMapEdge(pair);
     if (!added.ok()) {
       DSLAM_LOG(WARNING, kModule) << "loop closure " << lc->a.ToString() << " - " << lc->b.ToString()
                                   << " ignored: " << added.message();
     } else if (*added) {
-      DSLAM_LOG(INFO, kModule) << "edge " << pair.own.ToString() << " - " << pair.peer.ToString() << " ("
-                               << pair.inliers << " inliers) joins the merged maps' graph ("
-                               << state_.joined().NumInterMapEdges() << " since the merges)";
+      if (state_.joined().NumInterMapEdges() > edges_before)
+        DSLAM_LOG(INFO, kModule) << "edge " << pair.own.ToString() << " - " << pair.peer.ToString() << " ("
+                                 << pair.inliers << " inliers) joins the merged maps' graph ("
+                                 << state_.joined().NumInterMapEdges() << " since the merges)";
+      else
+        DSLAM_VLOG(1, kModule) << "edge " << pair.own.ToString() << " - " << pair.peer.ToString()
+                               << " updated to the mnode's new fit of the maps' transform";
       ToOptimiser(PeerGraph{std::make_shared<const common::PoseGraph>(state_.joined().PeerPart())});
     }
     return;

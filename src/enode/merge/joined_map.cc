@@ -109,8 +109,15 @@ common::Result<bool> JoinedMap::AddInterMapEdge(const common::KeyframeCorrespond
   bool known = links_.count(owner) > 0;
   for (const auto& [peer, link] : links_) known |= link.peer_poses.count(pair.peer) > 0;
   if (!known) return Status::Error("edge to node " + std::to_string(owner) + ", which is not merged with us");
-  if (!inter_map_pairs_.insert({pair.own, pair.peer}).second) return false;
-  inter_map_.push_back(pair);
+  auto [it, added] = inter_map_index_.insert({{pair.own, pair.peer}, inter_map_.size()});
+  if (added) {
+    inter_map_.push_back(pair);
+    return true;
+  }
+  // Known: the mnode refitted the maps' transform and sent the pair again with it.
+  common::KeyframeCorrespondence& existing = inter_map_[it->second];
+  if (existing.inliers == pair.inliers && existing.own_from_peer.ToMatrix() == pair.own_from_peer.ToMatrix()) return false;
+  existing = pair;
   return true;
 }
 
@@ -152,7 +159,8 @@ std::vector<common::PoseGraphEdge> JoinedMap::PeerEdges() const {
   std::vector<common::PoseGraphEdge> edges;
   for (const auto& [peer, link] : links_) {
     for (const auto& e : link.edges) edges.push_back(e);
-    for (const auto& c : link.command.correspondences) edges.push_back(CorrespondenceEdge(c));
+    for (const auto& c : link.command.correspondences)  // unless a later fit has replaced it
+      if (!inter_map_index_.count({c.own, c.peer})) edges.push_back(CorrespondenceEdge(c));
   }
   for (const auto& c : inter_map_) edges.push_back(CorrespondenceEdge(c));  // as the merge's own
   return edges;

@@ -11,7 +11,6 @@
 
 #include <map>
 #include <optional>
-#include <set>
 #include <vector>
 
 #include "common/core/status.h"
@@ -50,8 +49,10 @@ class JoinedMap {
   common::Status UpsertObject(const common::VirtualObject& object);
 
   // A verified keyframe pair between our map and a merged peer's (or one it forwards),
-  // found after the merge: one more edge of the joined graph. Refused for a node we have
-  // not merged with; false when the pair is known already.
+  // found after the merge: one more edge of the joined graph. The mnode sends a pair again
+  // (the merge's correspondences too) when it refits the maps' transform: the latest edge of
+  // a pair replaces the earlier one. Refused for a node we have not merged with; false when
+  // nothing changed (the pair known already, with the same transform).
   common::Result<bool> AddInterMapEdge(const common::KeyframeCorrespondence& pair);
   size_t NumInterMapEdges() const { return inter_map_.size(); }
   // How far the joined graph has moved a merge since its decision: over the peer's
@@ -96,7 +97,7 @@ class JoinedMap {
   std::map<common::KeyframeId, common::Sim3d> optimised_;  // peer kfs, our frame
   std::map<uint64_t, common::VirtualObject> objects_;
   std::vector<common::KeyframeCorrespondence> inter_map_;  // after the merges, in arrival order
-  std::set<std::pair<common::KeyframeId, common::KeyframeId>> inter_map_pairs_;
+  std::map<std::pair<common::KeyframeId, common::KeyframeId>, size_t> inter_map_index_;  // into inter_map_
 };
 
 }  // namespace dslam::enode

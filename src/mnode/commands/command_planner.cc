@@ -59,17 +59,20 @@ common::MergeCommand CommandPlanner::MakeMergeCommand(const MergeDecision& d, bo
 }
 
 std::optional<common::Sim3d> CommandPlanner::RefittedTransform(uint32_t a, uint32_t b,
-                                                               const FusionGraph::PoseLookup& poses) {
+                                                               const FusionGraph::PoseLookup& poses,
+                                                               bool* refitted) {
+  *refitted = false;
   // Refitted once the pair's overlaps have grown by a quarter (at least 4) since the last
   // fit: a fit pools every point of every pair, so refitting on each one would cost the
   // decision latency of a large fleet O(pairs^2).
-  const std::pair<uint32_t, uint32_t> key{std::min(a, b), std::max(a, b)};
+  const Key key = MakeKey(a, b);
   const size_t n = graph_.NumOverlaps(a, b);
   auto cached = refits_.find(key);
   if (cached == refits_.end() || n >= cached->second.overlaps + std::max<size_t>(4, cached->second.overlaps / 4)) {
     const std::optional<common::Sim3d> fit = graph_.MapTransform(key.first, key.second, poses);
     if (!fit) return std::nullopt;
     cached = refits_.insert_or_assign(key, Refit{n, *fit}).first;
+    *refitted = true;
   }
   return a == key.first ? cached->second.map_a_from_map_b : cached->second.map_a_from_map_b.Inverse();
 }
@@ -175,26 +178,44 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     // with a node's first keyframes, whose depth is biased (as for the merge decision).
     if (graph_.options().edges_after_merge && graph_.Joined(*va, *vb) && !young &&
         loops_.insert(LoopKey(o.query, o.match)).second) {
+      const Key key = MakeKey(*va, *vb);
+      const bool query_first = *va == key.first;
+      std::vector<MapPair>& pairs = map_pairs_[key];
+      pairs.push_back(query_first ? MapPair{o.query, o.match, o.inliers} : MapPair{o.match, o.query, o.inliers});
       // The pair's edge is the maps' transform refitted on every pair so far (pooled points,
       // as the decision was fitted), seen between these two keyframes: one pair's own RANSAC
-      // estimate, from a few dozen points, is much less precise.
-      common::Sim3d query_from_match = o.query_from_match;
-      const std::optional<common::Sim3d> refit = RefittedTransform(*va, *vb, poses);
-      if (refit) query_from_match = PairThroughMaps(o.query, o.match, *refit, poses).value_or(query_from_match);
-      out.push_back({common::MapOwner(o.query.node),
-                     common::LoopClosureCommand{o.query, o.match, query_from_match, o.inliers}});
-      out.push_back({common::MapOwner(o.match.node),
-                     common::LoopClosureCommand{o.match, o.query, query_from_match.Inverse(), o.inliers}});
+      // estimate, from a few dozen points, is much less precise. A new fit supersedes the
+      // earlier ones: every pair sent before (the decision's too) is sent again with it, so
+      // that the joined graphs hold one estimate of the maps' transform, not an average of
+      // the decision and each refit weighted by how many pairs each happened to carry.
+      bool refitted = false;
+      const std::optional<common::Sim3d> refit = RefittedTransform(key.first, key.second, poses, &refitted);
+      auto send = [&](common::KeyframeId a, common::KeyframeId b, const common::Sim3d& a_from_b, int inliers) {
+        out.push_back({common::MapOwner(a.node), common::LoopClosureCommand{a, b, a_from_b, inliers}});
+        out.push_back({common::MapOwner(b.node), common::LoopClosureCommand{b, a, a_from_b.Inverse(), inliers}});
+      };
+      if (refit && refitted)
+        for (size_t i = 0; i + 1 < pairs.size(); ++i)
+          if (auto through = PairThroughMaps(pairs[i].first, pairs[i].second, *refit, poses))
+            send(pairs[i].first, pairs[i].second, *through, pairs[i].inliers);
+      std::optional<common::Sim3d> through;
+      if (refit) through = PairThroughMaps(o.query, o.match, query_first ? *refit : refit->Inverse(), poses);
+      const common::Sim3d query_from_match = through.value_or(o.query_from_match);
+      send(o.query, o.match, query_from_match, o.inliers);
       ++inter_map_issued_;
       DSLAM_LOG(INFO, "commands") << "maps merged already: " << o.query.ToString() << " <-> "
                                   << o.match.ToString() << " (" << o.inliers
-                                  << " inliers) goes to both nodes' joined graphs";
+                                  << " inliers) goes to both nodes' joined graphs"
+                                  << (refitted && pairs.size() > 1
+                                          ? ", with the " + std::to_string(pairs.size() - 1) +
+                                                " pairs before it, on the new fit"
+                                          : "");
       // How far the refitted transform has moved from the decision (direct merges only).
-      const auto decided = decided_.find({std::min(*va, *vb), std::max(*va, *vb)});
+      const auto decided = decided_.find(key);
       std::optional<common::Sim3d> moved;
       if (refit && decided != decided_.end()) {
-        moved = (*va < *vb ? decided->second : decided->second.Inverse()).Inverse() * *refit;
-        moved_deg_[decided->first] = Eigen::AngleAxisd(moved->rotation).angle() * 180.0 / M_PI;
+        moved = decided->second.Inverse() * *refit;
+        moved_deg_[key] = Eigen::AngleAxisd(moved->rotation).angle() * 180.0 / M_PI;
       }
       if (log_) {
         JsonObject event;
@@ -204,9 +225,10 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
             .Add("b", o.match.ToString())
             .Add("matches", o.matches)
             .Add("inliers", o.inliers)
-            .Add("a_from_b", query_from_match);
+            .Add("a_from_b", query_from_match)
+            .Add("resent_pairs", refitted ? static_cast<int>(pairs.size()) - 1 : 0);
         if (moved)
-          event.Add("refit_moved_deg", moved_deg_[decided->first])
+          event.Add("refit_moved_deg", moved_deg_[key])
               .Add("refit_moved_translation", moved->translation.norm())
               .Add("refit_scale_ratio", moved->scale);
         log_->Write("inter_map_edge", event);
@@ -219,7 +241,14 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     out.push_back({d->node_b, MakeMergeCommand(*d, false, poses)});
     issued_merges_.push_back(out[out.size() - 2]);
     issued_merges_.push_back(out.back());
-    decided_[{d->node_a, d->node_b}] = d->map_a_from_map_b;
+    const Key key = MakeKey(d->node_a, d->node_b);
+    const bool a_first = d->node_a == key.first;
+    decided_[key] = a_first ? d->map_a_from_map_b : d->map_a_from_map_b.Inverse();
+    std::vector<MapPair>& sent = map_pairs_[key];
+    for (const auto& o : d->overlaps) {
+      sent.push_back(a_first ? MapPair{o.a, o.b, o.inliers} : MapPair{o.b, o.a, o.inliers});
+      loops_.insert(LoopKey(o.a, o.b));
+    }
     DSLAM_LOG(INFO, "commands") << "merge nodes " << d->node_a << " and " << d->node_b
                                 << " (c = " << d->weight << ", " << d->overlaps.size()
                                 << " keyframe pairs, " << d->inlier_points

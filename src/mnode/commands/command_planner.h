@@ -4,7 +4,9 @@
 // Sim(3), the keyframe correspondences behind it, the peer's address; the lighter map is
 // sent to the heavier node). After the merge, each new verified pair between the merged
 // maps goes to both nodes as a loop closure across maps (once per keyframe pair), an edge of
-// their joined graphs. Every decision is written to the event log.
+// their joined graphs, carrying the maps' transform refitted on all their pairs; when the
+// refit moves, every pair sent before goes again with the new transform (the node keeps the
+// latest edge of each pair). Every decision is written to the event log.
 //
 // Sub-maps (a node's fresh map after a tracking loss it could not recover from, map id
 // common::SubmapId): each is a fusion-graph vertex of its own. An overlap between two maps
@@ -90,9 +92,12 @@ class CommandPlanner {
   // (PairThroughMaps), not each pair's own RANSAC estimate.
   common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a,
                                         const FusionGraph::PoseLookup& poses) const;
+  using Key = std::pair<uint32_t, uint32_t>;  // two fusion-graph vertices, (min, max)
+  static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
   // map_a_from_map_b of two merged maps, refitted on their pairs so far (FusionGraph::
-  // MapTransform), or the last fit while few pairs have come since.
-  std::optional<common::Sim3d> RefittedTransform(uint32_t a, uint32_t b, const FusionGraph::PoseLookup& poses);
+  // MapTransform), or the last fit while few pairs have come since; *refitted says which.
+  std::optional<common::Sim3d> RefittedTransform(uint32_t a, uint32_t b, const FusionGraph::PoseLookup& poses,
+                                                 bool* refitted);
   // kf_a_from_kf_b implied by map_a_from_map_b at the keyframes' latest poses.
   static std::optional<common::Sim3d> PairThroughMaps(common::KeyframeId a, common::KeyframeId b,
                                                       const common::Sim3d& map_a_from_map_b,
@@ -104,13 +109,21 @@ class CommandPlanner {
   std::map<uint32_t, std::string> addresses_;
   std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
   // The transform of each merge decided in this process, map_a_from_map_b by (a, b), a < b.
-  std::map<std::pair<uint32_t, uint32_t>, common::Sim3d> decided_;
+  std::map<Key, common::Sim3d> decided_;
+  // The keyframe pairs between two merged maps that went to the nodes (the decision's
+  // correspondences, then each later pair), `first` in the key's first map: sent again,
+  // all of them, whenever the maps' transform is refitted.
+  struct MapPair {
+    common::KeyframeId first, second;
+    int inliers = 0;
+  };
+  std::map<Key, std::vector<MapPair>> map_pairs_;
   struct Refit {
     size_t overlaps = 0;  // the pair's overlaps when fitted
     common::Sim3d map_a_from_map_b;
   };
-  std::map<std::pair<uint32_t, uint32_t>, Refit> refits_;  // by (a, b), a < b
-  std::map<std::pair<uint32_t, uint32_t>, double> moved_deg_;  // by (a, b), a < b
+  std::map<Key, Refit> refits_;
+  std::map<Key, double> moved_deg_;
   std::set<std::pair<uint64_t, uint64_t>> loops_;
   // Joins between maps of one node; a group is known by its first map (the smallest id).
   common::UnionFind<uint32_t> joined_maps_;

@@ -1,5 +1,6 @@
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -12,13 +13,13 @@ namespace {
 using common::KeyframeId;
 using common::Sim3d;
 
-DetectedOverlap Overlap(KeyframeId q, KeyframeId m, int matches) {
+DetectedOverlap Overlap(KeyframeId q, KeyframeId m, int matches, double offset = 0.1) {
   DetectedOverlap o;
   o.query = q;
   o.match = m;
   o.matches = matches;
   o.inliers = matches / 2;
-  o.query_from_match = Sim3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0), 1.0);
+  o.query_from_match = Sim3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(offset, 0, 0), 1.0);
   for (int i = 0; i < 10; ++i) {
     const Eigen::Vector3d p(0.1 * i, 0.05 * (i % 3), 1.0 + 0.1 * (i % 4));
     o.points_in_match.push_back(p);
@@ -111,13 +112,14 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   EXPECT_EQ(to1.correspondences[0].own.node, 1u);
   EXPECT_EQ(to2.correspondences[0].own.node, 2u);
   // The same pair is never ordered to merge again; a later verified pair between the
-  // merged maps goes to both nodes, each with its own keyframe first, once.
+  // merged maps goes to both nodes, each with its own keyframe first, once (after the two
+  // pairs of the decision, sent again with the maps' first refit).
   auto later = planner.OnOverlaps({Overlap({2, 7}, {1, 5}, 400)}, Identity);
-  ASSERT_EQ(later.size(), 2u);
-  EXPECT_EQ(later[0].to_node, 2u);
-  EXPECT_EQ(later[1].to_node, 1u);
-  const auto& at2 = std::get<common::LoopClosureCommand>(later[0].command);
-  const auto& at1 = std::get<common::LoopClosureCommand>(later[1].command);
+  ASSERT_EQ(later.size(), 6u);
+  EXPECT_EQ(later[4].to_node, 2u);
+  EXPECT_EQ(later[5].to_node, 1u);
+  const auto& at2 = std::get<common::LoopClosureCommand>(later[4].command);
+  const auto& at1 = std::get<common::LoopClosureCommand>(later[5].command);
   EXPECT_EQ(at2.a, (KeyframeId{2, 7}));
   EXPECT_EQ(at1.a, (KeyframeId{1, 5}));
   EXPECT_TRUE((at1.a_from_b * at2.a_from_b).ToMatrix().isApprox(Eigen::Matrix4d::Identity(), 1e-9));
@@ -131,6 +133,42 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   EXPECT_EQ(CountLines(path, "inter_map_edge"), 1);
   EXPECT_EQ(CountLines(path, "refit_moved_deg"), 1);  // how far the merge moved since
   EXPECT_EQ(CountLines(path, "\"overlap\""), 5);
+}
+
+// Later pairs that disagree with the merge move the mnode's refit of the maps' transform;
+// every pair sent before, the decision's included, then goes to the nodes again with the new
+// transform, so that their joined graphs do not average the old fit with the new one.
+TEST(CommandPlanner, ARefitSendsEveryEarlierPairAgainWithTheNewTransform) {
+  CommandPlanner planner({50}, nullptr);
+  planner.SetNodeAddress(1, "10.0.0.1:7001");
+  planner.SetNodeAddress(2, "10.0.0.2:7002");
+  EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 5}, {1, 3}, 40)}, Identity).empty());
+  ASSERT_EQ(planner.OnOverlaps({Overlap({2, 6}, {1, 4}, 40)}, Identity).size(), 2u);  // the merge
+  // Later pairs put node 2's map 0.2 from node 1's (the decision: 0.1). The first is fitted
+  // at once with the decision's pairs; the next three reuse that fit.
+  ASSERT_EQ(planner.OnOverlaps({Overlap({2, 7}, {1, 5}, 400, 0.2)}, Identity).size(), 2u + 4u);
+  for (uint32_t i = 0; i < 3; ++i)
+    ASSERT_EQ(planner.OnOverlaps({Overlap({2, 8 + i}, {1, 6 + i}, 400, 0.2)}, Identity).size(), 2u);
+  // The seventh pair refits: 50 of the 70 pooled points say 0.2.
+  const auto refit = planner.OnOverlaps({Overlap({2, 11}, {1, 9}, 400, 0.2)}, Identity);
+  ASSERT_EQ(refit.size(), 2u * 7u);
+  const std::optional<Sim3d> map_1_from_map_2 = planner.graph().MapTransform(1, 2, Identity);
+  ASSERT_TRUE(map_1_from_map_2.has_value());
+  EXPECT_LT(map_1_from_map_2->translation.x(), -0.14);  // moved from the decision's -0.1
+  std::set<std::pair<KeyframeId, KeyframeId>> at_node1;
+  for (const OutgoingCommand& c : refit) {
+    const auto& lc = std::get<common::LoopClosureCommand>(c.command);
+    EXPECT_EQ(common::MapOwner(lc.a.node), c.to_node);
+    if (c.to_node != 1) continue;
+    at_node1.insert({lc.a, lc.b});
+    // Identity keyframe poses: every pair's edge is the refitted map_1_from_map_2.
+    EXPECT_TRUE(lc.a_from_b.ToMatrix().isApprox(map_1_from_map_2->ToMatrix(), 1e-9))
+        << lc.a.ToString() << " - " << lc.b.ToString();
+  }
+  EXPECT_EQ(at_node1.size(), 7u);
+  EXPECT_TRUE(at_node1.count({KeyframeId{1, 3}, KeyframeId{2, 5}}));  // the decision's pairs
+  EXPECT_TRUE(at_node1.count({KeyframeId{1, 4}, KeyframeId{2, 6}}));
+  EXPECT_EQ(planner.inter_map_issued(), 5);  // new pairs, not the pairs sent again
 }
 
 // A node that connects again gets its merges again (it may be a restarted process that knows

@@ -103,7 +103,9 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
     }
   }
   EXPECT_EQ(joined.NumInterMapEdges(), 5u);
-  EXPECT_EQ(joined.PeerPart().edges.size(), 5u + 3u + 5u);
+  // Peer odometry, the merge's correspondences, the later pairs; 1:4 - 2:1 is both a
+  // correspondence of the merge and a later pair: the later edge replaces the merge's.
+  EXPECT_EQ(joined.PeerPart().edges.size(), 5u + 3u + 5u - 1u);
   solve();
   for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(error(i), 0.25 * before) << i;
   const JoinedMap::Movement moved = joined.MergeMovement(2);
@@ -118,6 +120,55 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
   EXPECT_FALSE(joined.AddInterMapEdge(stranger).ok());
   stranger.peer = {1, 2};
   EXPECT_FALSE(joined.AddInterMapEdge(stranger).ok());
+}
+
+// The mnode refits the maps' transform as pairs come and sends every pair again with the
+// new fit, the merge's correspondences included: the latest edge of a pair replaces the
+// earlier one, so the joined graph follows the new fit instead of averaging it with the old.
+TEST(JoinedMap, APairSentAgainReplacesItsEarlierEdge) {
+  NodeMap own(1, Sim3d(), 0.0);
+  NodeMap peer(2, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())),
+                        Eigen::Vector3d(1, 2, 3), 0.4), 0.5);
+  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;
+  common::MergeCommand cmd = testing::InexactMerge(own, peer);
+  for (common::KeyframeCorrespondence& c : cmd.correspondences) {  // as wrong as the transform
+    c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * cmd.own_map_from_peer_map *
+                      peer.map_from_kf(c.peer.local);
+    c.inliers = 20;
+  }
+  JoinedMap joined(1);
+  ASSERT_TRUE(joined.AddLink(cmd).ok());
+  ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
+  auto solve = [&] {
+    PoseGraphOptimiserOptions options;
+    for (const auto& v : own.graph.vertices) options.fixed.push_back(v.id);
+    auto result = OptimisePoseGraph(joined.JoinGraph(own.graph), options);
+    ASSERT_TRUE(result.ok()) << result.message();
+    joined.ApplyOptimised(result->vertices);
+  };
+  auto error = [&](uint32_t i) {
+    return ((own.world_from_map * *joined.PeerKeyframePose({2, i})).translation - peer.world_from_kf[i].translation).norm();
+  };
+  solve();
+  const double before = error(5);
+  EXPECT_GT(before, 0.04);
+  const size_t edges = joined.PeerPart().edges.size();
+
+  // The same three pairs again, first with the merge's transform (a first refit that found
+  // nothing new), then with the true one (a refit on more pairs), same support.
+  for (const bool exact : {false, true}) {
+    for (common::KeyframeCorrespondence c : cmd.correspondences) {
+      if (exact) c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * truth * peer.map_from_kf(c.peer.local);
+      auto added = joined.AddInterMapEdge(c);
+      ASSERT_TRUE(added.ok()) << added.message();
+      EXPECT_TRUE(*added);
+      EXPECT_FALSE(*joined.AddInterMapEdge(c));  // nothing new the second time
+    }
+    EXPECT_EQ(joined.NumInterMapEdges(), 3u);
+    EXPECT_EQ(joined.PeerPart().edges.size(), edges);  // replaced, not added
+  }
+  solve();
+  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(error(i), 0.02 * before) << i;
 }
 
 TEST(JoinedMap, ChainsAndRefusals) {
