@@ -58,8 +58,11 @@ Result<ExtractedFeatures> ExtractFeatures(const cv::Mat& image, const cv::Mat& i
 Status ExtractKeyframeFeatures(const FeatureExtractionOptions& options, Keyframe* keyframe);
 
 // Keypoints and descriptors of an image without depth (a tracking frame, for relocalisation):
-// `features[i].point_in_kf` is zero.
+// `features[i].point_in_kf` is zero. A non-empty `mask` (CV_8UC1, image size) drops the
+// keypoints at its zero pixels from the strongest options.max_detections before they are
+// described (ignored when options.max_width halves the image).
 Result<ExtractedFeatures> DetectAndDescribe(const cv::Mat& image,
-                                            const FeatureExtractionOptions& options);
+                                            const FeatureExtractionOptions& options,
+                                            const cv::Mat& mask = cv::Mat());
 
 }  // namespace dslam::common
