@@ -56,35 +56,51 @@ TEST(JoinedMap, JointOptimisationCorrectsAnInexactMergeTransform) {
   EXPECT_LT((est.translation - world_from_late.translation).norm(), 1e-3);
 }
 
-// A merge decided on a few pairs whose transform is off (its correspondences agree with it),
-// then pairs verified later between the maps: the joined graph moves the peer toward where
-// the later pairs put it, and MergeMovement says by how much.
-TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
-  NodeMap own(1, Sim3d(), 0.0);
-  NodeMap peer(2, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())),
-                        Eigen::Vector3d(1, 2, 3), 0.4), 0.5);
-  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;
-  common::MergeCommand cmd = testing::InexactMerge(own, peer);
-  for (common::KeyframeCorrespondence& c : cmd.correspondences) {  // as wrong as the transform
-    c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * cmd.own_map_from_peer_map *
-                      peer.map_from_kf(c.peer.local);
-    c.inliers = 20;
+// A merge decided on a few pairs whose transform is off (its correspondences agree with it,
+// 20 inliers each), the peer's map received and the joined graph solved with our own
+// keyframes fixed.
+class JoinedMapInexactMerge : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    for (common::KeyframeCorrespondence& c : cmd.correspondences) {  // as wrong as the transform
+      c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * cmd.own_map_from_peer_map *
+                        peer.map_from_kf(c.peer.local);
+      c.inliers = 20;
+    }
+    ASSERT_TRUE(joined.AddLink(cmd).ok());
+    ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
+    Solve();
   }
-  JoinedMap joined(1);
-  ASSERT_TRUE(joined.AddLink(cmd).ok());
-  ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
-  auto solve = [&] {
+  void Solve() {
     PoseGraphOptimiserOptions options;
     for (const auto& v : own.graph.vertices) options.fixed.push_back(v.id);
     auto result = OptimisePoseGraph(joined.JoinGraph(own.graph), options);
     ASSERT_TRUE(result.ok()) << result.message();
     joined.ApplyOptimised(result->vertices);
-  };
-  auto error = [&](uint32_t i) {
+  }
+  // Where our joined map puts the peer's keyframe i, against its true place (world units).
+  double Error(uint32_t i) const {
     return ((own.world_from_map * *joined.PeerKeyframePose({2, i})).translation - peer.world_from_kf[i].translation).norm();
-  };
-  solve();
-  const double before = error(5);
+  }
+  // The true relative pose of our keyframe `o` and the peer's `p`.
+  Sim3d TrueOwnFromPeer(uint32_t o, uint32_t p) const {
+    return own.map_from_kf(o).Inverse() * truth * peer.map_from_kf(p);
+  }
+
+  NodeMap own{1, Sim3d(), 0.0};
+  NodeMap peer{2,
+               Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())), Eigen::Vector3d(1, 2, 3),
+                     0.4),
+               0.5};
+  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;
+  common::MergeCommand cmd = testing::InexactMerge(own, peer);
+  JoinedMap joined{1};
+};
+
+// Pairs verified later between the maps: the joined graph moves the peer toward where the
+// later pairs put it, and MergeMovement says by how much.
+TEST_F(JoinedMapInexactMerge, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
+  const double before = Error(5);
   EXPECT_GT(before, 0.04);
   EXPECT_LT(joined.MergeMovement(2).rotation_deg, 0.1);
 
@@ -93,7 +109,7 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
     common::KeyframeCorrespondence c;
     c.own = {1, i};
     c.peer = {2, 5 - i};
-    c.own_from_peer = own.map_from_kf(i).Inverse() * truth * peer.map_from_kf(5 - i);
+    c.own_from_peer = TrueOwnFromPeer(i, 5 - i);
     c.inliers = 150;
     auto added = joined.AddInterMapEdge(c);
     ASSERT_TRUE(added.ok()) << added.message();
@@ -106,8 +122,8 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
   // Peer odometry, the merge's correspondences, the later pairs; 1:4 - 2:1 is both a
   // correspondence of the merge and a later pair: the later edge replaces the merge's.
   EXPECT_EQ(joined.PeerPart().edges.size(), 5u + 3u + 5u - 1u);
-  solve();
-  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(error(i), 0.25 * before) << i;
+  Solve();
+  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(Error(i), 0.25 * before) << i;
   const JoinedMap::Movement moved = joined.MergeMovement(2);
   EXPECT_EQ(moved.keyframes, 6);
   EXPECT_GT(moved.rotation_deg, 2.0);
@@ -125,32 +141,8 @@ TEST(JoinedMap, PairsFoundAfterTheMergeCorrectItAndItsMovementIsMeasured) {
 // The mnode refits the maps' transform as pairs come and sends every pair again with the
 // new fit, the merge's correspondences included: the latest edge of a pair replaces the
 // earlier one, so the joined graph follows the new fit instead of averaging it with the old.
-TEST(JoinedMap, APairSentAgainReplacesItsEarlierEdge) {
-  NodeMap own(1, Sim3d(), 0.0);
-  NodeMap peer(2, Sim3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())),
-                        Eigen::Vector3d(1, 2, 3), 0.4), 0.5);
-  const Sim3d truth = own.world_from_map.Inverse() * peer.world_from_map;
-  common::MergeCommand cmd = testing::InexactMerge(own, peer);
-  for (common::KeyframeCorrespondence& c : cmd.correspondences) {  // as wrong as the transform
-    c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * cmd.own_map_from_peer_map *
-                      peer.map_from_kf(c.peer.local);
-    c.inliers = 20;
-  }
-  JoinedMap joined(1);
-  ASSERT_TRUE(joined.AddLink(cmd).ok());
-  ASSERT_TRUE(joined.AddPeerMap(2, testing::Transfer(peer)).ok());
-  auto solve = [&] {
-    PoseGraphOptimiserOptions options;
-    for (const auto& v : own.graph.vertices) options.fixed.push_back(v.id);
-    auto result = OptimisePoseGraph(joined.JoinGraph(own.graph), options);
-    ASSERT_TRUE(result.ok()) << result.message();
-    joined.ApplyOptimised(result->vertices);
-  };
-  auto error = [&](uint32_t i) {
-    return ((own.world_from_map * *joined.PeerKeyframePose({2, i})).translation - peer.world_from_kf[i].translation).norm();
-  };
-  solve();
-  const double before = error(5);
+TEST_F(JoinedMapInexactMerge, APairSentAgainReplacesItsEarlierEdge) {
+  const double before = Error(5);
   EXPECT_GT(before, 0.04);
   const size_t edges = joined.PeerPart().edges.size();
 
@@ -158,7 +150,7 @@ TEST(JoinedMap, APairSentAgainReplacesItsEarlierEdge) {
   // nothing new), then with the true one (a refit on more pairs), same support.
   for (const bool exact : {false, true}) {
     for (common::KeyframeCorrespondence c : cmd.correspondences) {
-      if (exact) c.own_from_peer = own.map_from_kf(c.own.local).Inverse() * truth * peer.map_from_kf(c.peer.local);
+      if (exact) c.own_from_peer = TrueOwnFromPeer(c.own.local, c.peer.local);
       auto added = joined.AddInterMapEdge(c);
       ASSERT_TRUE(added.ok()) << added.message();
       EXPECT_TRUE(*added);
@@ -167,8 +159,8 @@ TEST(JoinedMap, APairSentAgainReplacesItsEarlierEdge) {
     EXPECT_EQ(joined.NumInterMapEdges(), 3u);
     EXPECT_EQ(joined.PeerPart().edges.size(), edges);  // replaced, not added
   }
-  solve();
-  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(error(i), 0.02 * before) << i;
+  Solve();
+  for (uint32_t i = 0; i < 6; ++i) EXPECT_LT(Error(i), 0.02 * before) << i;
 }
 
 TEST(JoinedMap, ChainsAndRefusals) {
