@@ -17,6 +17,9 @@ cv::Ptr<cv::Feature2D> MakeDetector(const FeatureExtractionOptions& o) {
   return cv::SIFT::create(o.max_detections, 3, o.sift_contrast_threshold, o.sift_edge_threshold);
 }
 
+// DESIGN.md "Data model": a depth pixel counts when D > 0 and V < t * D.
+inline bool IsConfident(float d, float variance, double t) { return d > 0.f && variance < t * d; }
+
 // Nearest pixel to `px` within `radius` whose depth is confident; returns its inverse depth
 // or 0 when there is none.
 float NearestConfidentInvDepth(const cv::Mat& inv_depth, const cv::Mat& variance,
@@ -30,7 +33,7 @@ float NearestConfidentInvDepth(const cv::Mat& inv_depth, const cv::Mat& variance
     const float* var_row = variance.ptr<float>(v);
     for (int u = std::max(0, u0 - radius); u <= std::min(inv_depth.cols - 1, u0 + radius); ++u) {
       const float d = d_row[u];
-      if (!(d > 0.f) || !(var_row[u] < t * d)) continue;
+      if (!IsConfident(d, var_row[u], t)) continue;
       const float dx = u - px.x, dy = v - px.y;
       const float dist2 = dx * dx + dy * dy;
       if (dist2 < best_dist2) {
@@ -144,8 +147,7 @@ Result<ExtractedFeatures> ExtractFeatures(const cv::Mat& image, const cv::Mat& i
     const float* var_row = variance.ptr<float>(v);
     uint8_t* m_row = confident.ptr<uint8_t>(v);
     for (int u = 0; u < image.cols; ++u) {
-      const float d = d_row[u];
-      m_row[u] = d > 0.f && var_row[u] < options.confidence_t * d ? 255 : 0;
+      m_row[u] = IsConfident(d_row[u], var_row[u], options.confidence_t) ? 255 : 0;
     }
   }
   const int r = options.search_radius_px;

@@ -80,7 +80,7 @@ class CommandPlanner {
   // How far (degrees) the latest refit of a merge decided here has turned from the
   // decision; nullopt before any later pair.
   std::optional<double> MergeMovedDeg(uint32_t a, uint32_t b) const {
-    const auto it = moved_deg_.find({std::min(a, b), std::max(a, b)});
+    const auto it = moved_deg_.find(FusionGraph::MakeKey(a, b));
     return it == moved_deg_.end() ? std::nullopt : std::optional<double>(it->second);
   }
 
@@ -92,8 +92,8 @@ class CommandPlanner {
   // (PairThroughMaps), not each pair's own RANSAC estimate.
   common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a,
                                         const FusionGraph::PoseLookup& poses) const;
-  using Key = std::pair<uint32_t, uint32_t>;  // two fusion-graph vertices, (min, max)
-  static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
+  using Key = FusionGraph::Key;
+  static Key MakeKey(uint32_t a, uint32_t b) { return FusionGraph::MakeKey(a, b); }
   // map_a_from_map_b of two merged maps, refitted on their pairs so far (FusionGraph::
   // MapTransform), or the last fit while few pairs have come since; *refitted says which.
   std::optional<common::Sim3d> RefittedTransform(uint32_t a, uint32_t b, const FusionGraph::PoseLookup& poses,

@@ -74,6 +74,9 @@ class FusionGraph {
  public:
   // Returns map_from_kf for a keyframe known to the mnode (latest pose graph), or nullopt.
   using PoseLookup = std::function<std::optional<common::Sim3d>(common::KeyframeId)>;
+  // An edge between two vertices, (min, max).
+  using Key = std::pair<uint32_t, uint32_t>;
+  static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
 
   explicit FusionGraph(FusionGraphOptions options = {});
 
@@ -109,8 +112,6 @@ class FusionGraph {
   void MarkMerged(uint32_t a, uint32_t b);
 
  private:
-  using Key = std::pair<uint32_t, uint32_t>;  // (min, max)
-  static Key MakeKey(uint32_t a, uint32_t b) { return {std::min(a, b), std::max(a, b)}; }
   std::optional<common::Sim3d> EstimateMapTransform(const std::vector<KeyframeOverlap>& overlaps,
                                                     const PoseLookup& poses,
                                                     int* inlier_points) const;
