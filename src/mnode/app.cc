@@ -67,6 +67,7 @@ common::Status App::Start() {
   overlap.fusion.merge_threshold = options_.merge_threshold;
   overlap.fusion.young_fallback_factor = options_.young_fallback;
   overlap.fusion.edges_after_merge = options_.edges_after_merge;
+  overlap.fusion.ray_refit = options_.ray_refit;
   overlap.pending_per_node = static_cast<size_t>(options_.pending_queries);
   overlap.max_wait_ms = options_.max_query_wait_ms;
   overlap_ = std::make_unique<OverlapModule>(overlap, this, &events_);

@@ -34,6 +34,7 @@ struct AppOptions {
   // (FusionGraphOptions::young_fallback_factor).
   double young_fallback = mnode::FusionGraphOptions().young_fallback_factor;
   bool edges_after_merge = true;  // FusionGraphOptions::edges_after_merge
+  bool ray_refit = true;          // FusionGraphOptions::ray_refit
   // Overlap queries waiting per node before the oldest is shed (OverlapModuleOptions).
   int pending_queries = 8;
   // And a query that waited longer than this is shed (0 = no age limit).

@@ -25,6 +25,10 @@ int main(int argc, char** argv) {
   flags.AddSwitch("no-edges-after-merge", &decide_once,
                   "a merge is decided once: later verified keyframe pairs between merged maps are "
                   "not sent to the nodes as edges of their joined graphs");
+  bool no_ray_refit = false;
+  flags.AddSwitch("no-ray-refit", &no_ray_refit,
+                  "fit the maps' transform on the pooled 3D points alone, without refining it "
+                  "with each point's depth and bearing uncertainty (docs/merge.md)");
   flags.Add("pending-queries", &options.pending_queries,
             "overlap queries waiting per enode; when more arrive the oldest is shed (its "
             "keyframe joins the database unmatched, logged and counted in the status); 0 = "
@@ -75,6 +79,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   options.edges_after_merge = !decide_once;
+  options.ray_refit = !no_ray_refit;
   if (web_token) {
     auto key = dslam::common::LoadKeyFile(options.key_file);
     if (options.key_file.empty() || !key.ok()) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/geometry/ray_sim3.h"
 #include "common/geometry/umeyama.h"
 
 namespace dslam::mnode {
@@ -87,11 +88,14 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
   // standard deviations in each map's units (0 = unknown).
   std::vector<Eigen::Vector3d> in_a, in_b;
   std::vector<double> sigma_a, sigma_b;
+  std::vector<common::RayPointPair> rays;  // the same pairs, in their keyframes
   for (const auto& o : overlaps) {
     const auto pose_a = poses(o.a);
     const auto pose_b = poses(o.b);
     if (!pose_a || !pose_b) continue;
     for (size_t k = 0; k < o.points_in_a.size() && k < o.points_in_b.size(); ++k) {
+      rays.push_back({*pose_a, *pose_b, o.points_in_a[k], o.points_in_b[k],
+                          k < o.sigma_a.size() ? o.sigma_a[k] : 0.0, k < o.sigma_b.size() ? o.sigma_b[k] : 0.0});
       in_a.push_back(*pose_a * o.points_in_a[k]);
       in_b.push_back(*pose_b * o.points_in_b[k]);
       sigma_a.push_back(k < o.sigma_a.size() ? pose_a->scale * o.sigma_a[k] : 0.0);
@@ -125,6 +129,7 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
   // Rounds of refitting, weighted, on the points that agree (keyframe poses drift, some
   // overlaps are worse than others): a pair is kept while its error is within
   // refit_median_factor x the median of the errors, each measured in its own sigmas.
+  std::vector<char> kept(in_a.size(), 1);
   for (int round = 0; round < 3; ++round) {
     std::vector<double> err(in_a.size());
     for (size_t i = 0; i < in_a.size(); ++i)
@@ -135,7 +140,7 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
     std::vector<Eigen::Vector3d> ka, kb;
     std::vector<double> w;
     for (size_t i = 0; i < in_a.size(); ++i)
-      if (err[i] <= bound) {
+      if ((kept[i] = err[i] <= bound)) {
         ka.push_back(in_a[i]);
         kb.push_back(in_b[i]);
         w.push_back(weight(i));
@@ -146,6 +151,15 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
     *inlier_points = static_cast<int>(ka.size());
   }
   if (*inlier_points == 0) *inlier_points = static_cast<int>(in_a.size());
+  if (!options_.ray_refit) return estimate;
+  // Then the kept points weighed by their uncertainty along and across their keyframes'
+  // rays: depth errors, the largest part of a point's, tilt a 3D fit (common/geometry/ray_sim3.h).
+  std::vector<common::RayPointPair> agreeing;
+  for (size_t i = 0; i < rays.size(); ++i)
+    if (kept[i]) agreeing.push_back(rays[i]);
+  common::RayRefineOptions refine;
+  refine.min_sigma_fraction = options_.min_sigma_fraction;
+  if (auto refined = common::RefineSim3OnRays(agreeing, estimate, refine); refined.ok()) estimate = *refined;
   return estimate;
 }
 

@@ -67,6 +67,10 @@ struct FusionGraphOptions {
   // After a merge, verified pairs between the merged maps go to both nodes as edges of their
   // joined graphs (CommandPlanner). false: a merge is decided once and left as it is.
   bool edges_after_merge = true;
+  // The map transform, once fitted on the pooled 3D points, is refined with each point's
+  // uncertainty along and across its keyframe's ray (common::RefineSim3OnRays): depth, the
+  // least certain part of a point, no longer tilts the fit. false: the 3D fit alone.
+  bool ray_refit = true;
   common::Status Check() const;
 };
 

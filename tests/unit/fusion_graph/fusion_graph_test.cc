@@ -177,6 +177,57 @@ TEST(FusionGraph, UncertainDepthsWeighLessInTheMapTransform) {
   EXPECT_LT(weighted, 0.5 * unweighted) << "unweighted scale error " << unweighted;
 }
 
+// Monocular depth errors lie along the keyframes' rays: the transform refined with that
+// (FusionGraphOptions::ray_refit) tilts less than the 3D fit alone.
+TEST(FusionGraph, DepthErrorsAlongTheRaysTiltTheRayRefitLess) {
+  auto rotation_error = [](bool ray_refit, uint32_t seed) {
+    World w = MakeWorld(2);
+    w.rng.seed(seed);
+    std::normal_distribution<double> n(0.0, 1.0);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    // Keyframes in the world looking along +z from near the origin, 0.4 m apart across the
+    // two maps; each map in its own frame (MakeWorld's world_from_map).
+    for (uint32_t node = 1; node <= 2; ++node)
+      for (uint32_t k = 0; k < 2; ++k) {
+        const Sim3d world_from_kf(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * u(w.rng), Eigen::Vector3d::UnitY())),
+                                  Eigen::Vector3d((node == 1 ? -0.2 : 0.2) + 0.1 * k, 0.05 * u(w.rng), 0.0), 1.0);
+        w.map_from_kf[KeyframeId{node, k}.Packed()] = w.world_from_map[node].Inverse() * world_from_kf;
+      }
+    FusionGraphOptions options = Threshold(10);
+    options.ray_refit = ray_refit;
+    FusionGraph g(options);
+    for (uint32_t k = 0; k < 2; ++k) {
+      KeyframeOverlap o;
+      o.a = {1, k};
+      o.b = {2, k};
+      o.matches = 40;
+      o.inliers = 40;
+      const Sim3d world_from_a = w.world_from_map[1] * w.map_from_kf[o.a.Packed()];
+      const Sim3d world_from_b = w.world_from_map[2] * w.map_from_kf[o.b.Packed()];
+      for (int i = 0; i < 40; ++i) {
+        const Eigen::Vector3d x(0.6 * u(w.rng), 0.4 * u(w.rng), 2.0 + 0.2 * u(w.rng));
+        // 4 % depth errors along each keyframe's ray.
+        o.points_in_a.push_back(world_from_a.Inverse() * x * (1.0 + 0.04 * n(w.rng)));
+        o.points_in_b.push_back(world_from_b.Inverse() * x * (1.0 + 0.04 * n(w.rng)));
+        o.sigma_a.push_back(0.04 * o.points_in_a.back().norm());
+        o.sigma_b.push_back(0.04 * o.points_in_b.back().norm());
+      }
+      g.AddOverlap(o);
+    }
+    const auto t = g.MapTransform(1, 2, w.Lookup());
+    EXPECT_TRUE(t.has_value());
+    if (!t) return 1e9;
+    const Sim3d truth = w.world_from_map[1].Inverse() * w.world_from_map[2];
+    return common::RotationAngle((truth.Inverse() * *t).rotation) * 180.0 / M_PI;
+  };
+  double refined = 0, fitted = 0;
+  for (uint32_t seed = 1; seed <= 10; ++seed) {
+    refined += rotation_error(true, seed) / 10;
+    fitted += rotation_error(false, seed) / 10;
+  }
+  EXPECT_LT(refined, 0.7 * fitted) << "3D fit " << fitted << " deg, refined " << refined << " deg";
+}
+
 // A node's first keyframes have biased depth: the edge is decided on the overlaps between
 // later keyframes and the transform fitted on those; young overlaps alone merge only past
 // young_fallback_factor times the threshold.
