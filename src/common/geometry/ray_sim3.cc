@@ -141,7 +141,7 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
       h.noalias() += w * ji.transpose() * ji;
       g.noalias() += w * ji.transpose() * e;
     }
-    bool improved = false;
+    bool improved = false, converged = false;
     for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
       Matrix7d damped = h;
       damped.diagonal() += lambda * h.diagonal().cwiseMax(1e-12);
@@ -149,15 +149,17 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
       if (!step.allFinite()) break;
       const Sim3d trial = Sim3d::Exp(step) * estimate;
       Errors(prepared, trial, &r_trial);
-      if (trial.IsFinite() && Cost(r_trial, k) < cost) {
+      const double trial_cost = Cost(r_trial, k);
+      if (trial.IsFinite() && trial_cost < cost) {
         estimate = trial;
         lambda = std::max(lambda / 10, 1e-9);
         improved = true;
+        converged = cost - trial_cost < 1e-6 * cost;  // a part in a million: done
       } else {
         lambda *= 10;
       }
     }
-    if (!improved) break;
+    if (!improved || converged) break;
   }
   return estimate;
 }
