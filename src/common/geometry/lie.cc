@@ -12,13 +12,14 @@
 #include "common/geometry/sim3.h"
 
 namespace dslam::common {
-namespace {
 
 Eigen::Matrix3d Hat(const Eigen::Vector3d& w) {
   Eigen::Matrix3d m;
   m << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
   return m;
 }
+
+namespace {
 
 // (exp(u) - 1) / u for complex u, stable near 0.
 std::complex<double> ExpM1Over(std::complex<double> u) {

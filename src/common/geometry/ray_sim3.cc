@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <Eigen/Cholesky>
+
+#include "common/core/percentile.h"
 
 namespace dslam::common {
 namespace {
@@ -25,17 +28,6 @@ Eigen::Matrix3d RayCovariance(const Eigen::Vector3d& x, double sigma_depth, doub
   return sigma_depth * sigma_depth * along + across * across * (Eigen::Matrix3d::Identity() - along);
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 // Unknown deviations of one side take the median relative one; a floor keeps every one at
 // least min_fraction of it. False when the side has no known deviation.
 bool FillSigmas(std::vector<Prepared>* pairs, bool side_a, double min_fraction) {
@@ -45,7 +37,7 @@ bool FillSigmas(std::vector<Prepared>* pairs, bool side_a, double min_fraction) 
     if (s > 0) relative.push_back(s / (side_a ? p.in_kf_a : p.in_kf_b).norm());
   }
   if (relative.empty()) return false;
-  const double median = Median(relative);
+  const double median = Percentile(std::move(relative), 0.5);
   for (Prepared& p : *pairs) {
     double& s = side_a ? p.sigma_a : p.sigma_b;
     const double range = (side_a ? p.in_kf_a : p.in_kf_b).norm();
@@ -79,7 +71,7 @@ void Errors(const std::vector<Prepared>& pairs, const Sim3d& a_from_b, Eigen::Ve
 double Threshold(const Eigen::VectorXd& r, double factor) {
   std::vector<double> norms(r.size() / 3);
   for (size_t i = 0; i < norms.size(); ++i) norms[i] = r.segment<3>(3 * i).norm();
-  return std::max(factor * Median(norms), 1e-12);
+  return std::max(factor * Percentile(std::move(norms), 0.5), 1e-12);
 }
 
 double Cost(const Eigen::VectorXd& r, double k) {
@@ -135,7 +127,7 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
       const double w = n <= k ? 1.0 : k / n;  // iteratively reweighted Huber
       const Eigen::Vector3d x = estimate * p.in_map_b;
       Eigen::Matrix<double, 3, 7> d_x;
-      d_x << Eigen::Matrix3d::Identity(), -Skew(x), x;
+      d_x << Eigen::Matrix3d::Identity(), -Hat(x), x;
       const Eigen::Matrix<double, 3, 7> ji = p.whitening * p.kf_a_from_map_a.scale *
                                              (p.kf_a_from_map_a.rotation.toRotationMatrix() * d_x);
       h.noalias() += w * ji.transpose() * ji;

@@ -52,4 +52,7 @@ struct Sim3d {
 // Rotation angle (radians) of a rotation quaternion.
 double RotationAngle(const Eigen::Quaterniond& q);
 
+// The cross-product matrix: Hat(w) * x = w x x.
+Eigen::Matrix3d Hat(const Eigen::Vector3d& w);
+
 }  // namespace dslam::common

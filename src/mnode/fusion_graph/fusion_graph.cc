@@ -94,12 +94,14 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
     const auto pose_b = poses(o.b);
     if (!pose_a || !pose_b) continue;
     for (size_t k = 0; k < o.points_in_a.size() && k < o.points_in_b.size(); ++k) {
-      rays.push_back({*pose_a, *pose_b, o.points_in_a[k], o.points_in_b[k],
-                          k < o.sigma_a.size() ? o.sigma_a[k] : 0.0, k < o.sigma_b.size() ? o.sigma_b[k] : 0.0});
-      in_a.push_back(*pose_a * o.points_in_a[k]);
-      in_b.push_back(*pose_b * o.points_in_b[k]);
-      sigma_a.push_back(k < o.sigma_a.size() ? pose_a->scale * o.sigma_a[k] : 0.0);
-      sigma_b.push_back(k < o.sigma_b.size() ? pose_b->scale * o.sigma_b[k] : 0.0);
+      const common::RayPointPair& ray =
+          rays.emplace_back(common::RayPointPair{*pose_a, *pose_b, o.points_in_a[k], o.points_in_b[k],
+                                                 k < o.sigma_a.size() ? o.sigma_a[k] : 0.0,
+                                                 k < o.sigma_b.size() ? o.sigma_b[k] : 0.0});
+      in_a.push_back(*pose_a * ray.in_kf_a);
+      in_b.push_back(*pose_b * ray.in_kf_b);
+      sigma_a.push_back(pose_a->scale * ray.sigma_a);
+      sigma_b.push_back(pose_b->scale * ray.sigma_b);
     }
   }
   if (in_a.size() < 3) return std::nullopt;
