@@ -281,15 +281,19 @@ void ShowArAccuracy(const Options& o, const CollabRunResult& run) {
     p.time_s = commands->front().time_s;
     p.u = commands->front().u;
     p.v = commands->front().v;
-    const std::string viewer_out = placer == 1 ? run.out_b : run.out_a;
-    auto s = ScoreArObject(p, viewer_out + "/ar/objects.csv", placer == 1 ? run.gt_b : run.gt_a, o.seed);
-    if (!s.ok()) {
-      std::printf("AR: node %d's cube in node %d's view: %s\n", placer, 3 - placer, s.message().c_str());
-      continue;
+    // The peer's view measures the merge; the placer's own view, the placement and its tracking.
+    for (int viewer : {3 - placer, placer}) {
+      const std::string viewer_out = viewer == 1 ? run.out_a : run.out_b;
+      auto s = ScoreArObject(p, viewer_out + "/ar/objects.csv", viewer == 1 ? run.gt_a : run.gt_b, o.seed);
+      if (!s.ok()) {
+        std::printf("AR: node %d's cube in node %d's view: %s\n", placer, viewer, s.message().c_str());
+        continue;
+      }
+      std::printf("AR: node %d's cube drawn by node %d%s in %d frames, %.2f px from where ground truth "
+                  "puts it (median; 90%%: %.2f px, max %.2f px)\n",
+                  placer, viewer, viewer == placer ? " (its own)" : "", s->frames, s->median_px, s->p90_px,
+                  s->max_px);
     }
-    std::printf("AR: node %d's cube drawn by node %d in %d frames, %.2f px from where ground truth "
-                "puts it (median; 90%%: %.2f px, max %.2f px)\n",
-                placer, 3 - placer, s->frames, s->median_px, s->p90_px, s->max_px);
   }
 }
 
