@@ -16,6 +16,7 @@ struct Prepared {
   Eigen::Vector3d in_map_b;
   Sim3d kf_a_from_map_a, map_b_from_kf_b;
   double sigma_a = 0, sigma_b = 0;
+  double bearing_a = 0, bearing_b = 0;
   Eigen::Matrix3d whitening = Eigen::Matrix3d::Identity();  // L^-1 of the error's covariance
 };
 
@@ -48,13 +49,13 @@ bool FillSigmas(std::vector<Prepared>* pairs, bool side_a, double min_fraction) 
 
 // The covariance of each pair's error in keyframe a under map_a_from_map_b: keyframe a's
 // point's, plus keyframe b's point's carried into keyframe a.
-void Whiten(std::vector<Prepared>* pairs, const Sim3d& a_from_b, double sigma_bearing) {
+void Whiten(std::vector<Prepared>* pairs, const Sim3d& a_from_b) {
   for (Prepared& p : *pairs) {
     const Sim3d kf_a_from_kf_b = p.kf_a_from_map_a * a_from_b * p.map_b_from_kf_b;
     const Eigen::Matrix3d r = kf_a_from_kf_b.rotation.toRotationMatrix();
     const double s = kf_a_from_kf_b.scale;
-    const Eigen::Matrix3d c = RayCovariance(p.in_kf_a, p.sigma_a, sigma_bearing) +
-                              s * s * r * RayCovariance(p.in_kf_b, p.sigma_b, sigma_bearing) * r.transpose();
+    const Eigen::Matrix3d c = RayCovariance(p.in_kf_a, p.sigma_a, p.bearing_a) +
+                              s * s * r * RayCovariance(p.in_kf_b, p.sigma_b, p.bearing_b) * r.transpose();
     p.whitening = Eigen::LLT<Eigen::Matrix3d>(c).matrixL().solve(Eigen::Matrix3d::Identity());
   }
 }
@@ -99,6 +100,8 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
     q.map_b_from_kf_b = p.map_b_from_kf_b;
     q.sigma_a = p.sigma_a;
     q.sigma_b = p.sigma_b;
+    q.bearing_a = p.bearing_a > 0 ? p.bearing_a : options.sigma_bearing;
+    q.bearing_b = p.bearing_b > 0 ? p.bearing_b : options.sigma_bearing;
     prepared.push_back(q);
   }
   if (prepared.size() < 4) return Status::Error("ray refinement: needs at least 4 points in front of both keyframes");
@@ -111,7 +114,7 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
   double lambda = 1e-3;
   for (int it = 0; it < options.iterations; ++it) {
     // Each step holds the covariances and the Huber threshold of its starting point.
-    Whiten(&prepared, estimate, options.sigma_bearing);
+    Whiten(&prepared, estimate);
     Errors(prepared, estimate, &r);
     const double k = Threshold(r, options.huber_factor);
     const double cost = Cost(r, k);

@@ -27,12 +27,15 @@ struct RayPointPair {
   Eigen::Vector3d in_kf_a;  // camera coordinates of keyframe a
   Eigen::Vector3d in_kf_b;  // camera coordinates of keyframe b
   double sigma_a = 0, sigma_b = 0;  // depth standard deviations in the keyframes' units (0: unknown)
+  // Bearing standard deviations in each keyframe's tangent plane, e.g. one pixel over its
+  // focal length (0: RayRefineOptions::sigma_bearing).
+  double bearing_a = 0, bearing_b = 0;
 };
 
 struct RayRefineOptions {
   int iterations = 10;  // Levenberg-Marquardt steps
-  // Bearing standard deviation, tangent-plane units (unit focal length): about a pixel at a
-  // 640x480 camera's focal length.
+  // Bearing standard deviation, tangent-plane units (unit focal length), for pairs that do
+  // not give their own: about a pixel at a 640x480 camera's focal length.
   double sigma_bearing = 0.002;
   // Unknown depth deviations take the median relative deviation (sigma / range) of the known
   // ones on their side; none falls below this fraction of that median, so that a few

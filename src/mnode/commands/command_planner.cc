@@ -162,6 +162,8 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
     k.points_in_b = o.points_in_match;
     k.sigma_a = o.depth_sigma_query;
     k.sigma_b = o.depth_sigma_match;
+    k.bearing_a = o.bearing_sigma_query;
+    k.bearing_b = o.bearing_sigma_match;
     const bool young = graph_.IsYoung(k);
     graph_.AddOverlap(std::move(k));
     DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()

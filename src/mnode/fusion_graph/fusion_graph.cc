@@ -97,7 +97,8 @@ std::optional<Sim3d> FusionGraph::EstimateMapTransform(const std::vector<Keyfram
       const common::RayPointPair& ray =
           rays.emplace_back(common::RayPointPair{*pose_a, *pose_b, o.points_in_a[k], o.points_in_b[k],
                                                  k < o.sigma_a.size() ? o.sigma_a[k] : 0.0,
-                                                 k < o.sigma_b.size() ? o.sigma_b[k] : 0.0});
+                                                 k < o.sigma_b.size() ? o.sigma_b[k] : 0.0,
+                                                 o.bearing_a, o.bearing_b});
       in_a.push_back(*pose_a * ray.in_kf_a);
       in_b.push_back(*pose_b * ray.in_kf_b);
       sigma_a.push_back(pose_a->scale * ray.sigma_a);

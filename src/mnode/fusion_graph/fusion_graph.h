@@ -36,6 +36,9 @@ struct KeyframeOverlap {
   // Depth standard deviation of each point in its keyframe (0 = unknown). The map
   // transform weighs every pair by it: early keyframes' depth is less certain.
   std::vector<double> sigma_a, sigma_b;
+  // Bearing standard deviation of the points in each keyframe, tangent-plane units (0: the
+  // ray refinement's default, a pixel at 640x480).
+  double bearing_a = 0, bearing_b = 0;
   // The fusion-graph vertices the overlap counts for (0: the keyframes' map ids).
   uint32_t vertex_a = 0, vertex_b = 0;
 };

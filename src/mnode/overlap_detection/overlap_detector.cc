@@ -10,6 +10,17 @@ using common::KeyframeId;
 using common::KeyframePtr;
 using common::Status;
 
+namespace {
+
+// A pixel's bearing in the tangent plane (0 for a camera without a focal length: the ray
+// refinement's default).
+double PixelBearing(const common::PinholeCamera& camera) {
+  const double f = 0.5 * (camera.fx + camera.fy);
+  return f > 0 ? 1.0 / f : 0.0;
+}
+
+}  // namespace
+
 Status OverlapDetectorOptions::Check() const {
   if (threads < 0) return Status::Error("threads must be >= 0");
   if (min_matches < 3 || min_inliers < 3 || orb_min_inliers < 3)
@@ -96,6 +107,8 @@ std::vector<DetectedOverlap> OverlapDetector::MatchAgainst(const common::Keyfram
     o.inliers = static_cast<int>(sim3->inlier_pairs.size());
     o.points_in_query = sim3->inlier_points_a;
     o.points_in_match = sim3->inlier_points_b;
+    o.bearing_sigma_query = PixelBearing(query.camera);
+    o.bearing_sigma_match = PixelBearing(it->second->camera);
     for (const auto& [qi, mi] : sim3->inlier_pairs) {
       o.depth_sigma_query.push_back(common::FeatureDepthSigma(query, qi));
       o.depth_sigma_match.push_back(common::FeatureDepthSigma(*it->second, mi));

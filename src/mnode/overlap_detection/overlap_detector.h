@@ -59,6 +59,9 @@ struct DetectedOverlap {
   std::vector<Eigen::Vector3d> points_in_query, points_in_match;  // inlier pairs
   // Depth standard deviation of each inlier point (FeatureDepthSigma; 0 = unknown).
   std::vector<double> depth_sigma_query, depth_sigma_match;
+  // One pixel in each keyframe's tangent plane (1 / focal length): how well a feature's
+  // bearing is known.
+  double bearing_sigma_query = 0, bearing_sigma_match = 0;
   // Both keyframes of one node (its first map or sub-maps): a loop closure, not a merge.
   bool same_node() const { return common::MapOwner(query.node) == common::MapOwner(match.node); }
 };

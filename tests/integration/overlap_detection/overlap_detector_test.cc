@@ -61,6 +61,9 @@ TEST_F(OverlapDetectorTest, FindsTheOverlapBetweenTwoNodesWithTheTrueTransform) 
   EXPECT_LT(common::RotationAngle(err.rotation) * 180 / M_PI, 0.5);
   EXPECT_LT(err.translation.norm(), 0.01);
   EXPECT_LT(std::abs(err.scale - 1.0), 0.01);
+  // A pixel of each keyframe's camera, as the map transform's ray refinement weighs bearings.
+  EXPECT_DOUBLE_EQ(o.bearing_sigma_query, 2.0 / (b->camera.fx + b->camera.fy));
+  EXPECT_DOUBLE_EQ(o.bearing_sigma_match, 2.0 / (a->camera.fx + a->camera.fy));
   EXPECT_EQ(detector.NumKeyframes(1), 1u);
   EXPECT_EQ(detector.NumKeyframes(2), 1u);
 }

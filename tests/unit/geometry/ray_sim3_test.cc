@@ -119,6 +119,29 @@ TEST(RefineSim3OnRays, DepthErrorsTiltAThreeDFitMoreThanTheRefinement) {
   EXPECT_LT(refined_offset, 1.5 * fit_offset) << "3D fit " << fit_offset << ", refined " << refined_offset;
 }
 
+// Keyframes of a high-resolution camera (bearings to 0.0005, a pixel at a 2000 px focal
+// length): pairs that carry their own bearing deviation are weighed by it, and the fit is
+// closer than with the default (a pixel at 640x480), which trusts the bearings 4x too little
+// against the depths.
+TEST(RefineSim3OnRays, EachPairsBearingDeviationIsUsed) {
+  std::mt19937 rng(17);
+  double default_deg = 0, own_deg = 0;
+  constexpr int kTrials = 20;
+  for (int t = 0; t < kTrials; ++t) {
+    TwoMaps maps(&rng, 0.03, 60, 0.0005);
+    auto fit = AlignUmeyama(maps.in_map_b, maps.in_map_a, true);
+    ASSERT_TRUE(fit.ok());
+    auto with_default = RefineSim3OnRays(maps.pairs, *fit);
+    std::vector<RayPointPair> own = maps.pairs;
+    for (RayPointPair& p : own) p.bearing_a = p.bearing_b = 0.0005;
+    auto with_own = RefineSim3OnRays(own, *fit);
+    ASSERT_TRUE(with_default.ok() && with_own.ok());
+    default_deg += Degrees(*with_default, maps.Truth()) / kTrials;
+    own_deg += Degrees(*with_own, maps.Truth()) / kTrials;
+  }
+  EXPECT_LT(own_deg, 0.8 * default_deg) << "default bearing " << default_deg << " deg, own " << own_deg;
+}
+
 TEST(RefineSim3OnRays, GrossDepthOutliersDoNotCarryTheFit) {
   std::mt19937 rng(5);
   TwoMaps maps(&rng, 0.02, 200);
