@@ -76,6 +76,10 @@ common::Status App::Start() {
     state_ = std::make_unique<StateStore>();
     DSLAM_RETURN_IF_ERROR(state_->Open(options_.state_dir));
     DSLAM_RETURN_IF_ERROR(RestoreState(overlap_.get()));
+    overlap_->SetOverlapJournal([this](const std::vector<DetectedOverlap>& overlaps) {
+      const common::Status recorded = state_->RecordOverlaps(overlaps);
+      if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << "overlaps not persisted: " << recorded.message();
+    });
     sinks.push_back(state_.get());  // persisted before any other sink sees it (and the ack)
   }
   overlap_->Start();
@@ -185,20 +189,23 @@ common::Status App::RestoreState(OverlapModule* overlap) {
   if (!loaded.ok()) return loaded.status().WithContext("--state-dir " + options_.state_dir);
   for (const auto& kf : loaded->keyframes) store_.Add(OverlapModule::MatchingCopy(kf));
   for (const auto& graph : loaded->pose_graphs) store_.SetPoseGraph(graph->node, graph);
-  overlap->Restore(loaded->keyframes, loaded->merges, loaded->loops, loaded->merge_commands);
+  overlap->Restore(*loaded);
   restored_keyframes_ = loaded->keyframes.size();
+  restored_overlaps_ = loaded->overlaps.size();
   DSLAM_LOG(INFO, kModule) << "restored " << loaded->keyframes.size() << " keyframes, "
                            << loaded->pose_graphs.size() << " pose graphs, "
                            << loaded->merges.size() << " merges (" << loaded->merge_commands.size()
-                           << " commands kept), " << loaded->loops.size()
-                           << " loop closures from " << options_.state_dir << " ("
+                           << " commands kept), " << loaded->loops.size() << " loop closures, "
+                           << loaded->overlaps.size() << " overlaps between nodes from "
+                           << options_.state_dir << " ("
                            << loaded->skipped_files << " files skipped)";
   events_.Write("state_restored",
                 JsonObject()
                     .Add("keyframes", static_cast<int64_t>(loaded->keyframes.size()))
                     .Add("pose_graphs", static_cast<int64_t>(loaded->pose_graphs.size()))
                     .Add("merges", static_cast<int64_t>(loaded->merges.size()))
-                    .Add("loops", static_cast<int64_t>(loaded->loops.size())));
+                    .Add("loops", static_cast<int64_t>(loaded->loops.size()))
+                    .Add("overlaps", static_cast<int64_t>(loaded->overlaps.size())));
   return common::Status::Ok();
 }
 
@@ -276,7 +283,7 @@ void App::Stop() {
 
 common::Status App::SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) {
   if (state_) {  // recorded before it is sent: a restart never issues it again
-    const common::Status recorded = state_->RecordLoop(c.a, c.b);
+    const common::Status recorded = state_->RecordLoop(c.a, c.b, c.inliers);
     if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
   }
   return server_.Send(node, c, common::Priority::kControl);

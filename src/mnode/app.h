@@ -85,6 +85,7 @@ class App : public CommandChannel {
   const OverlapModule* overlap() const { return overlap_.get(); }
   // Keyframes reloaded from --state-dir by the last Start.
   size_t restored_keyframes() const { return restored_keyframes_; }
+  size_t restored_overlaps() const { return restored_overlaps_; }
   // What --status-file holds: nodes, keyframes, fusion-graph edges, commands, traffic.
   MnodeStatus CurrentStatus() const;
   // What the web view shows: the status, every keyframe's position, the merges (any thread).
@@ -108,6 +109,7 @@ class App : public CommandChannel {
 
   std::unique_ptr<StateStore> state_;  // with --state-dir
   size_t restored_keyframes_ = 0;
+  size_t restored_overlaps_ = 0;
   std::mutex overload_mutex_;
   std::set<uint32_t> overloaded_;  // guarded by overload_mutex_: links being closed
   common::Server server_;

@@ -28,13 +28,9 @@ OverlapModule::OverlapModule(OverlapModuleOptions options, CommandChannel* chann
 
 OverlapModule::~OverlapModule() { Stop(); }
 
-void OverlapModule::Restore(
-    const std::vector<common::KeyframePtr>& keyframes,
-    const std::vector<std::pair<uint32_t, uint32_t>>& merged,
-    const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops,
-    const std::vector<std::pair<uint32_t, common::MergeCommand>>& merge_commands) {
+void OverlapModule::Restore(const PersistedState& state) {
   CHECK(!thread_.joinable()) << "Restore before Start";
-  for (const auto& full : keyframes) {
+  for (const auto& full : state.keyframes) {
     const common::KeyframePtr kf = MatchingCopy(full);
     const common::Status status = detector_.Insert(kf);
     if (!status.ok()) {
@@ -47,11 +43,21 @@ void OverlapModule::Restore(
     planner_.SetNodeSize(common::MapOwner(kf->id.node),
                          ++keyframes_per_node_[common::MapOwner(kf->id.node)]);
   }
-  for (const auto& [a, b] : merged) planner_.RestoreMerged(a, b);
-  for (const auto& [a, b] : loops) planner_.RestoreLoop(a, b);
-  for (const auto& [to, command] : merge_commands) planner_.RestoreIssuedMerge(to, command);
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  for (const auto& [a, b] : merged) merged_pairs_.insert({std::min(a, b), std::max(a, b)});
+  // Which sub-maps were joined to their node's map (pose-graph edges between them), so that
+  // their overlaps count again; then the planner's order (CommandPlanner::RestoreOverlap):
+  // evidence, merges, their commands, then the pairs sent.
+  for (const auto& graph : state.pose_graphs) planner_.OnPoseGraph(*graph);
+  for (const DetectedOverlap& o : state.overlaps) planner_.RestoreOverlap(o);
+  for (const auto& [a, b] : state.merges) planner_.RestoreMerged(a, b);
+  for (const auto& [to, command] : state.merge_commands) planner_.RestoreIssuedMerge(to, command);
+  for (size_t i = 0; i < state.loops.size(); ++i)
+    planner_.RestoreLoop(state.loops[i].first, state.loops[i].second,
+                         i < state.loop_inliers.size() ? state.loop_inliers[i] : 0);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    for (const auto& [a, b] : state.merges) merged_pairs_.insert({std::min(a, b), std::max(a, b)});
+  }
+  PublishStats();  // the status shows the restored fusion graph before the first keyframe
 }
 
 std::set<std::pair<uint32_t, uint32_t>> OverlapModule::merged_pairs() const {
@@ -254,6 +260,7 @@ void OverlapModule::HandleKeyframe(const Query& query) {
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   DSLAM_VLOG(1, kModule) << "keyframe " << kf->id.ToString() << ": " << overlaps->size()
                          << " overlaps in " << ms << " ms";
+  if (journal_ && !overlaps->empty()) journal_(*overlaps);
   Send(planner_.OnOverlaps(*overlaps, [this](common::KeyframeId id) { return PoseOf(id); }));
   const double decision_ms =
       std::chrono::duration<double, std::milli>(Clock::now() - query.arrived).count();

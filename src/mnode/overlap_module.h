@@ -17,6 +17,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -29,6 +30,7 @@
 #include "mnode/commands/event_log.h"
 #include "mnode/input/keyframe_sink.h"
 #include "mnode/overlap_detection/overlap_detector.h"
+#include "mnode/state/state_store.h"
 
 namespace dslam::mnode {
 
@@ -71,13 +73,15 @@ class OverlapModule : public KeyframeSink {
   ~OverlapModule() override;
 
   // Before Start: state persisted before a restart (mnode/state/). Keyframes go into the
-  // databases without matching, poses are taken from them, and the decisions already made
-  // are never made again; the merge commands sent are delivered again to a node that
-  // connects (it may have restarted).
-  void Restore(const std::vector<common::KeyframePtr>& keyframes,
-               const std::vector<std::pair<uint32_t, uint32_t>>& merged,
-               const std::vector<std::pair<common::KeyframeId, common::KeyframeId>>& loops,
-               const std::vector<std::pair<uint32_t, common::MergeCommand>>& merge_commands = {});
+  // databases without matching, poses are taken from them, the overlaps found between nodes
+  // go back into the fusion graph, and the decisions already made are never made again; the
+  // merge commands sent are delivered again to a node that connects (it may have restarted).
+  void Restore(const PersistedState& state);
+  // Before Start: where the overlaps found between nodes are kept before the planner takes
+  // them (StateStore::RecordOverlaps; called on the module's thread).
+  void SetOverlapJournal(std::function<void(const std::vector<DetectedOverlap>&)> journal) {
+    journal_ = std::move(journal);
+  }
   void Start();
   void Stop();  // processes what is queued, then joins
 
@@ -144,6 +148,7 @@ class OverlapModule : public KeyframeSink {
   // Owned by the module thread:
   OverlapDetector detector_;
   CommandPlanner planner_;
+  std::function<void(const std::vector<DetectedOverlap>&)> journal_;  // set before Start
   std::map<common::KeyframeId, common::Sim3d> poses_;  // latest map_from_kf per keyframe
   std::map<uint32_t, int> keyframes_per_node_;
   mutable std::mutex stats_mutex_;

@@ -24,6 +24,10 @@ enum class MagicMatch {
 };
 MagicMatch MatchMagic(std::string_view data, std::string_view magic);
 
+// CRC-32 (zlib's) of `bytes`: tells a record whose last bytes never reached the disk, or
+// were damaged there, from a complete one.
+uint32_t Crc32(std::string_view bytes);
+
 // The whole file at `path`.
 Result<std::string> ReadWholeFile(const std::string& path);
 

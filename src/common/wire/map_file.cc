@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <cerrno>
 #include <map>
@@ -25,18 +24,6 @@ constexpr size_t kRecordHeaderBytes = 8 + 4;
 // Far above any keyframe (a 4096x4096 image with exact depth is ~200 MB uncompressed).
 constexpr uint64_t kMaxRecordBytes = 512ull << 20;
 constexpr uint32_t kMaxRecords = 1u << 20;
-
-uint32_t Crc32(const std::string& bytes) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  // zlib takes uInt lengths: feed large payloads in pieces.
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const size_t n = std::min<size_t>(bytes.size() - done, 1u << 30);
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(bytes.data() + done), static_cast<uInt>(n));
-    done += n;
-  }
-  return static_cast<uint32_t>(crc);
-}
 
 // Reads exactly n bytes; false at end of file.
 bool ReadExactly(std::ifstream& in, size_t n, std::string* out) {

@@ -1,5 +1,6 @@
 #include "mnode/commands/command_planner.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/core/logging.h"
@@ -91,6 +92,60 @@ std::optional<uint32_t> CommandPlanner::VertexOf(uint32_t map) const {
   return std::nullopt;
 }
 
+std::optional<KeyframeOverlap> CommandPlanner::ToKeyframeOverlap(const DetectedOverlap& o) const {
+  const std::optional<uint32_t> va = VertexOf(o.query.node), vb = VertexOf(o.match.node);
+  if (!va || !vb) return std::nullopt;
+  KeyframeOverlap k;
+  k.vertex_a = *va;
+  k.vertex_b = *vb;
+  k.a = o.query;
+  k.b = o.match;
+  k.a_from_b = o.query_from_match;
+  k.inliers = o.inliers;
+  k.matches = o.matches;
+  k.points_in_a = o.points_in_query;
+  k.points_in_b = o.points_in_match;
+  k.sigma_a = o.depth_sigma_query;
+  k.sigma_b = o.depth_sigma_match;
+  k.bearing_a = o.bearing_sigma_query;
+  k.bearing_b = o.bearing_sigma_match;
+  return k;
+}
+
+void CommandPlanner::RestoreOverlap(const DetectedOverlap& overlap) {
+  if (overlap.same_node()) return;
+  if (std::optional<KeyframeOverlap> k = ToKeyframeOverlap(overlap)) graph_.AddOverlap(std::move(*k));
+}
+
+void CommandPlanner::AddMapPair(common::KeyframeId a, common::KeyframeId b, int inliers) {
+  const std::optional<uint32_t> va = VertexOf(a.node), vb = VertexOf(b.node);
+  if (!va || !vb || *va == *vb) return;
+  const Key key = MakeKey(*va, *vb);
+  std::vector<MapPair>& pairs = map_pairs_[key];
+  const auto same = [&](const MapPair& p) { return LoopKey(p.first, p.second) == LoopKey(a, b); };
+  if (std::any_of(pairs.begin(), pairs.end(), same)) return;
+  pairs.push_back(*va == key.first ? MapPair{a, b, inliers} : MapPair{b, a, inliers});
+}
+
+void CommandPlanner::RestoreIssuedMerge(uint32_t to_node, const common::MergeCommand& command) {
+  graph_.MarkMerged(to_node, command.peer_node);
+  issued_merges_.push_back({to_node, command});
+  const Key key = MakeKey(to_node, command.peer_node);
+  decided_.emplace(key, to_node == key.first ? command.own_map_from_peer_map
+                                             : command.own_map_from_peer_map.Inverse());
+  for (const common::KeyframeCorrespondence& k : command.correspondences) {
+    loops_.insert(LoopKey(k.own, k.peer));
+    AddMapPair(k.own, k.peer, k.inliers);
+  }
+}
+
+void CommandPlanner::RestoreLoop(common::KeyframeId a, common::KeyframeId b, int inliers) {
+  loops_.insert(LoopKey(a, b));
+  if (common::MapOwner(a.node) == common::MapOwner(b.node)) return;
+  const std::optional<uint32_t> va = VertexOf(a.node), vb = VertexOf(b.node);
+  if (va && vb && graph_.Joined(*va, *vb)) AddMapPair(a, b, inliers);
+}
+
 void CommandPlanner::OnKeyframe(common::KeyframeId id) {
   if (!maps_seen_.insert(id.node).second || common::SubmapIndex(id.node) == 0) return;
   DSLAM_LOG(INFO, "commands") << "node " << common::MapOwner(id.node) << " started sub-map "
@@ -144,44 +199,31 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
                                         .Add("a_from_b", o.query_from_match));
       continue;
     }
-    const std::optional<uint32_t> va = VertexOf(o.query.node), vb = VertexOf(o.match.node);
-    if (!va || !vb) {
+    std::optional<KeyframeOverlap> k = ToKeyframeOverlap(o);
+    if (!k) {
       DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
                                 << " waits: a sub-map not joined to its node's map yet";
       continue;
     }
-    KeyframeOverlap k;
-    k.vertex_a = *va;
-    k.vertex_b = *vb;
-    k.a = o.query;
-    k.b = o.match;
-    k.a_from_b = o.query_from_match;
-    k.inliers = o.inliers;
-    k.matches = o.matches;
-    k.points_in_a = o.points_in_query;
-    k.points_in_b = o.points_in_match;
-    k.sigma_a = o.depth_sigma_query;
-    k.sigma_b = o.depth_sigma_match;
-    k.bearing_a = o.bearing_sigma_query;
-    k.bearing_b = o.bearing_sigma_match;
-    const bool young = graph_.IsYoung(k);
-    graph_.AddOverlap(std::move(k));
+    const uint32_t va = k->vertex_a, vb = k->vertex_b;
+    const bool young = graph_.IsYoung(*k);
+    graph_.AddOverlap(std::move(*k));
     DSLAM_VLOG(1, "commands") << "overlap " << o.query.ToString() << " ~ " << o.match.ToString()
-                              << ": c = " << graph_.Weight(*va, *vb);
+                              << ": c = " << graph_.Weight(va, vb);
     if (log_)
       log_->Write("overlap", JsonObject()
                                  .Add("a", o.query.ToString())
                                  .Add("b", o.match.ToString())
                                  .Add("matches", o.matches)
                                  .Add("inliers", o.inliers)
-                                 .Add("weight", graph_.Weight(*va, *vb)));
+                                 .Add("weight", graph_.Weight(va, vb)));
     // Maps already merged keep learning: each later verified pair becomes an edge of both
     // nodes' joined graphs (a loop closure across the maps), once per keyframe pair. Not
     // with a node's first keyframes, whose depth is biased (as for the merge decision).
-    if (graph_.options().edges_after_merge && graph_.Joined(*va, *vb) && !young &&
+    if (graph_.options().edges_after_merge && graph_.Joined(va, vb) && !young &&
         loops_.insert(LoopKey(o.query, o.match)).second) {
-      const Key key = MakeKey(*va, *vb);
-      const bool query_first = *va == key.first;
+      const Key key = MakeKey(va, vb);
+      const bool query_first = va == key.first;
       std::vector<MapPair>& pairs = map_pairs_[key];
       pairs.push_back(query_first ? MapPair{o.query, o.match, o.inliers} : MapPair{o.match, o.query, o.inliers});
       // The pair's edge is the maps' transform refitted on every pair so far (pooled points,

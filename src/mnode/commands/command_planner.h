@@ -63,14 +63,19 @@ class CommandPlanner {
   // not joined yet.
   std::optional<uint32_t> VertexOf(uint32_t map) const;
 
-  // Restores decisions made before a restart: these pairs are never ordered again.
+  // Restores what was decided before a restart, in this order: the overlaps found between
+  // nodes (the fusion graph's evidence, as OnOverlaps adds it, without deciding anything),
+  // the merges, the merge commands sent, then the loop closures sent. These pairs are never
+  // ordered again, and a refit of two merged maps after the restart pools the overlaps from
+  // before it and sends every pair sent before it again (not only the later ones).
+  void RestoreOverlap(const DetectedOverlap& overlap);
   void RestoreMerged(uint32_t a, uint32_t b) { graph_.MarkMerged(a, b); }
-  void RestoreLoop(common::KeyframeId a, common::KeyframeId b) { loops_.insert(LoopKey(a, b)); }
-  // A merge command sent before a restart: delivered again when its node connects.
-  void RestoreIssuedMerge(uint32_t to_node, const common::MergeCommand& command) {
-    graph_.MarkMerged(to_node, command.peer_node);
-    issued_merges_.push_back({to_node, command});
-  }
+  // A merge command sent before a restart: delivered again when its node connects; its
+  // correspondences are pairs sent between the two maps.
+  void RestoreIssuedMerge(uint32_t to_node, const common::MergeCommand& command);
+  // A loop-closure command sent before a restart; between two merged maps it was one of
+  // their pairs (an edge of both nodes' joined graphs).
+  void RestoreLoop(common::KeyframeId a, common::KeyframeId b, int inliers = 0);
 
   const FusionGraph& graph() const { return graph_; }
   int merges_issued() const { return merges_issued_; }
@@ -88,6 +93,12 @@ class CommandPlanner {
   static std::pair<uint64_t, uint64_t> LoopKey(common::KeyframeId a, common::KeyframeId b) {
     return {std::min(a.Packed(), b.Packed()), std::max(a.Packed(), b.Packed())};
   }
+  // The fusion-graph overlap of a verified pair between two nodes; nullopt while a sub-map
+  // of either is not joined to its node's map yet.
+  std::optional<KeyframeOverlap> ToKeyframeOverlap(const DetectedOverlap& o) const;
+  // Records a pair sent to both nodes between two merged maps (once per pair), `first` in
+  // the key's first map.
+  void AddMapPair(common::KeyframeId a, common::KeyframeId b, int inliers);
   // The correspondences carry the decided map transform seen between their two keyframes
   // (PairThroughMaps), not each pair's own RANSAC estimate.
   common::MergeCommand MakeMergeCommand(const MergeDecision& d, bool for_a,

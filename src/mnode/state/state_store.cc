@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "common/core/file_format.h"
@@ -21,7 +22,9 @@ constexpr const char* kModule = "state";
 constexpr char kKeyframeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'K', 'F', '\n'};
 constexpr char kPoseGraphMagic[8] = {'D', 'S', 'L', 'A', 'M', 'P', 'G', '\n'};
 constexpr char kMergeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'M', 'C', '\n'};
+constexpr char kOverlapsMagic[8] = {'D', 'S', 'L', 'A', 'M', 'O', 'V', '\n'};
 constexpr const char* kDecisionsHeader = "dslam-decisions ";
+constexpr size_t kOverlapsHeaderSize = 12;  // magic, u32 version
 namespace fs = std::filesystem;
 
 common::Result<std::string> EncodeFile(const char* magic, const common::Message& message) {
@@ -61,12 +64,140 @@ void ReadDecisions(std::istream& in, PersistedState* state) {
     std::string kind;
     uint64_t a = 0, b = 0;
     if (!(fields >> kind >> a >> b)) continue;
-    if (kind == "merge")
+    if (kind == "merge") {
       state->merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
-    else if (kind == "loop")
+    } else if (kind == "loop") {
+      int inliers = 0;
+      if (!(fields >> inliers)) inliers = 0;  // a log written before inliers were kept
       state->loops.emplace_back(common::KeyframeId::FromPacked(a),
                                 common::KeyframeId::FromPacked(b));
+      state->loop_inliers.push_back(inliers);
+    }
   }
+}
+
+void AppendDouble(double value, std::string* out) {
+  uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof(bits));
+  common::AppendLe(bits, 8, out);
+}
+
+// One overlaps.bin record: size, payload, checksum.
+void AppendOverlapRecord(const DetectedOverlap& o, std::string* out) {
+  std::string p;
+  common::AppendLe(o.query.Packed(), 8, &p);
+  common::AppendLe(o.match.Packed(), 8, &p);
+  const common::Sim3d& t = o.query_from_match;
+  for (double v : {t.translation.x(), t.translation.y(), t.translation.z(), t.rotation.x(),
+                   t.rotation.y(), t.rotation.z(), t.rotation.w(), t.scale})
+    AppendDouble(v, &p);
+  common::AppendLe(static_cast<uint32_t>(o.matches), 4, &p);
+  common::AppendLe(static_cast<uint32_t>(o.inliers), 4, &p);
+  AppendDouble(o.bearing_sigma_query, &p);
+  AppendDouble(o.bearing_sigma_match, &p);
+  const size_t n = std::min(o.points_in_query.size(), o.points_in_match.size());
+  common::AppendLe(n, 4, &p);
+  for (size_t k = 0; k < n; ++k) {
+    for (int i = 0; i < 3; ++i) AppendDouble(o.points_in_query[k](i), &p);
+    for (int i = 0; i < 3; ++i) AppendDouble(o.points_in_match[k](i), &p);
+    AppendDouble(k < o.depth_sigma_query.size() ? o.depth_sigma_query[k] : 0.0, &p);
+    AppendDouble(k < o.depth_sigma_match.size() ? o.depth_sigma_match[k] : 0.0, &p);
+  }
+  common::AppendLe(p.size(), 4, out);
+  *out += p;
+  common::AppendLe(common::Crc32(p), 4, out);
+}
+
+// Reads a payload front to back; any read past its end fails the whole record.
+class PayloadReader {
+ public:
+  explicit PayloadReader(std::string_view bytes) : bytes_(bytes) {}
+  uint64_t Le(int size) {
+    if (pos_ + size > bytes_.size()) {
+      ok_ = false;
+      return 0;
+    }
+    const uint64_t v = common::ReadLe(bytes_.data() + pos_, size);
+    pos_ += size;
+    return v;
+  }
+  double Double() {
+    const uint64_t bits = Le(8);
+    double v = 0;
+    std::memcpy(&v, &bits, sizeof(v));
+    return v;
+  }
+  bool ok() const { return ok_; }
+  bool at_end() const { return pos_ == bytes_.size(); }
+
+ private:
+  std::string_view bytes_;
+  size_t pos_ = 0;
+  bool ok_ = true;
+};
+
+std::optional<DetectedOverlap> DecodeOverlap(std::string_view payload) {
+  PayloadReader r(payload);
+  DetectedOverlap o;
+  o.query = common::KeyframeId::FromPacked(r.Le(8));
+  o.match = common::KeyframeId::FromPacked(r.Le(8));
+  double v[8];
+  for (double& x : v) x = r.Double();
+  o.query_from_match = common::Sim3d(Eigen::Quaterniond(v[6], v[3], v[4], v[5]),
+                                     Eigen::Vector3d(v[0], v[1], v[2]), v[7]);
+  o.matches = static_cast<int>(r.Le(4));
+  o.inliers = static_cast<int>(r.Le(4));
+  o.bearing_sigma_query = r.Double();
+  o.bearing_sigma_match = r.Double();
+  const uint64_t n = r.Le(4);
+  if (!r.ok() || n > payload.size() / 64) return std::nullopt;
+  for (uint64_t k = 0; k < n; ++k) {
+    Eigen::Vector3d q, m;
+    for (int i = 0; i < 3; ++i) q(i) = r.Double();
+    for (int i = 0; i < 3; ++i) m(i) = r.Double();
+    o.points_in_query.push_back(q);
+    o.points_in_match.push_back(m);
+    o.depth_sigma_query.push_back(r.Double());
+    o.depth_sigma_match.push_back(r.Double());
+  }
+  if (!r.ok() || !r.at_end()) return std::nullopt;
+  return o;
+}
+
+// The complete records of overlaps.bin after its header; returns the offset after the last
+// of them (a torn or corrupt tail begins there).
+size_t ReadOverlapRecords(std::string_view bytes, std::vector<DetectedOverlap>* out) {
+  size_t pos = kOverlapsHeaderSize;
+  while (pos + 4 <= bytes.size()) {
+    const uint64_t size = common::ReadLe(bytes.data() + pos, 4);
+    if (size > bytes.size() - pos - 4 || bytes.size() - pos - 4 - size < 4) break;
+    const std::string_view payload = bytes.substr(pos + 4, size);
+    if (common::ReadLe(bytes.data() + pos + 4 + size, 4) != common::Crc32(payload)) break;
+    std::optional<DetectedOverlap> o = DecodeOverlap(payload);
+    if (!o) break;
+    if (out) out->push_back(std::move(*o));
+    pos += 8 + size;
+  }
+  return pos;
+}
+
+std::string OverlapsHeader() {
+  std::string header(kOverlapsMagic, 8);
+  common::AppendLe(kStateFormatVersion, 4, &header);
+  return header;
+}
+
+common::Result<std::string> ReadOverlapsFile(const std::string& path) {
+  auto read = common::ReadWholeFile(path);
+  if (!read.ok()) return read.status();
+  if (read->size() < kOverlapsHeaderSize ||
+      common::MatchMagic(*read, std::string_view(kOverlapsMagic, 8)) != common::MagicMatch::kYes)
+    return common::Status::Error(path + ": not a dslam overlaps file");
+  const uint64_t version = common::ReadLe(read->data() + 8, 4);
+  if (version != kStateFormatVersion)
+    return common::Status::Error(path + ": state format version " + std::to_string(version) +
+                                 ", this build reads " + std::to_string(kStateFormatVersion));
+  return read;
 }
 
 }  // namespace
@@ -83,7 +214,7 @@ common::Status StateStore::Open(const std::string& dir) {
     std::ofstream out(decisions);
     out << kDecisionsHeader << kStateFormatVersion << "\n";
     if (!out) return common::Status::Error("cannot write " + decisions);
-    return common::Status::Ok();
+    return OpenOverlaps(dir + "/overlaps.bin");
   }
   std::ifstream in(decisions);
   std::string header;
@@ -94,7 +225,20 @@ common::Status StateStore::Open(const std::string& dir) {
   ReadDecisions(in, &decided);
   merges_recorded_.insert(decided.merges.begin(), decided.merges.end());
   in.close();
-  return CutTornLine(decisions);
+  DSLAM_RETURN_IF_ERROR(CutTornLine(decisions));
+  return OpenOverlaps(dir + "/overlaps.bin");
+}
+
+common::Status StateStore::OpenOverlaps(const std::string& path) {
+  // A state dir from before overlaps were kept has none: the file starts now.
+  if (!fs::exists(path)) return common::WriteFileAtomically(path, OverlapsHeader());
+  auto bytes = ReadOverlapsFile(path);
+  if (!bytes.ok()) return bytes.status();
+  const size_t keep = ReadOverlapRecords(*bytes, nullptr);
+  if (keep == bytes->size()) return common::Status::Ok();
+  DSLAM_LOG(WARNING, kModule) << path << ": dropping a torn or corrupt tail (" << bytes->size() - keep
+                              << " bytes) of an earlier run";
+  return common::TruncateDurably(path, keep);
 }
 
 // A torn last line (the process died writing it) would glue the next appended decision onto
@@ -168,6 +312,9 @@ common::Result<PersistedState> StateStore::Load() const {
   std::string header;
   std::getline(in, header);  // checked by Open
   ReadDecisions(in, &state);
+  auto overlaps = ReadOverlapsFile(dir_ + "/overlaps.bin");
+  if (!overlaps.ok()) return overlaps.status();
+  ReadOverlapRecords(*overlaps, &state.overlaps);
   return state;
 }
 
@@ -199,16 +346,27 @@ void StateStore::OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& gra
   }
 }
 
-common::Status StateStore::AppendDecision(const std::string& line) {
+common::Status StateStore::AppendDurably(const std::string& path, std::string_view bytes) {
   std::lock_guard<std::mutex> lock(decisions_mutex_);
-  const std::string path = dir_ + "/decisions.log";
   const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd < 0) return common::Status::Error("cannot open " + path + ": " + std::strerror(errno));
-  common::Status status = common::WriteAll(fd, line + "\n", path);
+  common::Status status = common::WriteAll(fd, bytes, path);
   if (status.ok() && ::fsync(fd) != 0)
     status = common::Status::Error("cannot sync " + path + ": " + std::strerror(errno));
   ::close(fd);
   return status;
+}
+
+common::Status StateStore::AppendDecision(const std::string& line) {
+  return AppendDurably(dir_ + "/decisions.log", line + "\n");
+}
+
+common::Status StateStore::RecordOverlaps(const std::vector<DetectedOverlap>& overlaps) {
+  std::string records;
+  for (const DetectedOverlap& o : overlaps)
+    if (!o.same_node()) AppendOverlapRecord(o, &records);
+  if (records.empty()) return common::Status::Ok();
+  return AppendDurably(dir_ + "/overlaps.bin", records);
 }
 
 common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeCommand& command) {
@@ -227,8 +385,9 @@ common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeComm
       *bytes);
 }
 
-common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b) {
-  return AppendDecision("loop " + std::to_string(a.Packed()) + " " + std::to_string(b.Packed()));
+common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b, int inliers) {
+  return AppendDecision("loop " + std::to_string(a.Packed()) + " " + std::to_string(b.Packed()) +
+                        " " + std::to_string(inliers));
 }
 
 }  // namespace dslam::mnode

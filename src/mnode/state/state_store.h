@@ -5,11 +5,20 @@
 //   DIR/decisions.log                          issued merges and loop closures, one a line
 //   DIR/merges/<to node>-<peer node>.mc        each merge command as sent (re-delivered to
 //                                              a node that connects again)
+//   DIR/overlaps.bin                           every verified overlap between two nodes'
+//                                              keyframes (points and deviations), appended
+//                                              before the planner sees it: the fusion graph's
+//                                              evidence, so weights, merge transforms and
+//                                              their refits pool what came before a restart
 // .kf/.pg/.mc files: 8-byte magic, u32 LE format version, u64 LE payload size, payload = one
 // wire Envelope (common/wire/codec.h); written with common::AtomicFile
 // (common/core/file_format.h), so a file is either complete or absent. decisions.log starts
 // with "dslam-decisions <version>" and is append-only; a torn last line (crash mid-write) is
 // ignored on load and cut off by Open, so the next decision starts a line of its own.
+// A loop line carries the command's inlier count (older logs without it read as 0).
+// overlaps.bin: the same 8-byte magic and u32 version, then records of u32 LE payload size,
+// payload, u32 LE CRC-32 of the payload (common::Crc32); a torn or corrupt tail is ignored on load and cut
+// off by Open.
 // As a KeyframeSink it runs on the input module's thread, before the mnode acknowledges.
 #pragma once
 
@@ -18,11 +27,13 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include "common/core/status.h"
 #include "mnode/input/keyframe_sink.h"
+#include "mnode/overlap_detection/overlap_detector.h"
 
 namespace dslam::mnode {
 
@@ -34,6 +45,8 @@ struct PersistedState {
   std::vector<std::pair<uint32_t, uint32_t>> merges;
   std::vector<std::pair<uint32_t, common::MergeCommand>> merge_commands;  // (to node, command)
   std::vector<std::pair<common::KeyframeId, common::KeyframeId>> loops;
+  std::vector<int> loop_inliers;  // per loop: the command's inliers (0: not recorded)
+  std::vector<DetectedOverlap> overlaps;  // between two nodes, in the order found
   int skipped_files = 0;  // unreadable / wrong version, logged
 };
 
@@ -49,16 +62,23 @@ class StateStore : public KeyframeSink {
   // From the overlap module's thread, before the command is sent.
   // The decision line once per pair, and the command to `to_node` (rewritten when sent again).
   common::Status RecordMerge(uint32_t to_node, const common::MergeCommand& command);
-  common::Status RecordLoop(common::KeyframeId a, common::KeyframeId b);
+  common::Status RecordLoop(common::KeyframeId a, common::KeyframeId b, int inliers = 0);
+  // From the overlap module's thread, before the planner takes them: the overlaps between
+  // keyframes of two different nodes (others are skipped), one write and one sync.
+  common::Status RecordOverlaps(const std::vector<DetectedOverlap>& overlaps);
 
   uint64_t write_failures() const { return write_failures_; }
 
  private:
   common::Status AppendDecision(const std::string& line);
+  // Appends and syncs (decisions_mutex_ serialises every append).
+  common::Status AppendDurably(const std::string& path, std::string_view bytes);
   static common::Status CutTornLine(const std::string& path);
+  // overlaps.bin created with its header, or cut after its last complete record.
+  static common::Status OpenOverlaps(const std::string& path);
 
   std::string dir_;
-  std::mutex decisions_mutex_;  // serialises appends to decisions.log
+  std::mutex decisions_mutex_;  // serialises appends to decisions.log and overlaps.bin
   std::set<std::pair<uint32_t, uint32_t>> merges_recorded_;  // under decisions_mutex_
   uint64_t write_failures_ = 0;  // input thread only
 };

@@ -97,13 +97,19 @@ TEST(FaultDelivery, DelayedLinkStillDeliversInOrder) {
   std::filesystem::remove_all(out);
 }
 
-TEST(FaultDelivery, MnodeRestartWithStateDirKeepsKeyframesAndDecisions) {
-  const std::string out = TempDir("fault_restart_out_");
-  const std::string state = TempDir("fault_restart_state_");
+// An mnode on a free port with its outputs in `out` and its state in `state`.
+AppOptions WithStateDir(const std::string& out, const std::string& state) {
   AppOptions options;
   options.listen = "127.0.0.1:0";
   options.out_dir = out;
   options.state_dir = state;
+  return options;
+}
+
+TEST(FaultDelivery, MnodeRestartWithStateDirKeepsKeyframesAndDecisions) {
+  const std::string out = TempDir("fault_restart_out_");
+  const std::string state = TempDir("fault_restart_state_");
+  AppOptions options = WithStateDir(out, state);
   common::MnodeLink link;
   uint16_t port = 0;
   {
@@ -135,6 +141,52 @@ TEST(FaultDelivery, MnodeRestartWithStateDirKeepsKeyframesAndDecisions) {
   ASSERT_TRUE(Eventually([&] { return link.unacked_messages() == 0; }));
   EXPECT_EQ(LocalIds(second.store(), 1), Range(8));
   link.Stop();
+  second.Stop();
+  std::filesystem::remove_all(out);
+  std::filesystem::remove_all(state);
+}
+
+int EdgeWeight(const App& app, uint32_t a, uint32_t b) {
+  for (const auto& e : app.overlap()->stats().edges)
+    if (e.a == a && e.b == b) return e.weight;
+  return 0;
+}
+
+// What two nodes' keyframes had in common before a restart is the fusion graph's evidence
+// after it: the edge between the nodes weighs what it weighed, not nothing.
+TEST(FaultDelivery, MnodeRestartKeepsTheOverlapsBetweenNodes) {
+  const std::string out = TempDir("fault_restart_overlaps_out_");
+  const std::string state = TempDir("fault_restart_overlaps_state_");
+  AppOptions options = WithStateDir(out, state);
+  options.merge_threshold = 100000;  // evidence only: no merge
+  int weight = 0;
+  uint16_t port = 0;
+  {
+    App first(options);
+    ASSERT_TRUE(first.Start().ok());
+    port = first.port();
+    common::MnodeLink one, two;
+    ASSERT_TRUE(one.Start("127.0.0.1", port, 1, "", {}, FastLink()).ok());
+    ASSERT_TRUE(two.Start("127.0.0.1", port, 2, "", {}, FastLink()).ok());
+    // The same place seen by both nodes: one sample keyframe under two ids.
+    const common::Keyframe seen = common::testing::MakeTestKeyframe(1, 5, 320, 240, 80);
+    common::Keyframe seen_by_two = seen;
+    seen_by_two.id = {2, 5};
+    ASSERT_TRUE(one.SendKeyframe(seen));
+    ASSERT_TRUE(Eventually([&] { return one.unacked_messages() == 0; }));
+    ASSERT_TRUE(two.SendKeyframe(seen_by_two));
+    ASSERT_TRUE(Eventually([&] { return EdgeWeight(first, 1, 2) > 0; }));
+    weight = EdgeWeight(first, 1, 2);
+    one.Stop();
+    two.Stop();
+    first.Stop();
+  }
+  options.listen = "127.0.0.1:" + std::to_string(port);
+  App second(options);
+  ASSERT_TRUE(second.Start().ok());
+  EXPECT_EQ(second.restored_keyframes(), 2u);
+  EXPECT_EQ(second.restored_overlaps(), 1u);
+  EXPECT_EQ(EdgeWeight(second, 1, 2), weight);
   second.Stop();
   std::filesystem::remove_all(out);
   std::filesystem::remove_all(state);

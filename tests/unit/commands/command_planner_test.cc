@@ -171,6 +171,62 @@ TEST(CommandPlanner, ARefitSendsEveryEarlierPairAgainWithTheNewTransform) {
   EXPECT_EQ(planner.inter_map_issued(), 5);  // new pairs, not the pairs sent again
 }
 
+// An mnode restarted from its state dir (mnode/state/) learns on where it stopped: the
+// overlaps found before the restart are back in the fusion graph and the pairs sent before
+// it are known, so the refit that a later pair triggers pools the earlier overlaps and sends
+// every earlier pair again, exactly as the mnode would have without the restart.
+TEST(CommandPlanner, ARestartedPlannerRefitsAndResendsLikeOneThatKeptRunning) {
+  struct Persisted {  // what the state dir keeps
+    std::vector<DetectedOverlap> overlaps;
+    std::vector<std::pair<uint32_t, common::MergeCommand>> merges;
+    std::vector<common::LoopClosureCommand> loops;
+  } persisted;
+  CommandPlanner running({50}, nullptr);
+  running.SetNodeAddress(1, "10.0.0.1:7001");
+  running.SetNodeAddress(2, "10.0.0.2:7002");
+  auto feed = [&](const DetectedOverlap& o) {
+    persisted.overlaps.push_back(o);
+    for (const OutgoingCommand& c : running.OnOverlaps({o}, Identity)) {
+      if (const auto* lc = std::get_if<common::LoopClosureCommand>(&c.command))
+        persisted.loops.push_back(*lc);
+      else
+        persisted.merges.emplace_back(c.to_node, std::get<common::MergeCommand>(c.command));
+    }
+  };
+  feed(Overlap({2, 5}, {1, 3}, 40));
+  feed(Overlap({2, 6}, {1, 4}, 40));  // the merge
+  for (uint32_t i = 0; i < 4; ++i) feed(Overlap({2, 7 + i}, {1, 5 + i}, 400, 0.2));
+  ASSERT_EQ(persisted.merges.size(), 2u);
+
+  CommandPlanner restarted({50}, nullptr);
+  restarted.SetNodeAddress(1, "10.0.0.1:7001");
+  restarted.SetNodeAddress(2, "10.0.0.2:7002");
+  for (const DetectedOverlap& o : persisted.overlaps) restarted.RestoreOverlap(o);
+  restarted.RestoreMerged(1, 2);
+  for (const auto& [to, command] : persisted.merges) restarted.RestoreIssuedMerge(to, command);
+  for (const common::LoopClosureCommand& c : persisted.loops) restarted.RestoreLoop(c.a, c.b, c.inliers);
+
+  // The seventh pair refits (50 of the 70 pooled points say 0.2) and sends all seven again.
+  const DetectedOverlap seventh = Overlap({2, 11}, {1, 9}, 400, 0.2);
+  const auto expected = running.OnOverlaps({seventh}, Identity);
+  const auto after_restart = restarted.OnOverlaps({seventh}, Identity);
+  ASSERT_EQ(expected.size(), 2u * 7u);
+  ASSERT_EQ(after_restart.size(), expected.size());
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const auto& want = std::get<common::LoopClosureCommand>(expected[i].command);
+    const auto& got = std::get<common::LoopClosureCommand>(after_restart[i].command);
+    EXPECT_EQ(after_restart[i].to_node, expected[i].to_node);
+    EXPECT_EQ(got.a, want.a);
+    EXPECT_EQ(got.b, want.b);
+    EXPECT_EQ(got.inliers, want.inliers);
+    EXPECT_TRUE(got.a_from_b.ToMatrix().isApprox(want.a_from_b.ToMatrix(), 1e-9))
+        << got.a.ToString() << " - " << got.b.ToString();
+  }
+  // Nothing decided before the restart is decided again.
+  EXPECT_TRUE(restarted.OnOverlaps({Overlap({2, 7}, {1, 5}, 400, 0.2)}, Identity).empty());
+  EXPECT_EQ(restarted.merges_issued(), 0);
+}
+
 // A node that connects again gets its merges again (it may be a restarted process that knows
 // nothing of them), and a node at a new address has its peers told where it is now.
 TEST(CommandPlanner, MergesAreDeliveredAgainWhenANodeConnectsAgain) {
