@@ -68,7 +68,7 @@ void ReadDecisions(std::istream& in, PersistedState* state) {
       state->merges.emplace_back(static_cast<uint32_t>(a), static_cast<uint32_t>(b));
     } else if (kind == "loop") {
       int inliers = 0;
-      if (!(fields >> inliers)) inliers = 0;  // a log written before inliers were kept
+      fields >> inliers;  // absent (0) in logs written before loop lines kept them
       state->loops.emplace_back(common::KeyframeId::FromPacked(a),
                                 common::KeyframeId::FromPacked(b));
       state->loop_inliers.push_back(inliers);
