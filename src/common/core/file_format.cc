@@ -54,6 +54,12 @@ uint32_t Crc32(std::string_view bytes) {
   return static_cast<uint32_t>(crc);
 }
 
+void AppendCrcRecord(std::string_view payload, std::string* out) {
+  AppendLe(payload.size(), 8, out);
+  AppendLe(Crc32(payload), 4, out);
+  out->append(payload);
+}
+
 MagicMatch MatchMagic(std::string_view data, std::string_view magic) {
   if (data.size() >= magic.size())
     return data.substr(0, magic.size()) == magic ? MagicMatch::kYes : MagicMatch::kNo;

@@ -28,6 +28,11 @@ MagicMatch MatchMagic(std::string_view data, std::string_view magic);
 // were damaged there, from a complete one.
 uint32_t Crc32(std::string_view bytes);
 
+// One record of a file of records (wire/map_file and its journal, mnode/state's
+// overlaps.bin): uint64 LE payload size, uint32 LE CRC-32 of the payload, the payload.
+inline constexpr size_t kCrcRecordHeaderBytes = 8 + 4;
+void AppendCrcRecord(std::string_view payload, std::string* out);
+
 // The whole file at `path`.
 Result<std::string> ReadWholeFile(const std::string& path);
 

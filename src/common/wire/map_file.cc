@@ -20,7 +20,7 @@ namespace dslam::common {
 namespace {
 
 constexpr size_t kHeaderBytes = sizeof(kMapFileMagic) + 4 + 4;
-constexpr size_t kRecordHeaderBytes = 8 + 4;
+constexpr size_t kRecordHeaderBytes = kCrcRecordHeaderBytes;
 // Far above any keyframe (a 4096x4096 image with exact depth is ~200 MB uncompressed).
 constexpr uint64_t kMaxRecordBytes = 512ull << 20;
 constexpr uint32_t kMaxRecords = 1u << 20;
@@ -46,9 +46,8 @@ Result<std::string> EncodeRecord(Message payload, uint32_t node, const std::stri
   if (bytes->size() > kMaxRecordBytes)
     return Status::Error(what + ": " + std::to_string(bytes->size()) + " bytes, too large");
   std::string record;
-  AppendLe(bytes->size(), 8, &record);
-  AppendLe(Crc32(*bytes), 4, &record);
-  return record + *bytes;
+  AppendCrcRecord(*bytes, &record);
+  return record;
 }
 
 }  // namespace

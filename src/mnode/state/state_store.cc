@@ -82,7 +82,7 @@ void AppendDouble(double value, std::string* out) {
   common::AppendLe(bits, 8, out);
 }
 
-// One overlaps.bin record: size, payload, checksum.
+// One overlaps.bin record (common::AppendCrcRecord).
 void AppendOverlapRecord(const DetectedOverlap& o, std::string* out) {
   std::string p;
   common::AppendLe(o.query.Packed(), 8, &p);
@@ -103,9 +103,7 @@ void AppendOverlapRecord(const DetectedOverlap& o, std::string* out) {
     AppendDouble(k < o.depth_sigma_query.size() ? o.depth_sigma_query[k] : 0.0, &p);
     AppendDouble(k < o.depth_sigma_match.size() ? o.depth_sigma_match[k] : 0.0, &p);
   }
-  common::AppendLe(p.size(), 4, out);
-  *out += p;
-  common::AppendLe(common::Crc32(p), 4, out);
+  common::AppendCrcRecord(p, out);
 }
 
 // Reads a payload front to back; any read past its end fails the whole record.
@@ -167,16 +165,18 @@ std::optional<DetectedOverlap> DecodeOverlap(std::string_view payload) {
 // The complete records of overlaps.bin after its header; returns the offset after the last
 // of them (a torn or corrupt tail begins there).
 size_t ReadOverlapRecords(std::string_view bytes, std::vector<DetectedOverlap>* out) {
+  constexpr size_t kHeader = common::kCrcRecordHeaderBytes;
   size_t pos = kOverlapsHeaderSize;
-  while (pos + 4 <= bytes.size()) {
-    const uint64_t size = common::ReadLe(bytes.data() + pos, 4);
-    if (size > bytes.size() - pos - 4 || bytes.size() - pos - 4 - size < 4) break;
-    const std::string_view payload = bytes.substr(pos + 4, size);
-    if (common::ReadLe(bytes.data() + pos + 4 + size, 4) != common::Crc32(payload)) break;
+  while (pos + kHeader <= bytes.size()) {
+    const uint64_t size = common::ReadLe(bytes.data() + pos, 8);
+    const uint64_t crc = common::ReadLe(bytes.data() + pos + 8, 4);
+    if (size > bytes.size() - pos - kHeader) break;
+    const std::string_view payload = bytes.substr(pos + kHeader, size);
+    if (common::Crc32(payload) != crc) break;
     std::optional<DetectedOverlap> o = DecodeOverlap(payload);
     if (!o) break;
     if (out) out->push_back(std::move(*o));
-    pos += 8 + size;
+    pos += kHeader + size;
   }
   return pos;
 }

@@ -16,9 +16,9 @@
 // with "dslam-decisions <version>" and is append-only; a torn last line (crash mid-write) is
 // ignored on load and cut off by Open, so the next decision starts a line of its own.
 // A loop line carries the command's inlier count (older logs without it read as 0).
-// overlaps.bin: the same 8-byte magic and u32 version, then records of u32 LE payload size,
-// payload, u32 LE CRC-32 of the payload (common::Crc32); a torn or corrupt tail is ignored on load and cut
-// off by Open.
+// overlaps.bin: the same 8-byte magic and u32 version, then records as the map file's
+// (common::AppendCrcRecord: u64 LE payload size, u32 LE CRC-32, payload); a torn or corrupt
+// tail is ignored on load and cut off by Open.
 // As a KeyframeSink it runs on the input module's thread, before the mnode acknowledges.
 #pragma once
 
