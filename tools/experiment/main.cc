@@ -9,7 +9,8 @@
 //       (real_run.h, docs/merge.md).
 //   dslam-experiment recall [--pairs 600] [--disjoint 1000] [--out DIR]
 //       Recall of the mnode's overlap test over viewpoint angle, roll and distance ratio,
-//       and false positives on disjoint pairs (recall_benchmark.h, docs/backend.md).
+//       and false positives on disjoint pairs (recall_benchmark.h, docs/backend.md);
+//       with --sequences A,B: keyframe pairs along two rendered sequences instead.
 //   dslam-experiment features --keyframes DIR[,DIR] [--repeats 3] [--out DIR]
 //       Detection + description time per keyframe, SIFT and ORB alternating, and the
 //       keyframe's bytes on the wire per feature setting (descriptor_cost.h).
@@ -527,6 +528,28 @@ int RunRecallExperiment(const std::string& out, const RecallBenchmarkOptions& op
   return 0;
 }
 
+// Keyframe pairs along two rendered sequences: sequence_pairs.md and .csv.
+int RunSequencePairExperiment(const std::string& out, const SequencePairOptions& pairs,
+                              const RecallBenchmarkOptions& options) {
+  auto rows = RunSequencePairs(pairs, options);
+  if (!rows.ok()) {
+    std::cerr << "dslam-experiment recall: " << rows.message() << "\n";
+    return 1;
+  }
+  std::ofstream csv(out + "/sequence_pairs.csv");
+  csv << "t_a,t_b,shared_ab,shared_ba,features_a,features_b,ratio_matches,true_matches,detected,inliers,"
+         "rotation_error_deg,point_error_rel\n";
+  for (const SequencePairRow& r : *rows)
+    csv << r.t_a << "," << r.t_b << "," << r.decision.shared_ab << "," << r.decision.shared_ba << ","
+        << r.features_a << "," << r.features_b << "," << r.ratio_matches << "," << r.true_matches << ","
+        << r.decision.detected << "," << r.decision.inliers << "," << r.decision.rotation_error_deg << ","
+        << r.decision.translation_error_rel << "\n";
+  const std::string report = FormatSequencePairs(*rows, pairs, options);
+  std::ofstream(out + "/sequence_pairs.md") << report;
+  std::cout << report << "outputs: " << out << "/sequence_pairs.md, sequence_pairs.csv\n";
+  return 0;
+}
+
 // Detection + description times and wire sizes (features.md).
 int RunFeatureCost(const std::string& out, const std::string& keyframe_dirs, int repeats) {
   DescriptorCostOptions options;
@@ -629,7 +652,8 @@ int main(int argc, char** argv) {
   }
   tools::Options o;
   tools::RecallBenchmarkOptions recall;
-  std::string descriptor = "sift", keyframe_dirs;
+  std::string descriptor = "sift", keyframe_dirs, sequence_pair;
+  tools::SequencePairOptions sequence_pairs;
   int repeats = 3;
   o.bin = fs::path(fs::read_symlink("/proc/self/exe")).parent_path().string();
   common::FlagParser flags("dslam-experiment " + command, "Runs mnode + two enodes per trial and reports.");
@@ -685,6 +709,10 @@ int main(int argc, char** argv) {
     flags.Add("orb-ratio", &recall.detector.orb_ratio, "with --descriptor orb: the database's ratio test");
     flags.Add("orb-min-inliers", &recall.detector.orb_min_inliers,
               "with --descriptor orb: RANSAC inliers the mnode needs (more than)");
+    flags.Add("sequences", &sequence_pair,
+              "instead of the benchmark: keyframe pairs along two dslam-render sequences, 'A,B' "
+              "(views every --step seconds over --seconds)");
+    flags.Add("step", &sequence_pairs.step_s, "with --sequences: seconds between views");
   } else if (command == "features") {
     o.out = "out/features";
     flags.Add("keyframes", &keyframe_dirs, "folders of keyframe files (enode --dump-keyframes), comma separated");
@@ -714,6 +742,17 @@ int main(int argc, char** argv) {
     recall.detector.database.type = recall.features.type;
     recall.seed = static_cast<uint32_t>(o.seed);
     recall.features.max_detections = 4 * recall.features.max_features;
+    if (!sequence_pair.empty()) {
+      const size_t comma = sequence_pair.find(',');
+      if (comma == std::string::npos) {
+        std::cerr << "dslam-experiment: --sequences needs two names, 'A,B'\n";
+        return 1;
+      }
+      sequence_pairs.sequence_a = sequence_pair.substr(0, comma);
+      sequence_pairs.sequence_b = sequence_pair.substr(comma + 1);
+      sequence_pairs.seconds = o.seconds;
+      return tools::RunSequencePairExperiment(o.out, sequence_pairs, recall);
+    }
     return tools::RunRecallExperiment(o.out, recall);
   }
   if (command == "demo") return tools::RunDemo(o);

@@ -534,4 +534,124 @@ std::string FormatRecallReport(const RecallBenchmarkResult& result, const Recall
   return md.str();
 }
 
+
+Status SequencePairOptions::Check() const {
+  DSLAM_RETURN_IF_ERROR(FindSequence(sequence_a).status());
+  DSLAM_RETURN_IF_ERROR(FindSequence(sequence_b).status());
+  if (!(seconds > 0.0) || !(step_s > 0.0)) return Status::Error("sequence pairs: seconds and step must be > 0");
+  if (!(true_match_m > 0.0)) return Status::Error("sequence pairs: true_match_m must be > 0");
+  return Status::Ok();
+}
+
+Result<std::vector<SequencePairRow>> RunSequencePairs(const SequencePairOptions& sp,
+                                                      const RecallBenchmarkOptions& o) {
+  DSLAM_RETURN_IF_ERROR(sp.Check());
+  DSLAM_RETURN_IF_ERROR(o.Check());
+  const common::PinholeCamera camera = DefaultCamera(640, 480);
+  SceneOptions so;
+  so.seed = o.seed;
+  so.texture_dir = o.texture_dir;
+  Result<Scene> scene = BuildScene(so);
+  if (!scene.ok()) return scene.status();
+  struct SequenceView {
+    int sequence = 0;  // 0: a, 1: b
+    double t_s = 0;
+    RecallView view;
+    common::KeyframePtr keyframe;
+    cv::Mat depth;
+  };
+  std::vector<SequenceView> views;
+  const int steps = static_cast<int>(std::floor(sp.seconds / sp.step_s + 1e-9));
+  for (int s = 0; s < 2; ++s) {
+    const SequenceSpec spec = *FindSequence(s == 0 ? sp.sequence_a : sp.sequence_b);
+    for (int k = 0; k <= steps; ++k) {
+      SequenceView v;
+      v.sequence = s;
+      v.t_s = k * sp.step_s;
+      v.view.world_from_cam = WorldFromCam(spec, v.t_s);
+      views.push_back(std::move(v));
+    }
+  }
+  std::vector<Status> failures(views.size(), Status::Ok());
+  common::WorkerPool pool(o.threads);
+  pool.ParallelFor(static_cast<int>(views.size()), [&](int i) {
+    SequenceView& v = views[i];
+    Rasteriser rasteriser(&*scene, camera);
+    const RenderedFrame frame = rasteriser.Render(v.view.world_from_cam);
+    Result<common::KeyframePtr> kf =
+        MakeKeyframe(frame, v.view, camera, o.seed * 100003u + static_cast<uint32_t>(i), o, &v.view.wire_bytes);
+    if (!kf.ok()) {
+      failures[i] = kf.status();
+      return;
+    }
+    v.keyframe = *kf;
+    v.depth = frame.depth_m;
+  });
+  for (const Status& s : failures)
+    if (!s.ok()) return s;
+
+  std::vector<SequencePairRow> rows;
+  for (size_t i = 0; i < views.size(); ++i)
+    for (size_t j = 0; j < views.size(); ++j) {
+      if (views[i].sequence != 0 || views[j].sequence != 1) continue;
+      SequencePairRow row;
+      row.t_a = views[i].t_s;
+      row.t_b = views[j].t_s;
+      row.decision.view_a = static_cast<int>(i);
+      row.decision.view_b = static_cast<int>(j);
+      const Rigid3d& pa = views[i].view.world_from_cam;
+      const Rigid3d& pb = views[j].view.world_from_cam;
+      row.decision.shared_ab = SharedFraction(views[i].depth, pa, views[j].depth, pb, camera, 4);
+      row.decision.shared_ba = SharedFraction(views[j].depth, pb, views[i].depth, pa, camera, 4);
+      if (row.decision.Shared() > 0.0) rows.push_back(row);
+    }
+  pool.ParallelFor(static_cast<int>(rows.size()), [&](int r) {
+    SequencePairRow& row = rows[r];
+    const common::Keyframe& a = *views[row.decision.view_a].keyframe;
+    const common::Keyframe& b = *views[row.decision.view_b].keyframe;
+    row.features_a = static_cast<int>(a.features.size());
+    row.features_b = static_cast<int>(b.features.size());
+    common::MatchOptions match;
+    match.ratio = o.detector.database.ratio;
+    match.mutual = false;
+    const auto matches = common::MatchDescriptors(b.descriptors, a.descriptors, b.descriptor_type, match);
+    if (matches.ok()) {
+      row.ratio_matches = static_cast<int>(matches->size());
+      for (const common::FeatureMatch& m : *matches) {
+        const Vector3d in_b = b.map_from_kf * b.features[m.query].point_in_kf.cast<double>();
+        const Vector3d in_a = a.map_from_kf * a.features[m.train].point_in_kf.cast<double>();
+        row.true_matches += (in_a - in_b).norm() <= sp.true_match_m;
+      }
+    }
+    Decide(a, b, row.decision.view_a, row.decision.view_b, o.detector, &row.decision);
+  });
+  return rows;
+}
+
+std::string FormatSequencePairs(const std::vector<SequencePairRow>& rows, const SequencePairOptions& sp,
+                                const RecallBenchmarkOptions& o) {
+  std::ostringstream md;
+  int detected = 0;
+  for (const SequencePairRow& r : rows) detected += r.decision.detected;
+  md << "# Keyframe pairs along " << sp.sequence_a << " and " << sp.sequence_b
+     << " (dslam-experiment recall --sequences)\n\n"
+     << "Scene seed " << o.seed << ", a view of each sequence every " << sp.step_s << " s over "
+     << sp.seconds << " s, as keyframes with ideal depth and the enode's features (" << o.features.max_features
+     << " per keyframe, " << (o.codec.depth.max_features > 0 ? std::to_string(o.codec.depth.max_features) : "all")
+     << " on the wire). " << rows.size() << " pairs share surface; the mnode's test finds " << detected
+     << ". Matches: " << sp.sequence_b << "'s descriptors to " << sp.sequence_a
+     << "'s, ratio " << o.detector.database.ratio << "; true: the two points within "
+     << 100 * sp.true_match_m << " cm.\n\n"
+     << "| t a (s) | t b (s) | shared | features a / b | ratio matches | true | detected | inliers |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  char line[256];
+  for (const SequencePairRow& r : rows) {
+    std::snprintf(line, sizeof(line), "| %.2f | %.2f | %.1f %% | %d / %d | %d | %d | %s | %d |\n", r.t_a, r.t_b,
+                  100 * r.decision.Shared(), r.features_a, r.features_b, r.ratio_matches, r.true_matches,
+                  r.decision.detected ? "yes" : "no", r.decision.inliers);
+    md << line;
+  }
+  return md.str();
+}
+
 }  // namespace dslam::tools

@@ -129,4 +129,31 @@ RecallTable TabulateRecall(const RecallBenchmarkResult& result, double min_share
 std::string FormatRecallReport(const RecallBenchmarkResult& result,
                                const RecallBenchmarkOptions& options);
 
+// Keyframe pairs along two of dslam-render's sequences (same scene seed): a view of each
+// every `step_s` seconds, made into keyframes as above (ideal depth, the enode's features,
+// the wire), and every pair that shares surface through the mnode's test. Whether two
+// paths can merge at all with the features the mnode gets, whatever the enodes' depth.
+struct SequencePairOptions {
+  std::string sequence_a, sequence_b;  // a: the database (node 1), b: the queries (node 2)
+  double seconds = 10.0;
+  double step_s = 0.5;
+  double true_match_m = 0.01;  // a match is true when its two 3D points are this close
+  common::Status Check() const;
+};
+
+struct SequencePairRow {
+  double t_a = 0, t_b = 0;
+  int features_a = 0, features_b = 0;  // what the mnode received of each
+  // Ratio-test matches of b's descriptors to a's (brute force, the database's ratio), and
+  // how many of them join two points within true_match_m of each other in the world.
+  int ratio_matches = 0, true_matches = 0;
+  RecallPair decision;  // shared fractions, detected, inliers, transform errors
+};
+
+common::Result<std::vector<SequencePairRow>> RunSequencePairs(const SequencePairOptions& pairs,
+                                                              const RecallBenchmarkOptions& options);
+
+std::string FormatSequencePairs(const std::vector<SequencePairRow>& rows, const SequencePairOptions& pairs,
+                                const RecallBenchmarkOptions& options);
+
 }  // namespace dslam::tools

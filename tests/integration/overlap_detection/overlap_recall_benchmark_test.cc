@@ -137,5 +137,60 @@ TEST(OverlapRecallBenchmarkDeterminismTest, SameSeedSameDecisions) {
   }
 }
 
+// Two sequences on one path (S01-A-0 and its 20 deg rolled twin) share most of their
+// views at equal times: the mnode finds those pairs with the right transform, and every
+// pair's true matches are a part of its ratio-test matches.
+common::Result<std::vector<SequencePairRow>> PairsAlong(const std::string& a, const std::string& b,
+                                                        double seconds) {
+  SequencePairOptions sp;
+  sp.sequence_a = a;
+  sp.sequence_b = b;
+  sp.seconds = seconds;
+  sp.step_s = 1.0;
+  RecallBenchmarkOptions o;
+  o.threads = 2;
+  return RunSequencePairs(sp, o);
+}
+
+TEST(SequencePairsTest, TwinSequencesOverlapAtEqualTimes) {
+  auto rows = PairsAlong("S01-A-0", "S01-A-P20", 2.0);
+  ASSERT_TRUE(rows.ok()) << rows.message();
+  int equal_times = 0;
+  for (const SequencePairRow& r : *rows) {
+    EXPECT_LE(r.true_matches, r.ratio_matches);
+    EXPECT_GT(r.decision.Shared(), 0.0);
+    if (r.t_a != r.t_b) continue;
+    ++equal_times;
+    EXPECT_GT(r.decision.Shared(), 0.8) << "t = " << r.t_a;
+    EXPECT_GT(r.true_matches, 100) << "t = " << r.t_a;
+    ASSERT_TRUE(r.decision.detected) << "t = " << r.t_a;
+    EXPECT_LT(r.decision.rotation_error_deg, 0.5) << "t = " << r.t_a;
+    EXPECT_LT(r.decision.translation_error_rel, 0.005) << "t = " << r.t_a;
+  }
+  EXPECT_EQ(equal_times, 3);
+}
+
+// S01-B-0 and S01-C-0 (the pair of check 11) start where their views meet and part: over
+// their first 10 s no two views share more than a band of about a tenth of the image.
+TEST(SequencePairsTest, PathsBAndCShareOnlyABandOfTheirViews) {
+  auto rows = PairsAlong("S01-B-0", "S01-C-0", 10.0);
+  ASSERT_TRUE(rows.ok()) << rows.message();
+  ASSERT_FALSE(rows->empty());
+  double most = 0.0;
+  for (const SequencePairRow& r : *rows) most = std::max(most, r.decision.Shared());
+  EXPECT_GT(most, 0.05);
+  EXPECT_LT(most, 0.12);
+}
+
+TEST(SequencePairsTest, RejectsUnknownSequencesAndBadSteps) {
+  SequencePairOptions sp;
+  sp.sequence_a = "S01-A-0";
+  sp.sequence_b = "S01-Z-9";
+  EXPECT_FALSE(RunSequencePairs(sp, RecallBenchmarkOptions()).ok());
+  sp.sequence_b = "S01-B-0";
+  sp.step_s = 0.0;
+  EXPECT_FALSE(RunSequencePairs(sp, RecallBenchmarkOptions()).ok());
+}
+
 }  // namespace
 }  // namespace dslam::tools
