@@ -18,6 +18,8 @@ struct Prepared {
   double sigma_a = 0, sigma_b = 0;
   double bearing_a = 0, bearing_b = 0;
   Eigen::Matrix3d whitening = Eigen::Matrix3d::Identity();  // L^-1 of the error's covariance
+  Eigen::Matrix3d kf_a_linear = Eigen::Matrix3d::Identity();  // s R of kf_a_from_map_a
+  Eigen::Matrix3d whitened_linear = Eigen::Matrix3d::Identity();  // whitening * kf_a_linear
 };
 
 // sigma^2 u u^T along the ray u to x, (range * sigma_bearing)^2 across it.
@@ -57,6 +59,7 @@ void Whiten(std::vector<Prepared>* pairs, const Sim3d& a_from_b) {
     const Eigen::Matrix3d c = RayCovariance(p.in_kf_a, p.sigma_a, p.bearing_a) +
                               s * s * r * RayCovariance(p.in_kf_b, p.sigma_b, p.bearing_b) * r.transpose();
     p.whitening = Eigen::LLT<Eigen::Matrix3d>(c).matrixL().solve(Eigen::Matrix3d::Identity());
+    p.whitened_linear = p.whitening * p.kf_a_linear;
   }
 }
 
@@ -97,6 +100,7 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
     q.in_kf_b = p.in_kf_b;
     q.in_map_b = p.map_b_from_kf_b * p.in_kf_b;
     q.kf_a_from_map_a = p.map_a_from_kf_a.Inverse();
+    q.kf_a_linear = q.kf_a_from_map_a.scale * q.kf_a_from_map_a.rotation.toRotationMatrix();
     q.map_b_from_kf_b = p.map_b_from_kf_b;
     q.sigma_a = p.sigma_a;
     q.sigma_b = p.sigma_b;
@@ -131,8 +135,7 @@ Result<Sim3d> RefineSim3OnRays(const std::vector<RayPointPair>& pairs, const Sim
       const Eigen::Vector3d x = estimate * p.in_map_b;
       Eigen::Matrix<double, 3, 7> d_x;
       d_x << Eigen::Matrix3d::Identity(), -Hat(x), x;
-      const Eigen::Matrix<double, 3, 7> ji = p.whitening * p.kf_a_from_map_a.scale *
-                                             (p.kf_a_from_map_a.rotation.toRotationMatrix() * d_x);
+      const Eigen::Matrix<double, 3, 7> ji = p.whitened_linear * d_x;
       h.noalias() += w * ji.transpose() * ji;
       g.noalias() += w * ji.transpose() * e;
     }

@@ -17,6 +17,7 @@ Sim3d MakeTestSim3(uint32_t seed) {
 Keyframe MakeTestKeyframe(uint32_t node, uint32_t local, int width, int height, int features,
                           DescriptorType type, uint32_t seed) {
   std::mt19937 rng(seed);
+  cv::RNG pixels(seed);  // OpenCV's fills from the seed too, not from its per-thread RNG
   Keyframe kf;
   kf.id = {node, local};
   kf.timestamp_s = 1000.0 + local * 0.5;
@@ -40,7 +41,7 @@ Keyframe MakeTestKeyframe(uint32_t node, uint32_t local, int width, int height, 
     cv::circle(image, cv::Point(px(rng), py(rng)), 5 + px(rng) % 30, grey(rng), cv::FILLED);
   }
   cv::Mat noise(height, width, CV_8UC1);
-  cv::randn(noise, 0, 1);
+  pixels.fill(noise, cv::RNG::NORMAL, 0, 1);
   kf.image = image + noise;
 
   // Semi-dense: strongest-gradient pixels, smooth inverse depth of a tilted plane + bumps.
@@ -69,7 +70,7 @@ Keyframe MakeTestKeyframe(uint32_t node, uint32_t local, int width, int height, 
   kf.descriptor_type = type;
   const int cols = type == DescriptorType::kSift ? 128 : 32;
   kf.descriptors = cv::Mat(features, cols, type == DescriptorType::kSift ? CV_32F : CV_8U);
-  if (features > 0) cv::randu(kf.descriptors, 0, 255);
+  if (features > 0) pixels.fill(kf.descriptors, cv::RNG::UNIFORM, 0, 255);
   for (int i = 0; i < features; ++i) {
     Feature f;
     f.px = {uf(rng) * (width - 1), uf(rng) * (height - 1)};

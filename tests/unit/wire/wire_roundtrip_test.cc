@@ -43,6 +43,20 @@ void ExpectSim3Eq(const Sim3d& a, const Sim3d& b) {
   EXPECT_EQ(a.scale, b.scale);
 }
 
+// The sample keyframe is a function of its arguments: the same seed gives the same image
+// and descriptors whatever ran before on the thread, another seed other ones.
+TEST(TestMessages, SampleKeyframeDependsOnItsSeedOnly) {
+  const Keyframe a = testing::MakeTestKeyframe(1, 2, 160, 120, 40, DescriptorType::kSift, 5);
+  cv::Mat scratch(64, 64, CV_32F);
+  cv::randu(scratch, 0, 1);  // OpenCV's per-thread RNG moves on
+  const Keyframe b = testing::MakeTestKeyframe(1, 2, 160, 120, 40, DescriptorType::kSift, 5);
+  const Keyframe c = testing::MakeTestKeyframe(1, 2, 160, 120, 40, DescriptorType::kSift, 6);
+  EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.descriptors, b.descriptors, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a.descriptors, c.descriptors, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a.image, c.image, cv::NORM_INF), 0.0);
+}
+
 TEST(WireRoundTrip, Hello) {
   Hello in;
   in.node_id = 12;
