@@ -17,11 +17,13 @@
 
 namespace dslam::testing {
 
-// The folder of `sequence` rendered at `fps` for `seconds` (TUM layout, camera.yaml beside).
-inline std::string RenderedSequence(const std::string& sequence, double seconds, double fps) {
+// The folder of `sequence` rendered at `fps` for `seconds` (TUM layout, camera.yaml beside),
+// with the sensor's radial vignetting when `vignetting` is set.
+inline std::string RenderedSequence(const std::string& sequence, double seconds, double fps,
+                                    bool vignetting = false) {
   namespace fs = std::filesystem;
   std::ostringstream name;
-  name << sequence << "-" << seconds << "s-" << fps << "fps";
+  name << sequence << "-" << seconds << "s-" << fps << "fps" << (vignetting ? "-vignetting" : "");
   const fs::path root = fs::path(DSLAM_BINARY_DIR) / "test_out" / "rendered";
   const fs::path dir = root / name.str();
   if (fs::exists(dir / "groundtruth.txt")) return dir.string();
@@ -36,6 +38,7 @@ inline std::string RenderedSequence(const std::string& sequence, double seconds,
   o.seconds = seconds;
   o.fps = fps;
   o.progress = false;
+  o.sensor.vignetting = vignetting;
   const auto r = tools::WriteDataset(o);
   EXPECT_TRUE(r.ok()) << r.message();
   fs::rename(tmp, dir, ec);  // fails when another process got there first: use its copy

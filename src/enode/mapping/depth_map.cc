@@ -90,14 +90,14 @@ void DepthMap::ObservePixel(int i, const EpipolarStereo& stereo, float n2, float
 
 ObserveStats DepthMap::Observe(const common::ImagePyramid& frame,
                                const common::Rigid3d& frame_from_kf, float affine_a,
-                               float affine_b, bool create) {
+                               float affine_b, bool create, const common::Vignette* vignette) {
   ObserveStats stats;
   const float mean_id = MeanInvDepth();
   if (frame_from_kf.translation.norm() * (mean_id > 0.f ? mean_id : 1.f) <
       options_.min_relative_baseline)
     return stats;
   EpipolarStereo stereo(camera_, pyramid_->level(0), frame.level(0), frame_from_kf, affine_a,
-                        affine_b, options_.stereo);
+                        affine_b, options_.stereo, vignette);
   const float n2 = options_.outlier_sigmas * options_.outlier_sigmas;
   const int turn = observed_frames_++;
   // Every pixel's update reads the images and writes that pixel only, so the candidates are

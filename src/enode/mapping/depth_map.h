@@ -67,7 +67,8 @@ class DepthMap {
   // intensities onto keyframe ones. With create = true, pixels without depth are searched
   // along their whole epipolar line.
   ObserveStats Observe(const common::ImagePyramid& frame, const common::Rigid3d& frame_from_kf,
-                       float affine_a, float affine_b, bool create);
+                       float affine_a, float affine_b, bool create,
+                       const common::Vignette* vignette = nullptr);
 
   // Smooths each depth with its compatible neighbours into `smoothed` (and into the
   // filter's estimate when regularise_in_place) and removes isolated points.

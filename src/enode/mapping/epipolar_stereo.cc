@@ -81,9 +81,10 @@ EpipolarStereo::EpipolarStereo(const common::PinholeCamera& camera,
                                const common::ImageLevel& keyframe,
                                const common::ImageLevel& frame,
                                const common::Rigid3d& frame_from_kf, float affine_a,
-                               float affine_b, const StereoOptions& options)
+                               float affine_b, const StereoOptions& options,
+                               const common::Vignette* vignette)
     : camera_(camera), kf_(keyframe), frame_(frame), a_(affine_a), b_(affine_b),
-      options_(options) {
+      vignette_(vignette && !vignette->identity() ? vignette : nullptr), options_(options) {
   R_ = frame_from_kf.rotation.toRotationMatrix().cast<float>();
   t_ = frame_from_kf.translation.cast<float>();
   centre_in_kf_ = -(R_.transpose() * t_);
@@ -203,7 +204,18 @@ StereoResult EpipolarStereo::Search(int x, int y, float d_min, float d_max) cons
   if (buffer.size() < static_cast<size_t>(2 * num_samples)) buffer.resize(2 * num_samples);
   float* samples = buffer.data();
   float* errors = samples + num_samples;
-  SampleLine(frame_.intensity.data(), fw, start_u, start_v, incx, incy, num_samples, a_, b_,
+  // Raw intensities on both sides: the brightness relation of the vignette-divided ones
+  // (a_, b_) becomes this pixel's, with the fall-off at the keyframe pixel and at the
+  // segment's middle (it changes little over a segment).
+  float a = a_, b = b_;
+  if (vignette_) {
+    const float wk = vignette_->InverseAtPixel(static_cast<float>(x), static_cast<float>(y));
+    const float wf = vignette_->InverseAtPixel(start_u + 0.5f * (num_samples - 1) * incx,
+                                               start_v + 0.5f * (num_samples - 1) * incy);
+    a = a_ * wf / wk;
+    b = b_ / wk;
+  }
+  SampleLine(frame_.intensity.data(), fw, start_u, start_v, incx, incy, num_samples, a, b,
              samples);
   WindowErrors(samples, ref, steps, errors);
   float best = 1e30f, second = 1e30f;

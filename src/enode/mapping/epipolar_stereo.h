@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include "common/camera/pinhole_camera.h"
+#include "common/camera/vignette.h"
 #include "common/geometry/rigid3.h"
 #include "common/image/image_pyramid.h"
 
@@ -39,7 +40,8 @@ class EpipolarStereo {
  public:
   EpipolarStereo(const common::PinholeCamera& camera, const common::ImageLevel& keyframe,
                  const common::ImageLevel& frame, const common::Rigid3d& frame_from_kf,
-                 float affine_a, float affine_b, const StereoOptions& options);
+                 float affine_a, float affine_b, const StereoOptions& options,
+                 const common::Vignette* vignette = nullptr);
 
   // Searches keyframe pixel (x, y) for inverse depths in [d_min, d_max].
   StereoResult Search(int x, int y, float d_min, float d_max) const;
@@ -56,7 +58,8 @@ class EpipolarStereo {
   Eigen::Matrix3f R_;
   Eigen::Vector3f t_;
   Eigen::Vector3f centre_in_kf_;  // frame camera centre in keyframe coordinates
-  float a_, b_;
+  float a_, b_;  // frame -> keyframe brightness, of intensities divided by the vignette
+  const common::Vignette* vignette_ = nullptr;  // null or identity: none
   float fx_, fy_, cx_, cy_;
   float baseline_;
   StereoOptions options_;

@@ -129,7 +129,7 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
     return;
   }
   current_->depth->Observe(*tf.frame->pyramid, tf.frame_from_kf, tf.affine_a, tf.affine_b,
-                           /*create=*/true);
+                           /*create=*/true, tf.vignette.get());
   const bool young = ++current_->frames_observed <= options_.refresh_young_frames;
   const bool refresh = tf.make_keyframe || young ||
                        ++frames_since_refresh_ >= std::max(1, options_.refresh_every);
@@ -370,7 +370,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
   kfs.push_back(MakeWindowKeyframe(tf.frame->pyramid, world_from_frame, *log_a, *b));
   ids.push_back(std::nullopt);
   kfs.front().fixed = true;  // an anchor, or the oldest keyframe at the start of a chain
-  const WindowSummary sum = OptimiseWindow(camera_, &kfs, options_.window);
+  const WindowSummary sum = OptimiseWindow(camera_, &kfs, options_.window, tf.vignette.get());
   const size_t n_finished = n_anchors + window_.size();  // kfs[n_finished] is the current
   std::vector<double> scale_change(kfs.size(), 1.0);
   bool keep = sum.points > 0 && sum.final_cost < sum.initial_cost;

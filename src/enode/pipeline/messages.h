@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "common/camera/vignette.h"
 #include "common/geometry/rigid3.h"
 #include "common/image/image_pyramid.h"
 #include "common/map/map_types.h"
@@ -41,9 +42,11 @@ struct TrackedFrame {
   FramePtr frame;
   common::KeyframeId kf;
   common::Rigid3d frame_from_kf;
-  float affine_a = 1.f, affine_b = 0.f;
+  float affine_a = 1.f, affine_b = 0.f;  // of intensities divided by `vignette`
   bool make_keyframe = false;
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Identity();
+  // The camera's vignetting as tracking knew it (null: none): depth filter and window use it.
+  std::shared_ptr<const common::Vignette> vignette;
 };
 
 // tracking -> mapping: after a loss, the frame was relocalised against an earlier keyframe

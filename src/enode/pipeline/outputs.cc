@@ -192,6 +192,8 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"init_message\": \"" << common::JsonEscape(snapshot.init_message) << "\",\n"
      << "  \"last_submap_initialised\": " << (snapshot.submap_not_initialised.empty() ? "true" : "false") << ",\n"
      << "  \"last_submap_message\": \"" << common::JsonEscape(snapshot.submap_not_initialised) << "\",\n"
+     << "  \"vignette_corner_falloff\": " << 1.0 - std::exp(snapshot.vignette_corner_log) << ",\n"
+     << "  \"vignette_applied\": " << (snapshot.vignette_applied ? "true" : "false") << ",\n"
      << "  \"frames_delivered\": " << summary.frames_delivered << ",\n"
      << "  \"dropped_frames\": " << summary.dropped_frames << ",\n"
      << "  \"camera_missed\": " << summary.camera_missed << ",\n"

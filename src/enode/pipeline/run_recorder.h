@@ -48,6 +48,10 @@ struct RunSnapshot {
   // A sub-map started after a tracking loss that never initialised before the end: the
   // run still built a map (initialised stays true); this says why the last part did not.
   std::string submap_not_initialised;
+  // The learnt vignetting: log brightness at the farthest corner (v1 + v2; 0: none) and
+  // whether tracking divides it out.
+  double vignette_corner_log = 0.0;
+  bool vignette_applied = false;
 };
 
 // The running totals of a RunSnapshot, cheap to read while the run goes on (status line).
@@ -75,6 +79,11 @@ class RunRecorder {
     std::lock_guard<std::mutex> l(mutex_);
     data_.initialised = ok;
     data_.init_message = message;
+  }
+  void SetVignette(double corner_log, bool applied) {
+    std::lock_guard<std::mutex> l(mutex_);
+    data_.vignette_corner_log = corner_log;
+    data_.vignette_applied = applied;
   }
   void SetSubmapNotInitialised(const std::string& message) {
     std::lock_guard<std::mutex> l(mutex_);

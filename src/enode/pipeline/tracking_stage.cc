@@ -376,6 +376,21 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   affine_a_ = res.affine_a;
   affine_b_ = res.affine_b;
   if (trust) last_inlier_fraction_ = res.inlier_fraction;
+  if (trust && vignette_.options().enabled) {
+    const bool was_applied = !vignette_.current().identity();
+    vignette_.Add(tracker.SampleVignette(*ref_, *frame->pyramid, res, vignette_.fitted(), vignette_.options()));
+    recorder_->SetVignette(vignette_.estimate().sum(), !vignette_.current().identity());
+    if (was_applied != !vignette_.current().identity())
+      DSLAM_LOG(INFO, "tracking") << "vignetting " << (was_applied ? "no longer applied" : "learnt")
+                                  << " at frame " << frame->index << ": the corners "
+                                  << 100.0 * (1.0 - std::exp(vignette_.estimate().sum())) << " % darker";
+    tracker_.SetVignette(vignette_.current());
+    replay_tracker_.SetVignette(vignette_.current());
+    if (frame->index % std::max(1, options_.progress_every) == 0)
+      DSLAM_VLOG(1, "tracking") << "vignette fit after " << vignette_.frames() << " frames: v1 "
+                                << vignette_.estimate()(0) << " v2 " << vignette_.estimate()(1)
+                                << (vignette_.current().identity() ? " (not applied)" : "");
+  }
   last_inside_fraction_ = res.inside_fraction;
   ++tracked_;
   recorder_->AddFrame({frame->index, frame->timestamp_s, ref_->id, res.frame_from_kf});
@@ -402,6 +417,7 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   tf.affine_b = res.affine_b;
   tf.make_keyframe = need_kf;
   tf.information = res.information;
+  if (!tracker_.vignette().identity()) tf.vignette = std::make_shared<const common::Vignette>(tracker_.vignette());
   if (need_kf) {
     keyframe_pending_ = true;
     pending_frames_ = 0;

@@ -76,6 +76,8 @@ struct TrackingStageOptions {
   // or dropped frames in between), up to this many frame intervals.
   double max_extrapolation_steps = 8.0;
   float textured_gradient = 6.f;
+  // The camera's vignetting, learnt from the tracked frames (tracking/vignette.h).
+  VignetteEstimatorOptions vignette;
 };
 
 // Fraction of pyramid level 1's pixels with |gradient| >= min_gradient.
@@ -90,7 +92,7 @@ class TrackingStage {
       : camera_(camera), options_(options), frames_(frames), mapping_(mapping),
         updates_(updates), recorder_(recorder), index_(index), tracker_(options.tracker),
         replay_tracker_(WithoutRotationRing(options.tracker)),
-        initializer_(camera, options.initializer) {}
+        initializer_(camera, options.initializer), vignette_(camera, options.vignette) {}
 
   // Runs until the frame queue is closed and drained; then closes the mapping queue.
   void Run();
@@ -135,6 +137,7 @@ class TrackingStage {
     return o;
   }
   TwoViewInitializer initializer_;
+  VignetteEstimator vignette_;  // fed by every trusted tracked frame, read by both trackers
 
   // Tracking-thread state.
   std::deque<FramePtr> init_buffer_;  // frames since the two-view reference, without pyramids

@@ -35,6 +35,7 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
   float cost = 0.f;
   int valid = 0, good = 0;
   const bool affine = options_.estimate_affine;
+  const bool vignetted = !vignette_.identity();
   for (size_t i = 0; i < n; ++i) {
     const float rx = ref.ray_x[i], ry = ref.ray_y[i], d = ref.inv_depth[i];
     const float depth = ref.depth[i];
@@ -46,8 +47,19 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
     const float ipz = 1.f / pz;
     const float u = fx * px * ipz + cx, v = fy * py * ipz + cy;
     if (!(u >= 1.f && v >= 1.f && u < max_x && v < max_y)) continue;
-    const common::Texel T = common::InterpolateBilinear(tex, w, u, v);
-    const float r = a * T.intensity + b - ref.intensity[i];
+    common::Texel T = common::InterpolateBilinear(tex, w, u, v);
+    float ref_intensity = ref.intensity[i];
+    if (vignetted) {
+      // Both sides divided by the fall-off at their pixel; the fall-off's own gradient is
+      // left out of the Jacobian (it is smooth against the edges that are tracked).
+      const float wf = vignette_.InverseAt(vignette_.Rho2(u, v, cx, cy, ref.level));
+      T.intensity *= wf;
+      T.gx *= wf;
+      T.gy *= wf;
+      ref_intensity *= vignette_.InverseAt(
+          vignette_.Rho2(fx * rx + cx, fy * ry + cy, cx, cy, ref.level));
+    }
+    const float r = a * T.intensity + b - ref_intensity;
     // Point in the frame: Y = Y' / d; 1 / Y.z = d / pz.
     const float iz = d * ipz;
     const float X = px * ipz, Yy = py * ipz;  // Y.x / Y.z, Y.y / Y.z
@@ -224,6 +236,50 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
   best.attempts = 1 + static_cast<int>(starts.size());
   best.point_evaluations = point_evaluations_;
   return best;
+}
+
+VignetteSample DirectTracker::SampleVignette(const TrackingReference& ref,
+                                             const common::ImagePyramid& frame,
+                                             const TrackResult& result,
+                                             const common::Vignette& model,
+                                             const VignetteEstimatorOptions& options) const {
+  VignetteSample out;
+  if (ref.levels.empty() || frame.num_levels() == 0 || result.lost) return out;
+  const ReferenceLevel& l = ref.levels[0];
+  const common::ImageLevel& img = frame.level(0);
+  const Eigen::Matrix3f R = result.frame_from_kf.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = result.frame_from_kf.translation.cast<float>();
+  const float max_x = img.width - 2.f, max_y = img.height - 2.f;
+  const float max_r = options.max_residual_sigmas * std::sqrt(2.f) * options_.sigma_intensity;
+  const size_t stride = static_cast<size_t>(std::max(1, options.point_stride));
+  common::PinholeCamera camera;
+  camera.width = l.width;
+  camera.height = l.height;
+  camera.cx = l.cx;
+  camera.cy = l.cy;
+  auto rho2 = [&](float u, float v) { return common::Vignette::NormalisedRho2(camera, u, v); };
+  for (size_t i = 0; i < l.size(); i += stride) {
+    const float rx = l.ray_x[i], ry = l.ray_y[i], d = l.inv_depth[i];
+    const Eigen::Vector3f p = R * Eigen::Vector3f(rx, ry, 1.f) + t * d;
+    if (p.z() <= 1e-6f) continue;
+    const float u = l.fx * p.x() / p.z() + l.cx, v = l.fy * p.y() / p.z() + l.cy;
+    if (!(u >= 1.f && v >= 1.f && u < max_x && v < max_y)) continue;
+    const float raw_f = common::InterpolateBilinear(img.intensity.data(), img.width, u, v);
+    const float raw_k = l.intensity[i];
+    if (raw_f < options.min_intensity || raw_f > options.max_intensity ||
+        raw_k < options.min_intensity || raw_k > options.max_intensity)
+      continue;
+    // The tracker's own model at its result: an inlier of the corrected comparison.
+    const float uk = l.fx * rx + l.cx, vk = l.fy * ry + l.cy;
+    // An inlier of the comparison under the latest fit (a loose test: the frame's exposure
+    // is taken out of the fit by the frame's mean anyway).
+    const float wf = model.InverseAtPixel(u, v), wk = model.InverseAtPixel(uk, vk);
+    if (std::abs(result.affine_a * raw_f * wf + result.affine_b - raw_k * wk) > max_r) continue;
+    const double rho_f = rho2(u, v), rho_k = rho2(uk, vk);
+    out.log_ratio.push_back(std::log(static_cast<double>(raw_f)) - std::log(static_cast<double>(raw_k)));
+    out.basis_difference.emplace_back(rho_f - rho_k, rho_f * rho_f - rho_k * rho_k);
+  }
+  return out;
 }
 
 }  // namespace dslam::enode

@@ -11,6 +11,7 @@
 #include "common/geometry/rigid3.h"
 #include "common/image/image_pyramid.h"
 #include "enode/tracking/tracking_reference.h"
+#include "enode/tracking/vignette_estimator.h"
 
 namespace dslam::enode {
 
@@ -82,6 +83,15 @@ class DirectTracker {
 
   const TrackerOptions& options() const { return options_; }
 
+  // The camera's fall-off the comparisons divide by (identity: none).
+  void SetVignette(const common::Vignette& vignette) { vignette_ = vignette; }
+  const common::Vignette& vignette() const { return vignette_; }
+  // What `result` (from Track on these) says of the fall-off: the estimator's evidence,
+  // from raw intensities, at the points that are inliers under `model` (the latest fit).
+  VignetteSample SampleVignette(const TrackingReference& ref, const common::ImagePyramid& frame,
+                                const TrackResult& result, const common::Vignette& model,
+                                const VignetteEstimatorOptions& options) const;
+
  private:
   struct Accumulator {
     Eigen::Matrix<float, 8, 8> H = Eigen::Matrix<float, 8, 8>::Zero();
@@ -113,6 +123,7 @@ class DirectTracker {
                 const State& prior, Accumulator* acc) const;
 
   TrackerOptions options_;
+  common::Vignette vignette_;
   mutable int point_evaluations_ = 0;  // per Track() call
 };
 

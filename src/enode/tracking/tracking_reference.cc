@@ -73,6 +73,7 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
     out.cy = static_cast<float>(cam.cy);
     out.width = w;
     out.height = h;
+    out.level = l;
     int count = 0;
     for (int y = 1; y < h - 1; ++y) {
       const float* row = d + static_cast<size_t>(y) * w;

@@ -16,6 +16,7 @@ namespace dslam::enode {
 struct ReferenceLevel {
   float fx = 0, fy = 0, cx = 0, cy = 0;
   int width = 0, height = 0;
+  int level = 0;  // pyramid level (pixel offsets are 2^level times smaller than level 0's)
   // One entry per point: normalised ray (x/z, y/z), inverse depth (and depth = 1 / it, to
   // avoid divisions), its variance and the
   // keyframe's intensity at the point.

@@ -66,7 +66,7 @@ struct SolvePoint {
 void EvaluatePattern(const common::PinholeCamera& cam, const common::ImageLevel& target_level,
                      const KeyframeState& host, const KeyframeState& target, double host_scale,
                      const SolvePoint& pt, double d, double inv_sigma, double border,
-                     PixelJacobian (&out)[kPattern], bool jac) {
+                     const common::Vignette* vignette, PixelJacobian (&out)[kPattern], bool jac) {
   const Eigen::Matrix3d r_t_inv = target.rotation.transpose();
   const Eigen::Vector3d baseline = host.translation - target.translation;
   const double gain = std::exp(host.la - target.la), inv_a_t = std::exp(-target.la);
@@ -83,8 +83,14 @@ void EvaluatePattern(const common::PinholeCamera& cam, const common::ImageLevel&
     const double iz = 1.0 / y.z();
     const double u = cam.fx * y.x() * iz + cam.cx, v = cam.fy * y.y() * iz + cam.cy;
     if (!(u >= border && v >= border && u < max_u && v < max_v)) continue;
-    const common::Texel tex = common::InterpolateBilinear(
+    common::Texel tex = common::InterpolateBilinear(
         target_level.texels.data(), target_level.width, static_cast<float>(u), static_cast<float>(v));
+    if (vignette) {  // the fall-off's own gradient is left out (smooth against the edges)
+      const float w = vignette->InverseAtPixel(static_cast<float>(u), static_cast<float>(v));
+      tex.intensity *= w;
+      tex.gx *= w;
+      tex.gy *= w;
+    }
     const double predicted = gain * pt.host_intensity[j] + offset;
     o.r = (tex.intensity - predicted) * inv_sigma;
     o.valid = true;
@@ -191,7 +197,9 @@ Eigen::Matrix<double, 6, 6> RelativePoseInformation(const WindowKeyframe& anchor
 }
 
 WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
-                             std::vector<WindowKeyframe>* keyframes, const WindowOptions& options) {
+                             std::vector<WindowKeyframe>* keyframes, const WindowOptions& options,
+                             const common::Vignette* vignette) {
+  if (vignette && vignette->identity()) vignette = nullptr;
   CHECK(options.Check()) << "invalid window options";
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<WindowKeyframe>& kfs = *keyframes;
@@ -232,7 +240,8 @@ WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
       for (int j = 0; j < kPattern; ++j) {
         const int x = wp.x + kPatternDx[j], y = wp.y + kPatternDy[j];
         sp.rays[j] = Eigen::Vector3d((x - camera.cx) / camera.fx, (y - camera.cy) / camera.fy, 1.0);
-        sp.host_intensity[j] = host_level.At(x, y);
+        sp.host_intensity[j] = host_level.At(x, y) *
+                               (vignette ? vignette->InverseAtPixel(static_cast<float>(x), static_cast<float>(y)) : 1.f);
       }
       sp.prior = sp.d = wp.inv_depth;
       sp.prior_information = 1.0 / (wp.variance * options.prior_variance_scale);
@@ -287,7 +296,7 @@ WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
       for (int o = first_observation[i]; o < first_observation[i + 1]; ++o) {
         const int t = observations[o].target, h = sp.host;
         EvaluatePattern(camera, kfs[t].pyramid->level(0), st[h], st[t], kfs[h].scale, sp, d,
-                        inv_sigma, options.border_px, px, build);
+                        inv_sigma, options.border_px, vignette, px, build);
         const int ch = column[h], ct = column[t];
         // One Huber weight for the pattern (its residual norm against k * sqrt(pixels)).
         double block_sq = 0.0;

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "common/camera/pinhole_camera.h"
+#include "common/camera/vignette.h"
 #include "common/geometry/rigid3.h"
 #include "common/image/image_pyramid.h"
 
@@ -110,7 +111,9 @@ std::vector<WindowPoint> SelectWindowPoints(const common::ImagePyramid& pyramid,
 
 // Optimises the non-fixed keyframes' poses and brightness and all points' inverse depths in
 // place. At least one keyframe must be fixed. Deterministic (one thread).
+// Intensities are divided by `vignette` (null: none) at their pixels.
 WindowSummary OptimiseWindow(const common::PinholeCamera& camera,
-                             std::vector<WindowKeyframe>* keyframes, const WindowOptions& options);
+                             std::vector<WindowKeyframe>* keyframes, const WindowOptions& options,
+                             const common::Vignette* vignette = nullptr);
 
 }  // namespace dslam::enode

@@ -1,5 +1,7 @@
 dslam_test(enode_direct_tracker_test LABEL unit SOURCES direct_tracker_test.cc
   DEPS dslam_enode_tracking)
+dslam_test(enode_vignette_test LABEL unit SOURCES vignette_test.cc
+  DEPS dslam_enode_tracking dslam_camera)
 dslam_test(enode_depth_map_test LABEL unit SOURCES depth_map_test.cc DEPS dslam_enode_mapping)
 dslam_test(enode_two_view_initializer_test LABEL unit SOURCES two_view_initializer_test.cc
   DEPS dslam_enode_tracking)
