@@ -165,8 +165,8 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
 
 // The same fast pans through a lens that darkens the corners by 35 % (dslam-render
 // --vignetting): the node learns the fall-off while tracking and divides it out. Without
-// learning (--no-vignette) the pans cost 26x the error (6.3 mm against 0.24 mm over 1.5 m
-// of path); with it, within 0.2 % of the path as without vignetting.
+// learning (--no-vignette) the pans cost 9x the error (2.1 mm against 0.22 mm over 0.42 m
+// of path); with it 0.45 mm, within 0.2 % of the path as without vignetting.
 TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
   const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0, /*vignetting=*/true);
   auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
