@@ -209,10 +209,11 @@ int main(int argc, char** argv) {
             "local window: points need inverse-depth sigma below this fraction of it");
   bool no_affine = false;
   flags.AddSwitch("no-affine", &no_affine, "do not estimate affine brightness in tracking");
-  bool no_vignette = false;
-  flags.AddSwitch("no-vignette", &no_vignette,
-                  "do not learn the camera's vignetting while tracking (by default a radial "
-                  "fall-off found in the tracked frames is divided out; docs/enode.md)");
+  bool vignette = false;
+  flags.AddSwitch("vignette", &vignette,
+                  "learn the camera's vignetting while tracking and divide it out (for a "
+                  "handheld or turning camera whose lens darkens the corners; not for forward "
+                  "driving, docs/enode.md)");
   const common::Status st = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();
@@ -233,7 +234,7 @@ int main(int argc, char** argv) {
   o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
-  o.tracking.vignette.enabled = !no_vignette;
+  o.tracking.vignette.enabled = vignette;
   o.mapping.window.max_relative_sigma = static_cast<float>(window_max_sigma);
   if (!o.mapping.window.Check()) {
     std::cerr << "enode: --window-points, --window-iterations and --window-max-sigma must be "

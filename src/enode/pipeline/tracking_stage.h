@@ -76,8 +76,14 @@ struct TrackingStageOptions {
   // or dropped frames in between), up to this many frame intervals.
   double max_extrapolation_steps = 8.0;
   float textured_gradient = 6.f;
-  // The camera's vignetting, learnt from the tracked frames (tracking/vignette.h).
-  VignetteEstimatorOptions vignette;
+  // The camera's vignetting, learnt from the tracked frames (tracking/vignette_estimator.h).
+  // Off unless asked for (enode --vignette): forward driving fools the fit (docs/enode.md,
+  // "Vignetting").
+  VignetteEstimatorOptions vignette = [] {
+    VignetteEstimatorOptions v;
+    v.enabled = false;
+    return v;
+  }();
 };
 
 // Fraction of pyramid level 1's pixels with |gradient| >= min_gradient.

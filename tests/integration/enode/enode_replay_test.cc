@@ -164,8 +164,8 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
 }
 
 // The same fast pans through a lens that darkens the corners by 35 % (dslam-render
-// --vignetting): the node learns the fall-off while tracking and divides it out. Without
-// learning (--no-vignette) the pans cost 9x the error (2.1 mm against 0.22 mm over 0.42 m
+// --vignetting): with --vignette the node learns the fall-off while tracking and divides it
+// out. Without learning (the default) the pans cost 9x the error (2.1 mm against 0.22 mm over 0.42 m
 // of path); with it 0.45 mm, within 0.2 % of the path as without vignetting.
 TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
   const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0, /*vignetting=*/true);
