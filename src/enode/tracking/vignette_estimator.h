@@ -1,19 +1,12 @@
-// The camera's vignetting (common/camera/vignette.h), learnt while tracking. A lens
-// darkens the image towards its corners; when the camera turns fast, a point crosses the
-// image between its keyframe and the frame and its brightness changes by the fall-off,
-// which the global affine brightness a*I + b cannot follow (docs/enode.md, "Vignetting").
-//
-// Model: observed = V(rho) * radiance with V = exp(v1 rho^2 + v2 rho^4), rho the distance
-// to the principal point over the distance of the farthest image corner. The tracker
-// compares intensities divided by V. The estimator fits (v1, v2) by least squares on the
-// log-intensity ratios of tracked points between their keyframe pixel and their frame pixel
-// (per frame, minus the frame's mean, which takes the exposure change): raw intensities
-// only, so the estimate does not feed on itself. A ridge prior keeps V at 1 until points
-// have crossed the image.
+// Learns the camera's vignetting (common/camera/vignette.h) while tracking (enode
+// --vignette; docs/enode.md, "Vignetting"). Each tracked frame's inlier points give the
+// log-intensity ratio between their frame pixel and their keyframe pixel against the change
+// of (rho^2, rho^4); the frame's mean is taken out (its exposure change); least squares with
+// a ridge prior that keeps V at 1 until points have crossed the image. Raw intensities only,
+// so the fit does not feed on itself. Forward motion fools it (brightness changes from other
+// causes line up with the radius), which is why it is not on by default.
 #pragma once
 
-#include <algorithm>
-#include <array>
 #include <vector>
 
 #include <Eigen/Core>
