@@ -534,7 +534,6 @@ std::string FormatRecallReport(const RecallBenchmarkResult& result, const Recall
   return md.str();
 }
 
-
 Status SequencePairOptions::Check() const {
   DSLAM_RETURN_IF_ERROR(FindSequence(sequence_a).status());
   DSLAM_RETURN_IF_ERROR(FindSequence(sequence_b).status());

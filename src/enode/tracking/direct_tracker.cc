@@ -56,8 +56,7 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
       T.intensity *= wf;
       T.gx *= wf;
       T.gy *= wf;
-      ref_intensity *= vignette_.InverseAt(
-          vignette_.Rho2(fx * rx + cx, fy * ry + cy, cx, cy, ref.level));
+      ref_intensity = divided_ref_intensity_[ref.level][i];
     }
     const float r = a * T.intensity + b - ref_intensity;
     // Point in the frame: Y = Y' / d; 1 / Y.z = d / pz.
@@ -192,6 +191,21 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
                                  const Rigid3d& guess, float a, float b,
                                  const std::vector<Rigid3d>& alternatives, float expected_inliers) {
   point_evaluations_ = 0;
+  // The keyframe side of every comparison divided by the fall-off once per call, not per
+  // evaluation (Evaluate reads it by level and point).
+  if (!vignette_.identity()) {
+    divided_ref_intensity_.resize(ref.levels.size());
+    for (size_t l = 0; l < ref.levels.size(); ++l) {
+      const ReferenceLevel& level = ref.levels[l];
+      std::vector<float>& out = divided_ref_intensity_[l];
+      out.resize(level.size());
+      for (size_t i = 0; i < level.size(); ++i)
+        out[i] = level.intensity[i] *
+                 vignette_.InverseAt(vignette_.Rho2(level.fx * level.ray_x[i] + level.cx,
+                                                    level.fy * level.ray_y[i] + level.cy, level.cx,
+                                                    level.cy, level.level));
+    }
+  }
   const State prior{guess, a, b};
   TrackResult first = TrackFrom(ref, frame, prior, prior, options_.finest_level);
   first.point_evaluations = point_evaluations_;
@@ -269,7 +283,6 @@ VignetteSample DirectTracker::SampleVignette(const TrackingReference& ref,
     if (raw_f < options.min_intensity || raw_f > options.max_intensity ||
         raw_k < options.min_intensity || raw_k > options.max_intensity)
       continue;
-    // The tracker's own model at its result: an inlier of the corrected comparison.
     const float uk = l.fx * rx + l.cx, vk = l.fy * ry + l.cy;
     // An inlier of the comparison under the latest fit (a loose test: the frame's exposure
     // is taken out of the fit by the frame's mean anyway).

@@ -124,6 +124,9 @@ class DirectTracker {
 
   TrackerOptions options_;
   common::Vignette vignette_;
+  // With a vignette: per level and point, the reference intensity divided by the fall-off
+  // (filled by Track for its reference).
+  std::vector<std::vector<float>> divided_ref_intensity_;
   mutable int point_evaluations_ = 0;  // per Track() call
 };
 
