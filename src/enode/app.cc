@@ -321,8 +321,12 @@ int RunApp(const AppOptions& options) {
   }
 
   // Queues joining the threads.
-  // Live: room for two frames only, so tracking works on the newest (drops, not latency).
-  common::BoundedQueue<FramePtr> frames(live ? 2 : 8);
+  // Room for two frames: live, tracking works on the newest (drops, not latency); in
+  // replay the reader stays a frame ahead of tracking. A longer replay queue (8 before) only
+  // held more pyramids alive: their first-touch page faults and the reader's run-ahead took
+  // CPU from tracking and mapping (S01-A-0 17.0-17.6 -> 15.9-16.1 ms a frame, KITTI 07 0-99
+  // 53.8 -> 52.3 ms, trajectories identical).
+  common::BoundedQueue<FramePtr> frames(2);
   common::BoundedQueue<MappingRequest> mapping_in(deterministic ? 2 : 4);
   common::BoundedQueue<MappingUpdate> updates(2);
   common::BoundedQueue<FinishedKeyframe> keyframes(16);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <Eigen/Cholesky>
+#include <opencv2/core.hpp>
 
 #include "common/core/logging.h"
 
@@ -11,14 +12,9 @@ namespace dslam::enode {
 
 using common::Rigid3d;
 
-void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel& img,
-                             const State& s, const State& prior, Accumulator* acc) const {
-  acc->H.setZero();
-  acc->g.setZero();
-  acc->cost = 0.0;
-  acc->valid = acc->good = 0;
-  acc->total = static_cast<int>(ref.size());
-  point_evaluations_ += acc->total;
+void DirectTracker::EvaluatePoints(const ReferenceLevel& ref, const common::ImageLevel& img,
+                                   const State& s, size_t begin, size_t end,
+                                   PointTerms* out) const {
   const Eigen::Matrix3f R = s.pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f t = s.pose.translation.cast<float>();
   const float fx = ref.fx, fy = ref.fy, cx = ref.cx, cy = ref.cy;
@@ -28,15 +24,10 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
   const float max_x = img.width - 2.f, max_y = img.height - 2.f;
   const common::Texel* tex = img.texels.data();
   const int w = img.width;
-  const size_t n = ref.size();
-  // Fixed-size normal equations (vectorised rank-1 updates).
-  Eigen::Matrix<float, 8, 8> H = Eigen::Matrix<float, 8, 8>::Zero();
-  Eigen::Matrix<float, 8, 1> G = Eigen::Matrix<float, 8, 1>::Zero();
-  float cost = 0.f;
-  int valid = 0, good = 0;
   const bool affine = options_.estimate_affine;
   const bool vignetted = !vignette_.identity();
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = begin; i < end; ++i) {
+    out->state[i] = PointTerms::kSkipped;
     const float rx = ref.ray_x[i], ry = ref.ray_y[i], d = ref.inv_depth[i];
     const float depth = ref.depth[i];
     // Y' = R * ray + t * d  (the point times its inverse depth, in the frame).
@@ -75,23 +66,66 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
     if (e2 > k * k) {
       const float ae = std::sqrt(e2);
       wh = k / ae;
-      cost += 2.f * k * ae - k * k;
+      out->cost[i] = 2.f * k * ae - k * k;
+      out->state[i] = PointTerms::kOutlier;
     } else {
-      cost += e2;
-      ++good;
+      out->cost[i] = e2;
+      out->state[i] = PointTerms::kInlier;
     }
+    float* J = &out->jacobian[8 * i];
+    J[0] = j0;
+    J[1] = j1;
+    J[2] = j2;
+    J[3] = j3;
+    J[4] = j4;
+    J[5] = j5;
+    J[6] = affine ? T.intensity : 0.f;
+    J[7] = affine ? 1.f : 0.f;
+    out->residual[i] = r;
+    out->weight[i] = wh / var;
+  }
+}
+
+void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel& img,
+                             const State& s, const State& prior, Accumulator* acc) const {
+  acc->H.setZero();
+  acc->g.setZero();
+  acc->cost = 0.0;
+  acc->valid = acc->good = 0;
+  acc->total = static_cast<int>(ref.size());
+  point_evaluations_ += acc->total;
+  const size_t n = ref.size();
+  PointTerms& terms = terms_;
+  terms.Resize(n);
+  // The points' terms in parallel chunks (each writes only its points), then one pass in
+  // point order sums them: the same sums, to the bit, whatever the split or thread count.
+  const int chunks = static_cast<int>(std::min<size_t>(kEvaluateChunks, n / kPointsPerChunk));
+  if (chunks <= 1) {
+    EvaluatePoints(ref, img, s, 0, n, &terms);
+  } else {
+    cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
+      for (int c = range.start; c < range.end; ++c)
+        EvaluatePoints(ref, img, s, n * c / chunks, n * (c + 1) / chunks, &terms);
+    }, chunks);
+  }
+  // Fixed-size normal equations (vectorised rank-1 updates).
+  Eigen::Matrix<float, 8, 8> H = Eigen::Matrix<float, 8, 8>::Zero();
+  Eigen::Matrix<float, 8, 1> G = Eigen::Matrix<float, 8, 1>::Zero();
+  float cost = 0.f;
+  int valid = 0, good = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (terms.state[i] == PointTerms::kSkipped) continue;
+    cost += terms.cost[i];
+    good += terms.state[i] == PointTerms::kInlier ? 1 : 0;
     ++valid;
-    const float wgt = wh / var;
-    const float ja = affine ? T.intensity : 0.f, jb = affine ? 1.f : 0.f;
-    Eigen::Matrix<float, 8, 1> J;
-    J << j0, j1, j2, j3, j4, j5, ja, jb;
-    const Eigen::Matrix<float, 8, 1> wJ = wgt * J;
+    const Eigen::Map<const Eigen::Matrix<float, 8, 1>> J(&terms.jacobian[8 * i]);
+    const Eigen::Matrix<float, 8, 1> wJ = terms.weight[i] * J;
     H.noalias() += wJ * J.transpose();
-    G.noalias() += wJ * r;
+    G.noalias() += wJ * terms.residual[i];
   }
   acc->H = H;
   acc->g = G;
-  if (affine) {
+  if (options_.estimate_affine) {
     const float wa = options_.affine_prior_a * std::max(valid, 1);
     const float wb = options_.affine_prior_b * std::max(valid, 1);
     acc->H(6, 6) += wa;

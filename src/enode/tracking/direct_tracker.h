@@ -121,6 +121,28 @@ class DirectTracker {
                             State* state, const State& prior, int max_iterations);
   void Evaluate(const ReferenceLevel& ref, const common::ImageLevel& img, const State& s,
                 const State& prior, Accumulator* acc) const;
+  // Per point of an evaluation: whether it counts (outside the frame or behind the camera:
+  // skipped), its Huber cost, Jacobian, residual and weight. Filled in parallel chunks,
+  // summed in point order.
+  struct PointTerms {
+    enum : unsigned char { kSkipped, kInlier, kOutlier };
+    std::vector<unsigned char> state;
+    std::vector<float> cost, residual, weight;
+    std::vector<float> jacobian;  // 8 per point
+    void Resize(size_t n) {
+      state.resize(n);
+      cost.resize(n);
+      residual.resize(n);
+      weight.resize(n);
+      jacobian.resize(8 * n);
+    }
+  };
+  void EvaluatePoints(const ReferenceLevel& ref, const common::ImageLevel& img, const State& s,
+                      size_t begin, size_t end, PointTerms* out) const;
+  // Levels with at least 2 x kPointsPerChunk points are evaluated on up to kEvaluateChunks
+  // threads (below that a thread hand-off costs more than it saves).
+  static constexpr size_t kEvaluateChunks = 4;
+  static constexpr size_t kPointsPerChunk = 1500;
 
   TrackerOptions options_;
   common::Vignette vignette_;
@@ -128,6 +150,7 @@ class DirectTracker {
   // (filled by Track for its reference).
   std::vector<std::vector<float>> divided_ref_intensity_;
   mutable int point_evaluations_ = 0;  // per Track() call
+  mutable PointTerms terms_;            // Evaluate's scratch, reused
 };
 
 }  // namespace dslam::enode
