@@ -322,10 +322,9 @@ int RunApp(const AppOptions& options) {
 
   // Queues joining the threads.
   // Room for two frames: live, tracking works on the newest (drops, not latency); in
-  // replay the reader stays a frame ahead of tracking. A longer replay queue (8 before) only
-  // held more pyramids alive: their first-touch page faults and the reader's run-ahead took
-  // CPU from tracking and mapping (S01-A-0 17.0-17.6 -> 15.9-16.1 ms a frame, KITTI 07 0-99
-  // 53.8 -> 52.3 ms, trajectories identical).
+  // replay the reader stays a frame ahead of tracking. A longer replay queue only held more
+  // pyramids alive, whose first-touch page faults took CPU from tracking and mapping
+  // (docs/enode.md, "Where the time goes").
   common::BoundedQueue<FramePtr> frames(2);
   common::BoundedQueue<MappingRequest> mapping_in(deterministic ? 2 : 4);
   common::BoundedQueue<MappingUpdate> updates(2);

@@ -95,17 +95,16 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
   acc->total = static_cast<int>(ref.size());
   point_evaluations_ += acc->total;
   const size_t n = ref.size();
-  PointTerms& terms = terms_;
-  terms.Resize(n);
+  terms_.Resize(n);
   // The points' terms in parallel chunks (each writes only its points), then one pass in
   // point order sums them: the same sums, to the bit, whatever the split or thread count.
   const int chunks = static_cast<int>(std::min<size_t>(kEvaluateChunks, n / kPointsPerChunk));
   if (chunks <= 1) {
-    EvaluatePoints(ref, img, s, 0, n, &terms);
+    EvaluatePoints(ref, img, s, 0, n, &terms_);
   } else {
     cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
       for (int c = range.start; c < range.end; ++c)
-        EvaluatePoints(ref, img, s, n * c / chunks, n * (c + 1) / chunks, &terms);
+        EvaluatePoints(ref, img, s, n * c / chunks, n * (c + 1) / chunks, &terms_);
     }, chunks);
   }
   // Fixed-size normal equations (vectorised rank-1 updates).
@@ -114,14 +113,14 @@ void DirectTracker::Evaluate(const ReferenceLevel& ref, const common::ImageLevel
   float cost = 0.f;
   int valid = 0, good = 0;
   for (size_t i = 0; i < n; ++i) {
-    if (terms.state[i] == PointTerms::kSkipped) continue;
-    cost += terms.cost[i];
-    good += terms.state[i] == PointTerms::kInlier ? 1 : 0;
+    if (terms_.state[i] == PointTerms::kSkipped) continue;
+    cost += terms_.cost[i];
+    good += terms_.state[i] == PointTerms::kInlier ? 1 : 0;
     ++valid;
-    const Eigen::Map<const Eigen::Matrix<float, 8, 1>> J(&terms.jacobian[8 * i]);
-    const Eigen::Matrix<float, 8, 1> wJ = terms.weight[i] * J;
+    const Eigen::Map<const Eigen::Matrix<float, 8, 1>> J(&terms_.jacobian[8 * i]);
+    const Eigen::Matrix<float, 8, 1> wJ = terms_.weight[i] * J;
     H.noalias() += wJ * J.transpose();
-    G.noalias() += wJ * terms.residual[i];
+    G.noalias() += wJ * terms_.residual[i];
   }
   acc->H = H;
   acc->g = G;

@@ -139,8 +139,9 @@ class DirectTracker {
   };
   void EvaluatePoints(const ReferenceLevel& ref, const common::ImageLevel& img, const State& s,
                       size_t begin, size_t end, PointTerms* out) const;
-  // Levels with at least 2 x kPointsPerChunk points are evaluated on up to kEvaluateChunks
-  // threads (below that a thread hand-off costs more than it saves).
+  // A level is split into min(kEvaluateChunks, points / kPointsPerChunk) chunks for the
+  // machine's threads; below 2 chunks it runs on the calling thread (a hand-off would cost
+  // more than it saves).
   static constexpr size_t kEvaluateChunks = 4;
   static constexpr size_t kPointsPerChunk = 1500;
 
