@@ -1,8 +1,54 @@
 #include "enode/tracking/tracking_reference.h"
 
 #include <glog/logging.h>
+#include <opencv2/core.hpp>
 
 namespace dslam::enode {
+
+namespace {
+
+// Level l of the reference from its inverse depth d and variance v (w x h, 0 = none): every
+// stride-th valid pixel in scan order, the first one included, so that at most
+// max_points_per_level remain.
+void SelectLevelPoints(const float* d, const float* v, int w, int h, int l,
+                       const common::PinholeCamera& camera, const common::ImageLevel& img,
+                       int max_points_per_level, ReferenceLevel* out) {
+  const common::PinholeCamera cam = camera.Scaled(l);
+  out->fx = static_cast<float>(cam.fx);
+  out->fy = static_cast<float>(cam.fy);
+  out->cx = static_cast<float>(cam.cx);
+  out->cy = static_cast<float>(cam.cy);
+  out->width = w;
+  out->height = h;
+  out->level = l;
+  int count = 0;
+  for (int y = 1; y < h - 1; ++y) {
+    const float* row = d + static_cast<size_t>(y) * w;
+    for (int x = 1; x < w - 1; ++x) count += row[x] > 0.f ? 1 : 0;
+  }
+  const int stride = max_points_per_level > 0 && count > max_points_per_level
+                         ? (count + max_points_per_level - 1) / max_points_per_level
+                         : 1;
+  const size_t kept = static_cast<size_t>((count + stride - 1) / stride);
+  for (std::vector<float>* a : {&out->ray_x, &out->ray_y, &out->inv_depth, &out->depth, &out->variance,
+                                &out->intensity})
+    a->reserve(kept);
+  int seen = 0;
+  for (int y = 1; y < h - 1; ++y)
+    for (int x = 1; x < w - 1; ++x) {
+      const size_t j = static_cast<size_t>(y) * w + x;
+      if (d[j] <= 0.f) continue;
+      if (seen++ % stride != 0) continue;
+      out->ray_x.push_back((x - out->cx) / out->fx);
+      out->ray_y.push_back((y - out->cy) / out->fy);
+      out->inv_depth.push_back(d[j]);
+      out->depth.push_back(1.f / d[j]);
+      out->variance.push_back(v[j]);
+      out->intensity.push_back(img.intensity[j]);
+    }
+}
+
+}  // namespace
 
 TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const common::Sim3d& world_from_kf,
@@ -16,30 +62,37 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
   ref->world_from_kf = world_from_kf;
   const int levels = pyramid.num_levels();
   ref->levels.resize(levels);
-  int w = pyramid.level(0).width, h = pyramid.level(0).height;
-  CHECK_EQ(static_cast<size_t>(w) * h, inv_depth.size());
+  const int w0 = pyramid.level(0).width, h0 = pyramid.level(0).height;
+  CHECK_EQ(static_cast<size_t>(w0) * h0, inv_depth.size());
   CHECK_EQ(variance.size(), inv_depth.size());
-  double sum_d = 0.0;
-  int count_d = 0;
-  for (const float x : inv_depth) {  // without a branch: the valid pixels are scattered
-    const bool valid = x > 0.f;
-    sum_d += valid ? x : 0.f;
-    count_d += valid;
-  }
-  ref->mean_inv_depth = count_d > 0 ? static_cast<float>(sum_d / count_d) : 1.f;
   auto full = std::make_shared<const std::vector<float>>(std::move(inv_depth));
   ref->full_inv_depth = full;
-  // Level l reads d / v: level 0 the inputs themselves, coarser levels the 2x2 merges of
-  // the level before (inverse-variance weighted mean of the block's valid pixels).
-  const float* d = full->data();
-  const float* v = variance.data();
-  std::vector<float> merged_d[2], merged_v[2];
-  for (int l = 0; l < levels; ++l) {
-    const common::ImageLevel& img = pyramid.level(l);
-    if (l > 0) {
+  // Two independent tasks, each writing only its own levels (the same result on any number
+  // of threads): level 0 and the mean inverse depth from the inputs themselves, and the
+  // coarser levels, each from the 2x2 merges of the level before (inverse-variance weighted
+  // mean of the block's valid pixels).
+  auto finest = [&] {
+    double sum_d = 0.0;
+    int count_d = 0;
+    for (const float x : *full) {  // without a branch: the valid pixels are scattered
+      const bool valid = x > 0.f;
+      sum_d += valid ? x : 0.f;
+      count_d += valid;
+    }
+    ref->mean_inv_depth = count_d > 0 ? static_cast<float>(sum_d / count_d) : 1.f;
+    SelectLevelPoints(full->data(), variance.data(), w0, h0, 0, camera, pyramid.level(0),
+                      max_points_per_level, &ref->levels[0]);
+  };
+  auto coarser = [&] {
+    const float* d = full->data();
+    const float* v = variance.data();
+    int w = w0;
+    std::vector<float> merged_d[2], merged_v[2];
+    for (int l = 1; l < levels; ++l) {
+      const common::ImageLevel& img = pyramid.level(l);
       const int pw = w;
       w = img.width;
-      h = img.height;
+      const int h = img.height;
       std::vector<float>& nd = merged_d[l % 2];
       std::vector<float>& nv = merged_v[l % 2];
       nd.assign(static_cast<size_t>(w) * h, 0.f);
@@ -64,42 +117,12 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
         }
       d = nd.data();
       v = nv.data();
+      SelectLevelPoints(d, v, w, h, l, camera, img, max_points_per_level, &ref->levels[l]);
     }
-    const common::PinholeCamera cam = camera.Scaled(l);
-    ReferenceLevel& out = ref->levels[l];
-    out.fx = static_cast<float>(cam.fx);
-    out.fy = static_cast<float>(cam.fy);
-    out.cx = static_cast<float>(cam.cx);
-    out.cy = static_cast<float>(cam.cy);
-    out.width = w;
-    out.height = h;
-    out.level = l;
-    int count = 0;
-    for (int y = 1; y < h - 1; ++y) {
-      const float* row = d + static_cast<size_t>(y) * w;
-      for (int x = 1; x < w - 1; ++x) count += row[x] > 0.f ? 1 : 0;
-    }
-    const int stride = max_points_per_level > 0 && count > max_points_per_level
-                           ? (count + max_points_per_level - 1) / max_points_per_level
-                           : 1;
-    const size_t kept = static_cast<size_t>((count + stride - 1) / stride);
-    for (std::vector<float>* a : {&out.ray_x, &out.ray_y, &out.inv_depth, &out.depth, &out.variance,
-                                  &out.intensity})
-      a->reserve(kept);
-    int seen = 0;  // every stride-th point in scan order, the first one included
-    for (int y = 1; y < h - 1; ++y)
-      for (int x = 1; x < w - 1; ++x) {
-        const size_t j = static_cast<size_t>(y) * w + x;
-        if (d[j] <= 0.f) continue;
-        if (seen++ % stride != 0) continue;
-        out.ray_x.push_back((x - out.cx) / out.fx);
-        out.ray_y.push_back((y - out.cy) / out.fy);
-        out.inv_depth.push_back(d[j]);
-        out.depth.push_back(1.f / d[j]);
-        out.variance.push_back(v[j]);
-        out.intensity.push_back(img.intensity[j]);
-      }
-  }
+  };
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int task = range.start; task < range.end; ++task) task == 0 ? finest() : coarser();
+  }, 2);
   return ref;
 }
 
