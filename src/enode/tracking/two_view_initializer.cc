@@ -137,6 +137,40 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
   return res;
 }
 
+std::optional<double> TwoViewInitializer::Triangulate(const Eigen::Matrix3d& Re, const Eigen::Vector3d& te,
+                                                     const cv::Mat& mask,
+                                                     std::vector<DepthSeed>* seeds) const {
+  const Eigen::Vector3d centre2 = -(Re.transpose() * te);  // second camera in reference coords
+  // Linear (midpoint-free) triangulation per inlier: least squares depth along the
+  // reference ray so that the point projects onto the second image point.
+  std::vector<double> angles;
+  for (size_t i = 0; i < reference_points_.size(); ++i) {
+    if (!mask.at<uchar>(static_cast<int>(i))) continue;
+    const Eigen::Vector3d r1 =
+        camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
+    const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
+    // Solve z1 * (R r1) + t = z2 * r2 for z1, z2 (least squares).
+    Eigen::Matrix<double, 3, 2> A;
+    A.col(0) = Re * r1;
+    A.col(1) = -r2;
+    const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * te);
+    if (!(z(0) > 0 && z(1) > 0)) continue;
+    const Eigen::Vector3d X = z(0) * r1;
+    const Eigen::Vector3d X2 = Re * X + te;
+    const Eigen::Vector2d reproj = camera_.Project(X2);
+    const double err2 = (reproj - Eigen::Vector2d(current_points_[i].x, current_points_[i].y)).norm();
+    if (err2 > options_.max_reprojection_px) continue;
+    const double cos_a = X.normalized().dot((X - centre2).normalized());
+    angles.push_back(std::acos(std::clamp(cos_a, -1.0, 1.0)) * 180.0 / M_PI);
+    if (seeds)
+      seeds->push_back({Eigen::Vector2f(reference_points_[i].x, reference_points_[i].y),
+                        static_cast<float>(1.0 / z(0))});
+  }
+  if (static_cast<int>(angles.size()) < options_.min_inliers) return std::nullopt;
+  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+  return angles[angles.size() / 2];
+}
+
 std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
   const cv::Mat K = camera_.CvK();
   cv::Mat mask;
@@ -159,7 +193,27 @@ std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
     te(r) = t.at<double>(r);
   }
   te.normalize();
+  const bool view_leaving = current_points_.size() <
+                            options_.fallback_tracked_fraction * static_cast<double>(reference_corners_);
+  const double need = view_leaving ? std::min(options_.min_parallax_deg, options_.fallback_parallax_deg)
+                                   : options_.min_parallax_deg;
+  const auto too_little = [&](const char* what, double parallax) {
+    std::ostringstream s;
+    s << what << "median parallax " << parallax << " deg < " << need << " deg";
+    last_reason_ = s.str();
+    return std::nullopt;
+  };
+  TwoViewResult res;
+  std::optional<double> rough;
   if (options_.bundle_adjust) {
+    // The refinement moves the median parallax by up to a third of itself on short rendered
+    // starts (a few percent on KITTI): a pose whose parallax is below half of what is needed
+    // is not refined, and not taken (most frames of a start; the same start either way).
+    rough = Triangulate(Re, te, mask, nullptr);
+    if (rough && *rough < kUnrefinedParallaxFraction * need) {
+      best_parallax_deg_ = std::max(best_parallax_deg_, *rough);
+      return too_little("before refinement: ", *rough);
+    }
     // Initial inverse depths by least squares along the reference ray, then refine all.
     std::vector<Eigen::Vector3d> rays;
     std::vector<Eigen::Vector2d> obs;
@@ -179,54 +233,18 @@ std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
     }
     if (static_cast<int>(rays.size()) >= options_.min_inliers) RefineTwoView(camera_, rays, obs, &Re, &te, &rho);
   }
-  const common::Rigid3d second_from_ref(Eigen::Quaterniond(Re), te);
-  const Eigen::Vector3d centre2 = -(Re.transpose() * te);  // second camera in reference coords
-  // Linear (midpoint-free) triangulation per inlier: least squares depth along the
-  // reference ray so that the point projects onto the second image point.
-  TwoViewResult res;
-  std::vector<double> angles;
-  for (size_t i = 0; i < reference_points_.size(); ++i) {
-    if (!mask.at<uchar>(static_cast<int>(i))) continue;
-    const Eigen::Vector3d r1 =
-        camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
-    const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
-    // Solve z1 * (R r1) + t = z2 * r2 for z1, z2 (least squares).
-    Eigen::Matrix<double, 3, 2> A;
-    A.col(0) = Re * r1;
-    A.col(1) = -r2;
-    const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * te);
-    if (!(z(0) > 0 && z(1) > 0)) continue;
-    const Eigen::Vector3d X = z(0) * r1;
-    const Eigen::Vector3d X2 = Re * X + te;
-    const Eigen::Vector2d reproj = camera_.Project(X2);
-    const double err2 = (reproj - Eigen::Vector2d(current_points_[i].x, current_points_[i].y)).norm();
-    if (err2 > options_.max_reprojection_px) continue;
-    const double cos_a = X.normalized().dot((X - centre2).normalized());
-    angles.push_back(std::acos(std::clamp(cos_a, -1.0, 1.0)) * 180.0 / M_PI);
-    res.seeds.push_back({Eigen::Vector2f(reference_points_[i].x, reference_points_[i].y),
-                         static_cast<float>(1.0 / z(0))});
-  }
-  if (static_cast<int>(angles.size()) < options_.min_inliers) {
-    last_reason_ = "too few triangulated inliers (" + std::to_string(angles.size()) + ")";
+  const std::optional<double> parallax = Triangulate(Re, te, mask, &res.seeds);
+  if (!parallax) {
+    last_reason_ = "too few triangulated inliers (" + std::to_string(res.seeds.size()) + ")";
     return std::nullopt;
   }
-  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
-  res.median_parallax_deg = angles[angles.size() / 2];
+  res.median_parallax_deg = *parallax;
   best_parallax_deg_ = std::max(best_parallax_deg_, res.median_parallax_deg);
-  const bool view_leaving = current_points_.size() <
-                            options_.fallback_tracked_fraction * static_cast<double>(reference_corners_);
-  const double need = view_leaving ? std::min(options_.min_parallax_deg, options_.fallback_parallax_deg)
-                                   : options_.min_parallax_deg;
-  if (res.median_parallax_deg < need) {
-    std::ostringstream s;
-    s << "median parallax " << res.median_parallax_deg << " deg < " << need << " deg";
-    last_reason_ = s.str();
-    return std::nullopt;
-  }
+  if (res.median_parallax_deg < need) return too_little("", res.median_parallax_deg);
+  res.second_from_reference = common::Rigid3d(Eigen::Quaterniond(Re), te);
+  res.inliers = static_cast<int>(res.seeds.size());
   res.reference_id = reference_id_;
   res.second_id = id;
-  res.second_from_reference = second_from_ref;
-  res.inliers = static_cast<int>(angles.size());
   last_reason_ = "initialised";
   return res;
 }

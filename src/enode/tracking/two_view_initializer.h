@@ -71,6 +71,10 @@ class TwoViewInitializer {
  private:
   void Restart(int id, const cv::Mat& image);
   std::optional<TwoViewResult> TryTwoView(int id);
+  // Median triangulation angle (degrees) of the essential-matrix inliers (`mask`) for the
+  // second view's pose (Re, te); nullopt below options_.min_inliers. Appends the seeds.
+  std::optional<double> Triangulate(const Eigen::Matrix3d& Re, const Eigen::Vector3d& te,
+                                    const cv::Mat& mask, std::vector<DepthSeed>* seeds) const;
 
   common::PinholeCamera camera_;
   InitializerOptions options_;
@@ -80,6 +84,9 @@ class TwoViewInitializer {
   // Lucas-Kanade window and pyramid levels of the corner tracking.
   static inline const cv::Size kFlowWindow{21, 21};
   static constexpr int kFlowLevels = 4;
+  // The two-view bundle adjustment runs only when the essential-matrix pose's median
+  // parallax is at least this fraction of the parallax needed.
+  static constexpr double kUnrefinedParallaxFraction = 0.5;
   std::vector<cv::Mat> previous_;  // the previous frame's flow pyramid, with derivatives
   std::vector<cv::Point2f> reference_points_, current_points_;
   std::string last_reason_ = "no frames";
