@@ -2,6 +2,7 @@
 //   dslam-eval ate --gt FILE --est FILE [--gt-format tum|kitti|euroc] [--times FILE]
 //                  [--align sim3|se3|none] [--plot out.png] [--json]
 //   dslam-eval rpe ... [--delta N]
+//   dslam-eval scale ... [--segment M]   (estimated / true distance over M-metre segments)
 //   dslam-eval perturb --gt FILE [--gt-format ..] [--times FILE] --out FILE [--sigma M]
 //                      [--seed N]   (writes ground truth plus Gaussian position noise, TUM)
 #include <iostream>
@@ -23,6 +24,7 @@ constexpr char kUsage[] =
     "Commands:\n"
     "  ate      absolute trajectory error (after alignment)\n"
     "  rpe      relative pose error over --delta frames\n"
+    "  scale    where the scale drifts: estimated / true distance over --segment metres\n"
     "  perturb  write ground truth with Gaussian position noise (for testing the evaluator)\n"
     "Run 'dslam-eval COMMAND --help' for the flags.\n";
 
@@ -30,6 +32,7 @@ struct Options {
   std::string gt, est, gt_format = "tum", est_format = "tum", times, align = "sim3", plot, out;
   double max_dt = 0.01;
   double sigma = 0.1;
+  double segment_m = 5.0;
   int delta = 1;
   int seed = 1;
   bool json = false;
@@ -68,6 +71,28 @@ int Run(const std::string& command, const Options& o) {
   if (pairs.empty())
     return Fail("no estimated pose matches a ground-truth time within " + std::to_string(o.max_dt) +
                 " s (KITTI ground truth needs --times)");
+
+  if (command == "scale") {
+    auto profile = common::ComputeScaleProfile(pairs, o.segment_m, *alignment);
+    if (!profile.ok()) return Fail(profile.message());
+    if (o.json) {
+      std::cout << "{\"segments\": [";
+      for (size_t i = 0; i < profile->size(); ++i) {
+        const common::ScaleSegment& g = (*profile)[i];
+        std::cout << (i ? ", " : "") << "{\"first_s\": " << pairs[g.first].timestamp_s
+                  << ", \"last_s\": " << pairs[g.last].timestamp_s << ", \"gt_m\": " << g.gt_length
+                  << ", \"ratio\": " << g.ratio << "}";
+      }
+      std::cout << "]}\n";
+    } else {
+      std::cout << "scale (" << o.align << " alignment over all " << pairs.size()
+                << " poses): estimated / true distance per segment of " << o.segment_m << " m\n";
+      for (const common::ScaleSegment& g : *profile)
+        std::cout << "  t " << pairs[g.first].timestamp_s << " - " << pairs[g.last].timestamp_s
+                  << " s  " << g.gt_length << " m  ratio " << g.ratio << "\n";
+    }
+    return 0;
+  }
 
   if (command == "rpe") {
     auto rpe = common::ComputeRpe(pairs, o.delta, *alignment);
@@ -118,7 +143,7 @@ int main(int argc, char** argv) {
     std::cout << "Usage: dslam-eval COMMAND [flags]\n" << tools::kUsage;
     return command.empty() ? 1 : 0;
   }
-  if (command != "ate" && command != "rpe" && command != "perturb")
+  if (command != "ate" && command != "rpe" && command != "scale" && command != "perturb")
     return tools::Fail("unknown command '" + command + "'\n" + tools::kUsage);
   tools::Options o;
   common::FlagParser flags("dslam-eval " + command,
@@ -137,6 +162,7 @@ int main(int argc, char** argv) {
     flags.AddSwitch("json", &o.json, "print one JSON object");
     if (command == "ate") flags.Add("plot", &o.plot, "write a top-down plot (PNG)");
     if (command == "rpe") flags.Add("delta", &o.delta, "frame distance");
+    if (command == "scale") flags.Add("segment", &o.segment_m, "ground-truth path per segment, metres");
   }
   const auto status = flags.Parse(argc, argv, 2);
   if (flags.help_requested()) {

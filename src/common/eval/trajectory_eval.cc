@@ -119,6 +119,39 @@ Result<RpeResult> ComputeRpe(const std::vector<PosePair>& pairs, int delta, Alig
   return RpeResult{ComputeStats(trans), ComputeStats(rot)};
 }
 
+Result<std::vector<ScaleSegment>> ComputeScaleProfile(const std::vector<PosePair>& pairs,
+                                                      double min_length, Alignment alignment) {
+  if (!(min_length > 0)) return Status::Error("scale segments need a positive length");
+  if (pairs.size() < 3) return Status::Error("a scale profile needs at least 3 poses");
+  double scale = 1.0;
+  if (alignment == Alignment::kSim3) {
+    auto align = Align(pairs, alignment);
+    if (!align.ok()) return align.status();
+    scale = align->scale;
+  }
+  std::vector<ScaleSegment> out;
+  ScaleSegment seg;
+  double path = 0;  // ground truth, along the segment
+  for (size_t i = 1; i < pairs.size(); ++i) {
+    path += (pairs[i].gt.translation - pairs[i - 1].gt.translation).norm();
+    seg.last = static_cast<int>(i);
+    if (path < min_length && i + 1 < pairs.size()) continue;
+    // Chords, not summed steps: jitter in the estimate does not lengthen them.
+    const PosePair& a = pairs[seg.first];
+    const PosePair& b = pairs[seg.last];
+    seg.gt_length = (b.gt.translation - a.gt.translation).norm();
+    if (seg.gt_length > 0) {
+      seg.ratio = scale * (b.est.translation - a.est.translation).norm() / seg.gt_length;
+      out.push_back(seg);
+    }
+    seg = ScaleSegment();
+    seg.first = static_cast<int>(i);
+    path = 0;
+  }
+  if (out.empty()) return Status::Error("the ground truth does not move");
+  return out;
+}
+
 std::string ToJson(const ErrorStats& s) {
   std::ostringstream out;
   out.precision(9);

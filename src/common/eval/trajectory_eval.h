@@ -48,6 +48,20 @@ struct RpeResult {
 // monocular estimates the estimate is first scaled by the Sim(3) alignment's scale.
 Result<RpeResult> ComputeRpe(const std::vector<PosePair>& pairs, int delta, Alignment alignment);
 
+// Where a monocular estimate's scale drifts: the associated poses cut into consecutive
+// segments of at least `min_length` metres of ground-truth path (the last one may be
+// shorter), and per segment the distance between its first and last estimated pose, times
+// the scale of one `alignment` over all pairs (Sim(3); 1 for SE(3) or none), over the true
+// distance. A trajectory with a consistent scale gives 1 everywhere; one whose scale grows
+// through a turn gives ratios that rise there.
+struct ScaleSegment {
+  int first = 0, last = 0;  // indices into the associated pairs
+  double gt_length = 0;     // metres between the segment's first and last true pose
+  double ratio = 1;         // estimated (aligned) / true distance
+};
+Result<std::vector<ScaleSegment>> ComputeScaleProfile(const std::vector<PosePair>& pairs,
+                                                      double min_length, Alignment alignment);
+
 std::string ToJson(const ErrorStats& stats);
 
 }  // namespace dslam::common

@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <cmath>
 #include <random>
 
 #include "common/eval/trajectory_eval.h"
@@ -79,6 +80,49 @@ TEST(Rpe, ZeroForExactAndKnownForAStepError) {
   ASSERT_TRUE(step.ok());
   EXPECT_NEAR(step->translation.max, 0.2, 1e-12);
   EXPECT_NEAR(step->translation.median, 0.0, 1e-12);
+}
+
+// A drive along a curve (a quarter circle of 20 m radius, 1 m steps) and an estimate in
+// another frame and scale whose steps grow by `growth` from the middle on.
+Trajectory Curve(double growth, const Sim3d& est_from_world) {
+  Trajectory t;
+  Eigen::Vector3d c(0, 0, 0), previous_true(20, 0, 0);
+  for (int i = 0; i <= 31; ++i) {
+    const double a = i / 20.0;
+    const Eigen::Vector3d p(20 * std::cos(a), 20 * std::sin(a), 0.0);
+    if (i > 0) c += (i > 15 ? growth : 1.0) * (p - previous_true);
+    else c = p;
+    previous_true = p;
+    const Sim3d e = est_from_world * Sim3d(Rigid3d(Eigen::Quaterniond::Identity(), c));
+    t.push_back({i * 0.1, Rigid3d(e.rotation, e.translation)});
+  }
+  return t;
+}
+
+TEST(ScaleProfile, OneEverywhereForAConsistentScaleAndTheGrowthWhereItGrows) {
+  const Sim3d est_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized())),
+                             Eigen::Vector3d(1, -2, 3), 0.25);
+  const Trajectory gt = Curve(1.0, Sim3d());
+  // The same path in another frame and scale: 1 on every segment.
+  auto same = ComputeScaleProfile(Associate(gt, Curve(1.0, est_from_world), 0.01), 5.0, Alignment::kSim3);
+  ASSERT_TRUE(same.ok()) << same.message();
+  ASSERT_GE(same->size(), 5u);
+  for (const ScaleSegment& g : *same) {
+    EXPECT_NEAR(g.ratio, 1.0, 1e-9);
+    EXPECT_GE(g.last, g.first + 1);
+  }
+  // Steps 1.2x longer from the middle on: the later segments are 1.2x the earlier ones
+  // (whatever one alignment's scale makes of both).
+  auto grown = ComputeScaleProfile(Associate(gt, Curve(1.2, est_from_world), 0.01), 5.0, Alignment::kSim3);
+  ASSERT_TRUE(grown.ok()) << grown.message();
+  const ScaleSegment& first = grown->front();
+  const ScaleSegment& last = grown->back();
+  ASSERT_LE(first.last, 15);
+  ASSERT_GE(last.first, 15);
+  EXPECT_NEAR(last.ratio / first.ratio, 1.2, 1e-9);
+  // Segments cover the pairs in order, each at least 5 m of true path but the last.
+  for (size_t i = 1; i < grown->size(); ++i) EXPECT_EQ((*grown)[i].first, (*grown)[i - 1].last);
+  EXPECT_FALSE(ComputeScaleProfile(Associate(gt, gt, 0.01), 0.0, Alignment::kSim3).ok());
 }
 
 TEST(Ate, ErrorsOnEmptyOrTooFew) {
