@@ -20,7 +20,7 @@ int main(int argc, char** argv) {
       "Renders a synthetic sequence of the table scene (TUM layout). Sequences: S01-A-0, "
       "S01-A-P20, S01-B-0, S01-B-N20, S01-C-0; harder motion for tracking: S01-A-PAN (path A "
       "with fast pans, up to ~5 deg per 30 fps frame), S01-B-HAND (path B with hand shake; "
-      "add --blur).");
+      "add --blur), S01-D-TURN (driving through a half turn above the table, 0.6 deg a frame).");
   flags.Add("sequence", &options.sequence, "sequence name");
   flags.Add("out", &options.out_dir, "output folder (created)");
   flags.Add("seconds", &options.seconds, "length in seconds");

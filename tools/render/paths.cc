@@ -78,6 +78,7 @@ const std::vector<SequenceSpec>& MotionSequences() {
   static const std::vector<SequenceSpec> sequences = {
       {"S01-A-PAN", 'A', 0.0, 6000.0, CameraMotion::kFastPans},
       {"S01-B-HAND", 'B', 0.0, 7000.0, CameraMotion::kHandheld},
+      {"S01-D-TURN", 'A', 0.0, 8000.0, CameraMotion::kDriving},
   };
   return sequences;
 }
@@ -111,6 +112,20 @@ common::PinholeCamera DefaultCamera(int width, int height) {
 }
 
 common::Rigid3d WorldFromCam(const SequenceSpec& sequence, double t_s) {
+  if (sequence.motion == CameraMotion::kDriving) {
+    // Counter-clockwise seen from above: the centre of the turn on the camera's left.
+    const double phi = kDriveSpeedMps * t_s / kDriveRadiusM;
+    const Eigen::Vector3d position(kDriveRadiusM * std::cos(phi), kDriveRadiusM * std::sin(phi),
+                                   kDriveHeightM);
+    const Eigen::Vector3d ahead(-std::sin(phi), std::cos(phi), 0.0);
+    const double pitch = kDrivePitchDeg * kPi / 180.0;
+    const Eigen::Vector3d z_axis = std::cos(pitch) * ahead - std::sin(pitch) * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d x_axis = ahead.cross(Eigen::Vector3d::UnitZ());  // right, outwards
+    const Eigen::Vector3d y_axis = z_axis.cross(x_axis);                     // down
+    Eigen::Matrix3d world_from_cam_rotation;
+    world_from_cam_rotation << x_axis, y_axis, z_axis;
+    return common::Rigid3d(Eigen::Quaterniond(world_from_cam_rotation), position);
+  }
   const LissajousPath& p = PathFor(sequence.path);
   const double theta = kPlaneInclinationDeg * kPi / 180.0;
   const Eigen::Vector3d e_u(1, 0, 0);

@@ -32,6 +32,7 @@ enum class CameraMotion {
   kCnc,       // orientation fixed (the DIST-Mono sequences)
   kFastPans,  // quick pans away and back (yaw, then tilt), peaking at ~5 deg per 30 fps frame
   kHandheld,  // hand shake: band-limited rotation (~2 deg) and translation (~4 mm) jitter
+  kDriving,   // no carriage: forward along a circle, looking ahead and down (DrivingPose)
 };
 
 struct SequenceSpec {
@@ -49,7 +50,8 @@ struct SequenceSpec {
 // S01-A-0, S01-A-P20, S01-B-0, S01-B-N20, S01-C-0: the DIST-Mono-like set.
 const std::vector<SequenceSpec>& Sequences();
 // Harder motion over the same scene and paths, for tracking tests (docs/dataset.md):
-// S01-A-PAN (fast pans), S01-B-HAND (handheld shake; render it with --blur).
+// S01-A-PAN (fast pans), S01-B-HAND (handheld shake; render it with --blur), S01-D-TURN
+// (driving through a turn).
 const std::vector<SequenceSpec>& MotionSequences();
 // Pans: the first starts here (after a smooth start that lets the map initialise), one
 // every kPanPeriodS, each lasting kPanDurationS, kPanAmplitudeDeg away and back.
@@ -57,6 +59,15 @@ constexpr double kPanStartS = 2.0;
 constexpr double kPanPeriodS = 2.0;
 constexpr double kPanDurationS = 0.6;
 constexpr double kPanAmplitudeDeg = 30.0;
+// Driving: the camera rides kDriveHeightM above the table top on a circle of kDriveRadiusM
+// about the table's centre at kDriveSpeedMps, looking along its way and kDrivePitchDeg
+// down: forward motion that turns 18 deg a second (0.6 deg a 30 fps frame), the rotation
+// about three times the translation's parallax on the table 0.7 m ahead (a car turning at a
+// crossing: KITTI 07's first turn, 3.4 deg and 0.3 m a 10 Hz frame at about 15 m, has 3x).
+constexpr double kDriveHeightM = 0.35;
+constexpr double kDriveRadiusM = 0.25;
+constexpr double kDriveSpeedMps = 0.08;
+constexpr double kDrivePitchDeg = 30.0;
 // Looks in both sets.
 common::Result<SequenceSpec> FindSequence(const std::string& name);
 const LissajousPath& PathFor(char name);

@@ -149,3 +149,41 @@ TEST(RenderPathsTest, MotionSequencesTurnAsDocumented) {
 
 }  // namespace
 }  // namespace dslam::tools
+
+namespace dslam::tools {
+namespace {
+
+// Driving through a turn: the same small turn and step every frame, travelling along the
+// camera's view (pitched down), above the table, with near table and far floor in view.
+TEST(RenderPathsTest, DrivingTurnsAsDocumented) {
+  const SequenceSpec drive = FindSequence("S01-D-TURN").value();
+  constexpr double kFps = 30.0;
+  const double turn_deg = kDriveSpeedMps / kDriveRadiusM / kFps * 180.0 / kPi;  // 0.61
+  const double step_m = kDriveSpeedMps / kFps;
+  for (double t = 0.0; t + 1.0 / kFps <= 10.0; t += 1.0 / kFps) {
+    const common::Rigid3d a = WorldFromCam(drive, t), b = WorldFromCam(drive, t + 1.0 / kFps);
+    EXPECT_NEAR(a.rotation.angularDistance(b.rotation) * 180.0 / kPi, turn_deg, 1e-6) << t;
+    const Eigen::Vector3d step = b.translation - a.translation;
+    EXPECT_NEAR(step.norm(), step_m, 1e-6) << t;
+    // Along the view: the step lies in the camera's y-z plane, kDrivePitchDeg below its axis.
+    const Eigen::Vector3d in_cam = a.rotation.inverse() * step.normalized();
+    EXPECT_LT(std::abs(in_cam.x()), 0.01) << t;
+    EXPECT_NEAR(std::atan2(-in_cam.y(), in_cam.z()) * 180.0 / kPi, kDrivePitchDeg, 0.5) << t;
+    EXPECT_NEAR(a.translation.z(), kDriveHeightM, 1e-12);
+  }
+  // Near table, far floor: the view holds depths from under half a metre to a few metres.
+  const Scene scene = BuildScene(SceneOptions()).value();
+  const common::PinholeCamera camera = DefaultCamera(160, 120);
+  Rasteriser rasteriser(&scene, camera);
+  for (double t = 0.0; t <= 10.0; t += 2.5) {
+    const RenderedFrame frame = rasteriser.Render(WorldFromCam(drive, t));
+    double min_depth, max_depth;
+    cv::minMaxLoc(frame.depth_m, &min_depth, &max_depth, nullptr, nullptr, frame.depth_m > 0);
+    EXPECT_GT(cv::countNonZero(frame.depth_m), camera.width * camera.height / 2) << t;
+    EXPECT_LT(min_depth, 0.6) << t;
+    EXPECT_GT(max_depth, 4 * min_depth) << t;
+  }
+}
+
+}  // namespace
+}  // namespace dslam::tools
