@@ -204,12 +204,11 @@ std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
     return std::nullopt;
   };
   TwoViewResult res;
-  std::optional<double> rough;
   if (options_.bundle_adjust) {
     // The refinement moves the median parallax by up to a third of itself on short rendered
     // starts (a few percent on KITTI): a pose whose parallax is below half of what is needed
     // is not refined, and not taken (most frames of a start; the same start either way).
-    rough = Triangulate(Re, te, mask, nullptr);
+    const std::optional<double> rough = Triangulate(Re, te, mask, nullptr);
     if (rough && *rough < kUnrefinedParallaxFraction * need) {
       best_parallax_deg_ = std::max(best_parallax_deg_, *rough);
       return too_little("before refinement: ", *rough);
