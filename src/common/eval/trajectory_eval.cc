@@ -76,6 +76,14 @@ Result<Sim3d> Align(const std::vector<PosePair>& pairs, Alignment alignment) {
   }
   return AlignUmeyama(src, dst, alignment == Alignment::kSim3);
 }
+
+// The scale a monocular estimate is scored at: the Sim(3) alignment's, 1 for SE(3) or none.
+Result<double> AlignmentScale(const std::vector<PosePair>& pairs, Alignment alignment) {
+  if (alignment != Alignment::kSim3) return 1.0;
+  auto align = Align(pairs, alignment);
+  if (!align.ok()) return align.status();
+  return align->scale;
+}
 }  // namespace
 
 Result<AteResult> ComputeAte(const std::vector<PosePair>& pairs, Alignment alignment) {
@@ -101,17 +109,13 @@ Result<RpeResult> ComputeRpe(const std::vector<PosePair>& pairs, int delta, Alig
   if (delta < 1) return Status::Error("RPE delta must be >= 1");
   if (pairs.size() <= static_cast<size_t>(delta))
     return Status::Error("RPE needs more poses than the delta");
-  double scale = 1.0;
-  if (alignment == Alignment::kSim3) {
-    auto align = Align(pairs, alignment);
-    if (!align.ok()) return align.status();
-    scale = align->scale;
-  }
+  const Result<double> scale = AlignmentScale(pairs, alignment);
+  if (!scale.ok()) return scale.status();
   std::vector<double> trans, rot;
   for (size_t i = 0; i + delta < pairs.size(); ++i) {
     const Rigid3d gt_rel = pairs[i].gt.Inverse() * pairs[i + delta].gt;
     Rigid3d est_rel = pairs[i].est.Inverse() * pairs[i + delta].est;
-    est_rel.translation *= scale;
+    est_rel.translation *= *scale;
     const Rigid3d err = gt_rel.Inverse() * est_rel;
     trans.push_back(err.translation.norm());
     rot.push_back(RotationAngle(err.rotation) * 180.0 / M_PI);
@@ -123,12 +127,8 @@ Result<std::vector<ScaleSegment>> ComputeScaleProfile(const std::vector<PosePair
                                                       double min_length, Alignment alignment) {
   if (!(min_length > 0)) return Status::Error("scale segments need a positive length");
   if (pairs.size() < 3) return Status::Error("a scale profile needs at least 3 poses");
-  double scale = 1.0;
-  if (alignment == Alignment::kSim3) {
-    auto align = Align(pairs, alignment);
-    if (!align.ok()) return align.status();
-    scale = align->scale;
-  }
+  const Result<double> scale = AlignmentScale(pairs, alignment);
+  if (!scale.ok()) return scale.status();
   std::vector<ScaleSegment> out;
   ScaleSegment seg;
   double path = 0;  // ground truth, along the segment
@@ -141,7 +141,7 @@ Result<std::vector<ScaleSegment>> ComputeScaleProfile(const std::vector<PosePair
     const PosePair& b = pairs[seg.last];
     seg.gt_length = (b.gt.translation - a.gt.translation).norm();
     if (seg.gt_length > 0) {
-      seg.ratio = scale * (b.est.translation - a.est.translation).norm() / seg.gt_length;
+      seg.ratio = *scale * (b.est.translation - a.est.translation).norm() / seg.gt_length;
       out.push_back(seg);
     }
     seg = ScaleSegment();

@@ -120,7 +120,7 @@ TEST(ScaleProfile, OneEverywhereForAConsistentScaleAndTheGrowthWhereItGrows) {
   ASSERT_LE(first.last, 15);
   ASSERT_GE(last.first, 15);
   EXPECT_NEAR(last.ratio / first.ratio, 1.2, 1e-9);
-  // Segments cover the pairs in order, each at least 5 m of true path but the last.
+  // Segments follow each other along the pairs.
   for (size_t i = 1; i < grown->size(); ++i) EXPECT_EQ((*grown)[i].first, (*grown)[i - 1].last);
   EXPECT_FALSE(ComputeScaleProfile(Associate(gt, gt, 0.01), 0.0, Alignment::kSim3).ok());
 }

@@ -147,12 +147,6 @@ TEST(RenderPathsTest, MotionSequencesTurnAsDocumented) {
   }
 }
 
-}  // namespace
-}  // namespace dslam::tools
-
-namespace dslam::tools {
-namespace {
-
 // Driving through a turn: the same small turn and step every frame, travelling along the
 // camera's view (pitched down), above the table, with near table and far floor in view.
 TEST(RenderPathsTest, DrivingTurnsAsDocumented) {
@@ -171,7 +165,7 @@ TEST(RenderPathsTest, DrivingTurnsAsDocumented) {
     EXPECT_NEAR(std::atan2(-in_cam.y(), in_cam.z()) * 180.0 / kPi, kDrivePitchDeg, 0.5) << t;
     EXPECT_NEAR(a.translation.z(), kDriveHeightM, 1e-12);
   }
-  // Near table, far floor: the view holds depths from under half a metre to a few metres.
+  // Near table, far floor: the view holds depths from under 0.6 m to over four times that.
   const Scene scene = BuildScene(SceneOptions()).value();
   const common::PinholeCamera camera = DefaultCamera(160, 120);
   Rasteriser rasteriser(&scene, camera);
