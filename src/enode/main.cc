@@ -179,6 +179,10 @@ int main(int argc, char** argv) {
   flags.Add("init-leaving-parallax", &o.tracking.initializer.fallback_parallax_deg,
             "two-view start: the angle that is enough once most of the first frame's corners "
             "have left the view (fast, turning or forward motion), degrees");
+  flags.Add("init-last-chance-parallax", &o.tracking.initializer.last_chance_parallax_deg,
+            "two-view start: a first frame whose corners are lost before enough parallax "
+            "starts the map from its best view if that has at least this angle, degrees "
+            "(instead of starting over from a new first frame)");
   flags.Add("init-leaving-fraction", &o.tracking.initializer.fallback_tracked_fraction,
             "two-view start: the view counts as leaving below this fraction of the first "
             "frame's corners still tracked");

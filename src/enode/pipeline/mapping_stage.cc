@@ -247,6 +247,7 @@ void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<
   }
   up.second_from_kf = second_from_kf;
   up.relocalised = relocalised;
+  up.keyframes_handed_on = handed_on_;
   // Deterministic mode: tracking takes every answer, in order. Otherwise the update
   // channel is a mailbox: only the newest snapshot matters.
   if (options_.deterministic) {
@@ -331,6 +332,7 @@ void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
     fk.keyframe = std::move(e.keyframe);
     window_.pop_front();
     out_->Push(std::move(fk));
+    ++handed_on_;
   }
   if (chain_ends) anchors_.clear();
 }

@@ -143,6 +143,7 @@ class MappingStage {
   // The last keyframe handed on and its pose then: odometry edges from it are recomputed
   // from the window's poses.
   std::optional<std::pair<common::KeyframeId, common::Sim3d>> last_emitted_;
+  int handed_on_ = 0;  // finished keyframes pushed to constraint search
   uint32_t next_local_id_;
   uint32_t map_id_;       // the map new keyframes belong to (the node's, or a sub-map's)
   uint32_t next_submap_;

@@ -68,6 +68,9 @@ struct MappingUpdate {
   // Set for the answer to a RelocaliseRequest: whether the relocalisation was accepted (then
   // `reference` is the new keyframe at the relocalised frame, which has frame_from_kf = I).
   std::optional<bool> relocalised;
+  // Finished keyframes mapping had handed on to constraint search when it answered (the
+  // newest finished ones wait in the local window first, MappingOptions::window_pending).
+  int keyframes_handed_on = 0;
 };
 
 // mapping -> constraint search -> optimisation: a finished keyframe and the odometry edge

@@ -38,6 +38,9 @@ struct RunSnapshot {
   int frames_in = 0;
   int tracking_lost = 0;
   int relocalisations = 0;
+  // Deterministic replay: relocalisations tried before constraint search had indexed every
+  // keyframe handed on to it (it was still busy after TrackingOptions::relocalise_wait_s).
+  int relocalise_waits_timed_out = 0;
   int submaps = 0;        // sub-maps started after tracking losses
   int submap_joins = 0;   // parts of the pose graph joined by a constraint
   // Keyframes whose pose is not in the node's first map's frame: the map id of the part of
@@ -69,6 +72,7 @@ class RunRecorder {
   void AddTrackingTime(double ms) { std::lock_guard<std::mutex> l(mutex_); data_.tracking_ms.push_back(ms); }
   void AddLost() { std::lock_guard<std::mutex> l(mutex_); ++data_.tracking_lost; }
   void AddRelocalisation() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalisations; }
+  void AddRelocaliseWaitTimeout() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalise_waits_timed_out; }
   void AddSubmap() { std::lock_guard<std::mutex> l(mutex_); ++data_.submaps; }
   void AddSubmapJoin() { std::lock_guard<std::mutex> l(mutex_); ++data_.submap_joins; }
   void SetDetached(std::map<common::KeyframeId, uint32_t> detached) {

@@ -99,6 +99,11 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   const int levels = frame->pyramid->num_levels();
   init_buffer_.back() = frame;
   init_buffer_.front() = WithPyramid(init_buffer_.front(), levels);
+  // The second view is the newest frame, or an earlier one when the reference's corners
+  // were lost first (TwoViewInitializer's last chance): the frames after it are tracked too.
+  int second_pos = static_cast<int>(init_buffer_.size()) - 1;
+  while (second_pos > 1 && init_buffer_[second_pos]->index != tv->second_id) --second_pos;
+  init_buffer_[second_pos] = WithPyramid(init_buffer_[second_pos], levels);
   DSLAM_LOG(INFO, "tracking") << "two-view initialisation between frames " << tv->reference_id
                               << " and " << tv->second_id << ": " << tv->inliers
                               << " inliers, median parallax " << tv->median_parallax_deg << " deg";
@@ -108,7 +113,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   const FramePtr kf_frame = init_buffer_.front();
   InitRequest req;
   req.keyframe = kf_frame;
-  req.second = frame;
+  req.second = init_buffer_[second_pos];
   req.second_from_kf = tv->second_from_reference;
   req.seeds = std::move(tv->seeds);
   const bool starts_submap = submap_pending_;
@@ -126,7 +131,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   } while (up && starts_submap && !up->second_from_kf);
   if (!up || !up->reference) return;
   const Rigid3d second_from_kf = up->second_from_kf.value_or(unit_second_from_kf);
-  SwitchReference(up->reference);
+  Apply(*up);
   map_built_ = true;
   if (!starts_submap)
     recorder_->SetInitialised(true, "initialised from frames " + std::to_string(tv->reference_id) +
@@ -135,7 +140,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
     DSLAM_LOG(INFO, "tracking") << "sub-map started at keyframe " << ref_->id.ToString()
                                 << " (frames " << tv->reference_id << " and " << tv->second_id << ")";
   // The keyframe itself, then the buffered frames with guesses interpolated along the
-  // two-view motion, then the second frame.
+  // two-view motion up to the second frame (extrapolated after it).
   recorder_->AddFrame({kf_frame->index, kf_frame->timestamp_s, ref_->id, Rigid3d()});
   const int n = static_cast<int>(init_buffer_.size()) - 1;
   last_from_kf_ = Rigid3d();
@@ -145,7 +150,7 @@ void TrackingStage::HandleUninitialised(const FramePtr& frame) {
   for (int i = 1; i <= n; ++i) {
     // Interpolated along the two-view motion, in the first keyframe's coordinates (a
     // keyframe made meanwhile has others: then constant velocity alone guesses).
-    const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / n));
+    const Rigid3d guess = Rigid3d::Exp(xi * (static_cast<double>(i) / second_pos));
     // Asynchronous mode: keyframes made meanwhile are taken up here too, not only once the
     // buffer is replayed (a live camera has moved on by then).
     if (!options_.deterministic) ReceiveUpdates();
@@ -169,17 +174,23 @@ void TrackingStage::SwitchReference(TrackingReferencePtr ref) {
     prev_from_kf_ = convert(prev_from_kf_);
     keyframe_pending_ = false;
     last_inside_fraction_ = 1.f;
-    ++keyframes_finished_;
   }
   ref_ = std::move(ref);
+}
+
+void TrackingStage::Apply(const MappingUpdate& up) {
+  keyframes_handed_on_ = std::max(keyframes_handed_on_, up.keyframes_handed_on);
+  if (up.reference) SwitchReference(up.reference);
 }
 
 bool TrackingStage::TryRelocalise(const FramePtr& frame) {
   AwaitReplies(0);
   if (options_.deterministic &&
-      !index_->WaitForProcessed(keyframes_finished_, options_.relocalise_wait_s))
+      !index_->WaitForProcessed(keyframes_handed_on_, options_.relocalise_wait_s)) {
     DSLAM_LOG(WARNING, "tracking") << "constraint search is behind; relocalising without "
                                    << "its newest keyframes";
+    recorder_->AddRelocaliseWaitTimeout();
+  }
   common::KeyframePtr kf;
   const common::Result<Relocalisation> r = index_->Relocalise(frame->image, camera_, &kf);
   if (!r.ok() || !kf) {
@@ -190,14 +201,14 @@ bool TrackingStage::TryRelocalise(const FramePtr& frame) {
   // Mapping answers after any frames still queued before the request.
   while (std::optional<MappingUpdate> up = updates_->Pop()) {
     if (!up->relocalised) {
-      if (up->reference) SwitchReference(up->reference);
+      Apply(*up);
       continue;
     }
     if (!*up->relocalised || !up->reference) {
-      if (up->reference) SwitchReference(up->reference);
+      Apply(*up);
       return false;
     }
-    SwitchReference(up->reference);
+    Apply(*up);
     last_from_kf_ = prev_from_kf_ = Rigid3d();
     have_prev_ = false;
     affine_a_ = 1.f;  // the new keyframe is the frame itself
@@ -248,7 +259,7 @@ bool TrackingStage::WaitForKeyframe(bool lost) {
     if (left <= std::chrono::steady_clock::duration::zero()) break;
     std::optional<MappingUpdate> up = updates_->PopFor(left);
     if (!up) break;
-    if (up->reference) SwitchReference(up->reference);
+    Apply(*up);
   }
   DSLAM_VLOG(1, "tracking") << "waited for a new keyframe: "
                             << (ref_->id == old ? "none came" : "now " + ref_->id.ToString());
@@ -263,14 +274,14 @@ void TrackingStage::AwaitReplies(int keep) {
       return;
     }
     --replies_due_;
-    if (up->reference) SwitchReference(up->reference);
+    Apply(*up);
   }
 }
 
 bool TrackingStage::ReceiveUpdates() {
   std::optional<MappingUpdate> latest;
   while (std::optional<MappingUpdate> u = updates_->TryPop()) latest = std::move(u);
-  if (latest && latest->reference) SwitchReference(latest->reference);
+  if (latest) Apply(*latest);
   return latest.has_value();
 }
 

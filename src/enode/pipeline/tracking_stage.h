@@ -112,6 +112,8 @@ class TrackingStage {
   // every answer in order: AwaitReplies).
   bool ReceiveUpdates();
   void SwitchReference(TrackingReferencePtr ref);
+  // Takes one mapping answer: its count of keyframes handed on and its snapshot, if any.
+  void Apply(const MappingUpdate& up);
   // Asynchronous mode: waits (wait_inside_fraction, keyframe_wait_s) for the pending
   // keyframe; `lost`: the last frame was lost, wait whatever it saw. True when it came.
   bool WaitForKeyframe(bool lost = false);
@@ -161,7 +163,7 @@ class TrackingStage {
   int tracked_ = 0;
   int lost_run_ = 0;             // consecutive lost frames
   int suspect_run_ = 0;          // consecutive suspect frames
-  int keyframes_finished_ = 0;   // keyframes mapping has handed on (reference changes)
+  int keyframes_handed_on_ = 0;  // keyframes mapping has handed on (its newest answer)
   int replies_due_ = 0;          // deterministic mode: requests mapping has not answered yet
   int start_relocalise_tried_ = 0;  // frames tried against the loaded map before initialising
   double lost_since_s_ = -1.0;      // timestamp of the first frame of the current loss

@@ -75,6 +75,7 @@ void RefineTwoView(const common::PinholeCamera& cam, const std::vector<Eigen::Ve
 void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
   reference_id_ = id;
   frames_since_reference_ = 0;
+  candidate_.reset();
   cv::buildOpticalFlowPyramid(image, previous_, kFlowWindow, kFlowLevels, true);
   reference_points_.clear();
   cv::goodFeaturesToTrack(image, reference_points_, options_.max_corners, options_.corner_quality,
@@ -86,6 +87,7 @@ void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
 std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat& image) {
   if (reference_id_ < 0 || frames_since_reference_ >= options_.max_frames_per_reference ||
       static_cast<int>(current_points_.size()) < options_.min_inliers) {
+    if (std::optional<TwoViewResult> res = FromCandidate()) return res;
     Restart(id, image);
     last_reason_ = "first frame of a new reference";
     return std::nullopt;
@@ -116,7 +118,7 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
   previous_ = std::move(pyramid);
   if (static_cast<int>(current_points_.size()) < options_.min_inliers) {
     last_reason_ = "too few tracked corners (" + std::to_string(current_points_.size()) + ")";
-    return std::nullopt;
+    return FromCandidate();
   }
   std::vector<float> flow;
   for (size_t i = 0; i < current_points_.size(); ++i)
@@ -137,18 +139,19 @@ std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat&
   return res;
 }
 
-std::optional<double> TwoViewInitializer::Triangulate(const Eigen::Matrix3d& Re, const Eigen::Vector3d& te,
-                                                     const cv::Mat& mask,
+std::optional<double> TwoViewInitializer::Triangulate(const Geometry& g,
                                                      std::vector<DepthSeed>* seeds) const {
+  const Eigen::Matrix3d& Re = g.R;
+  const Eigen::Vector3d& te = g.t;
   const Eigen::Vector3d centre2 = -(Re.transpose() * te);  // second camera in reference coords
   // Linear (midpoint-free) triangulation per inlier: least squares depth along the
   // reference ray so that the point projects onto the second image point.
   std::vector<double> angles;
-  for (size_t i = 0; i < reference_points_.size(); ++i) {
-    if (!mask.at<uchar>(static_cast<int>(i))) continue;
+  for (size_t i = 0; i < g.reference_points.size(); ++i) {
+    if (!g.mask.at<uchar>(static_cast<int>(i))) continue;
     const Eigen::Vector3d r1 =
-        camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
-    const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
+        camera_.Unproject({g.reference_points[i].x, g.reference_points[i].y});
+    const Eigen::Vector3d r2 = camera_.Unproject({g.current_points[i].x, g.current_points[i].y});
     // Solve z1 * (R r1) + t = z2 * r2 for z1, z2 (least squares).
     Eigen::Matrix<double, 3, 2> A;
     A.col(0) = Re * r1;
@@ -158,12 +161,12 @@ std::optional<double> TwoViewInitializer::Triangulate(const Eigen::Matrix3d& Re,
     const Eigen::Vector3d X = z(0) * r1;
     const Eigen::Vector3d X2 = Re * X + te;
     const Eigen::Vector2d reproj = camera_.Project(X2);
-    const double err2 = (reproj - Eigen::Vector2d(current_points_[i].x, current_points_[i].y)).norm();
+    const double err2 = (reproj - Eigen::Vector2d(g.current_points[i].x, g.current_points[i].y)).norm();
     if (err2 > options_.max_reprojection_px) continue;
     const double cos_a = X.normalized().dot((X - centre2).normalized());
     angles.push_back(std::acos(std::clamp(cos_a, -1.0, 1.0)) * 180.0 / M_PI);
     if (seeds)
-      seeds->push_back({Eigen::Vector2f(reference_points_[i].x, reference_points_[i].y),
+      seeds->push_back({Eigen::Vector2f(g.reference_points[i].x, g.reference_points[i].y),
                         static_cast<float>(1.0 / z(0))});
   }
   if (static_cast<int>(angles.size()) < options_.min_inliers) return std::nullopt;
@@ -173,77 +176,108 @@ std::optional<double> TwoViewInitializer::Triangulate(const Eigen::Matrix3d& Re,
 
 std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
   const cv::Mat K = camera_.CvK();
-  cv::Mat mask;
-  const cv::Mat E = cv::findEssentialMat(reference_points_, current_points_, K, cv::RANSAC, 0.999,
-                                         options_.ransac_threshold_px, mask);
+  Geometry g;
+  g.id = id;
+  g.reference_points = reference_points_;
+  g.current_points = current_points_;
+  const cv::Mat E = cv::findEssentialMat(g.reference_points, g.current_points, K, cv::RANSAC,
+                                         0.999, options_.ransac_threshold_px, g.mask);
   if (E.rows != 3 || E.cols != 3) {
     last_reason_ = "essential matrix estimation failed";
     return std::nullopt;
   }
   cv::Mat R, t;
-  const int good = cv::recoverPose(E, reference_points_, current_points_, K, R, t, mask);
+  const int good = cv::recoverPose(E, g.reference_points, g.current_points, K, R, t, g.mask);
   if (good < options_.min_inliers) {
     last_reason_ = "too few essential-matrix inliers (" + std::to_string(good) + ")";
     return std::nullopt;
   }
-  Eigen::Matrix3d Re;
-  Eigen::Vector3d te;
   for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
-    te(r) = t.at<double>(r);
+    for (int c = 0; c < 3; ++c) g.R(r, c) = R.at<double>(r, c);
+    g.t(r) = t.at<double>(r);
   }
-  te.normalize();
+  g.t.normalize();
   const bool view_leaving = current_points_.size() <
                             options_.fallback_tracked_fraction * static_cast<double>(reference_corners_);
   const double need = view_leaving ? std::min(options_.min_parallax_deg, options_.fallback_parallax_deg)
                                    : options_.min_parallax_deg;
-  const auto too_little = [&](const char* what, double parallax) {
+  const std::optional<double> rough = Triangulate(g, nullptr);
+  if (rough) {
+    best_parallax_deg_ = std::max(best_parallax_deg_, *rough);
+    // This reference's best view so far, in case its corners are lost before `need`.
+    if (*rough >= options_.last_chance_parallax_deg &&
+        (!candidate_ || *rough > candidate_->parallax_deg)) {
+      candidate_ = g;
+      candidate_->parallax_deg = *rough;
+    }
+  }
+  // The refinement moves the median parallax by up to a third of itself on short rendered
+  // starts (a few percent on KITTI): a pose whose parallax is below half of what is needed
+  // is not refined, and not taken (most frames of a start; the same start either way).
+  if (options_.bundle_adjust && rough && *rough < kUnrefinedParallaxFraction * need) {
     std::ostringstream s;
-    s << what << "median parallax " << parallax << " deg < " << need << " deg";
+    s << "before refinement: median parallax " << *rough << " deg < " << need << " deg";
     last_reason_ = s.str();
     return std::nullopt;
-  };
+  }
+  return Solve(std::move(g), need);
+}
+
+std::optional<TwoViewResult> TwoViewInitializer::FromCandidate() {
+  if (!candidate_) return std::nullopt;
+  Geometry g = std::move(*candidate_);
+  candidate_.reset();
+  const std::string lost = last_reason_;
+  std::optional<TwoViewResult> res = Solve(std::move(g), options_.last_chance_parallax_deg);
+  if (res) {
+    std::ostringstream s;
+    s << "initialised from frame " << res->second_id << ", this reference's best view ("
+      << res->median_parallax_deg << " deg), as its corners are lost (" << lost << ")";
+    last_reason_ = s.str();
+    DSLAM_VLOG(1, "tracking") << "two-view: " << last_reason_;
+  }
+  return res;
+}
+
+std::optional<TwoViewResult> TwoViewInitializer::Solve(Geometry g, double need) {
   TwoViewResult res;
   if (options_.bundle_adjust) {
-    // The refinement moves the median parallax by up to a third of itself on short rendered
-    // starts (a few percent on KITTI): a pose whose parallax is below half of what is needed
-    // is not refined, and not taken (most frames of a start; the same start either way).
-    const std::optional<double> rough = Triangulate(Re, te, mask, nullptr);
-    if (rough && *rough < kUnrefinedParallaxFraction * need) {
-      best_parallax_deg_ = std::max(best_parallax_deg_, *rough);
-      return too_little("before refinement: ", *rough);
-    }
     // Initial inverse depths by least squares along the reference ray, then refine all.
     std::vector<Eigen::Vector3d> rays;
     std::vector<Eigen::Vector2d> obs;
     std::vector<double> rho;
-    for (size_t i = 0; i < reference_points_.size(); ++i) {
-      if (!mask.at<uchar>(static_cast<int>(i))) continue;
-      const Eigen::Vector3d r1 = camera_.Unproject({reference_points_[i].x, reference_points_[i].y});
-      const Eigen::Vector3d r2 = camera_.Unproject({current_points_[i].x, current_points_[i].y});
+    for (size_t i = 0; i < g.reference_points.size(); ++i) {
+      if (!g.mask.at<uchar>(static_cast<int>(i))) continue;
+      const Eigen::Vector3d r1 = camera_.Unproject({g.reference_points[i].x, g.reference_points[i].y});
+      const Eigen::Vector3d r2 = camera_.Unproject({g.current_points[i].x, g.current_points[i].y});
       Eigen::Matrix<double, 3, 2> A;
-      A.col(0) = Re * r1;
+      A.col(0) = g.R * r1;
       A.col(1) = -r2;
-      const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * te);
+      const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(-A.transpose() * g.t);
       if (!(z(0) > 0)) continue;
       rays.push_back(r1);
-      obs.emplace_back(current_points_[i].x, current_points_[i].y);
+      obs.emplace_back(g.current_points[i].x, g.current_points[i].y);
       rho.push_back(1.0 / z(0));
     }
-    if (static_cast<int>(rays.size()) >= options_.min_inliers) RefineTwoView(camera_, rays, obs, &Re, &te, &rho);
+    if (static_cast<int>(rays.size()) >= options_.min_inliers) RefineTwoView(camera_, rays, obs, &g.R, &g.t, &rho);
   }
-  const std::optional<double> parallax = Triangulate(Re, te, mask, &res.seeds);
+  const std::optional<double> parallax = Triangulate(g, &res.seeds);
   if (!parallax) {
     last_reason_ = "too few triangulated inliers (" + std::to_string(res.seeds.size()) + ")";
     return std::nullopt;
   }
   res.median_parallax_deg = *parallax;
   best_parallax_deg_ = std::max(best_parallax_deg_, res.median_parallax_deg);
-  if (res.median_parallax_deg < need) return too_little("", res.median_parallax_deg);
-  res.second_from_reference = common::Rigid3d(Eigen::Quaterniond(Re), te);
+  if (res.median_parallax_deg < need) {
+    std::ostringstream s;
+    s << "median parallax " << res.median_parallax_deg << " deg < " << need << " deg";
+    last_reason_ = s.str();
+    return std::nullopt;
+  }
+  res.second_from_reference = common::Rigid3d(Eigen::Quaterniond(g.R), g.t);
   res.inliers = static_cast<int>(res.seeds.size());
   res.reference_id = reference_id_;
-  res.second_id = id;
+  res.second_id = g.id;
   last_reason_ = "initialised";
   return res;
 }

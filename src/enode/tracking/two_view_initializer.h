@@ -32,6 +32,11 @@ struct InitializerOptions {
   // at 1.5 deg it starts from more corners sooner (docs/enode.md, "Two-view start").
   double fallback_parallax_deg = 1.5;
   double fallback_tracked_fraction = 0.4;
+  // A reference given up (its corners lost, or max_frames_per_reference reached) starts the
+  // map from its best view so far if that view has at least this median parallax, instead
+  // of starting over: a fast forward camera (KITTI at 2.3 m a frame) loses its corners
+  // before 1.5 deg, and each new reference loses the frames before it.
+  double last_chance_parallax_deg = 1.0;
   int min_inliers = 60;
   double ransac_threshold_px = 1.0;
   double max_reprojection_px = 2.0;
@@ -69,12 +74,26 @@ class TwoViewInitializer {
   double best_parallax_deg() const { return best_parallax_deg_; }
 
  private:
+  // One view's corners against the reference's, with the essential-matrix pose.
+  struct Geometry {
+    int id = 0;  // the second view's frame
+    std::vector<cv::Point2f> reference_points, current_points;
+    cv::Mat mask;  // essential-matrix inliers
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();  // unit length
+    double parallax_deg = 0.0;  // median, of the unrefined pose
+  };
+
   void Restart(int id, const cv::Mat& image);
   std::optional<TwoViewResult> TryTwoView(int id);
-  // Median triangulation angle (degrees) of the essential-matrix inliers (`mask`) for the
-  // second view's pose (Re, te); nullopt below options_.min_inliers. Appends the seeds.
-  std::optional<double> Triangulate(const Eigen::Matrix3d& Re, const Eigen::Vector3d& te,
-                                    const cv::Mat& mask, std::vector<DepthSeed>* seeds) const;
+  // The start from `g` (refined when options_.bundle_adjust) if its median parallax reaches
+  // `need`; otherwise nullopt with last_reason_ saying why.
+  std::optional<TwoViewResult> Solve(Geometry g, double need);
+  // The reference's best view kept by TryTwoView, solved at last_chance_parallax_deg.
+  std::optional<TwoViewResult> FromCandidate();
+  // Median triangulation angle (degrees) of g's essential-matrix inliers for its pose;
+  // nullopt below options_.min_inliers. Appends the seeds.
+  std::optional<double> Triangulate(const Geometry& g, std::vector<DepthSeed>* seeds) const;
 
   common::PinholeCamera camera_;
   InitializerOptions options_;
@@ -91,6 +110,7 @@ class TwoViewInitializer {
   std::vector<cv::Point2f> reference_points_, current_points_;
   std::string last_reason_ = "no frames";
   double best_parallax_deg_ = 0.0;
+  std::optional<Geometry> candidate_;  // the current reference's best view (parallax)
 };
 
 }  // namespace dslam::enode

@@ -82,6 +82,9 @@ TEST(RelocalisationTest, JumpToAMappedPlaceIsRelocalised) {
   const AppOptions o = Options(seq, kRoot + "/jump_out");
   ASSERT_EQ(RunApp(o), kExitOk);
   EXPECT_GE(JsonInt(o.out + "/stats.json", "relocalisations"), 1);
+  // Every attempt saw all keyframes mapping had handed on: none waited for keyframes that
+  // were still in the local window (which stalled each attempt for relocalise_wait_s).
+  EXPECT_EQ(JsonInt(o.out + "/stats.json", "relocalise_waits_timed_out"), 0);
   const Score s = ScoreFrames(seq, o.out);
   EXPECT_GE(s.matched, 150 + kFramesAfterGap - 2);
   // The bar for the enode on rendered data: 0.5% of the path.
@@ -105,6 +108,7 @@ TEST(RelocalisationTest, CoveredLensThenJumpIsRelocalised) {
   const AppOptions o = Options(seq, kRoot + "/covered_out");
   ASSERT_EQ(RunApp(o), kExitOk);
   EXPECT_GE(JsonInt(o.out + "/stats.json", "relocalisations"), 1);
+  EXPECT_EQ(JsonInt(o.out + "/stats.json", "relocalise_waits_timed_out"), 0);
   const Score s = ScoreFrames(seq, o.out);
   EXPECT_GE(s.matched, 150 + kFramesAfterGap - 2);
   EXPECT_LT(s.rmse, 0.005 * s.length) << "ATE " << s.rmse << " m over " << s.length << " m";

@@ -1,5 +1,7 @@
 // The two-view start refuses without parallax (static camera, pure rotation) and accepts a
-// translating camera over a scene with depth variation, with the right motion direction.
+// translating camera over a scene with depth variation, with the right motion direction. A
+// reference whose corners leave the view before the parallax needed starts from its best
+// view instead of starting over.
 #include <gtest/gtest.h>
 
 #include "common/geometry/sim3.h"
@@ -50,6 +52,53 @@ TEST(TwoViewInitializerTest, SidewaysMotionInitialisesWithRightDirection) {
   EXPECT_GT(res->second_from_reference.translation.normalized().dot(expected), 0.995);
   EXPECT_LT(common::RotationAngle(res->second_from_reference.rotation) * 180 / M_PI, 0.5);
   EXPECT_GT(static_cast<int>(res->seeds.size()), InitializerOptions{}.min_inliers);
+}
+
+// A camera moving sideways by 5 cm a frame over the slanted plane, with the parallax needed
+// out of reach (60 deg): the reference is given up after 10 frames (as one whose corners
+// are lost is); `last_chance_deg` decides what happens then.
+struct LeavingRun {
+  std::optional<TwoViewResult> res;
+  int returned_at = -1;  // frame whose AddFrame returned the start
+  Rigid3d pose_of_second;
+};
+
+LeavingRun RunLeavingCamera(double last_chance_deg) {
+  const common::PinholeCamera cam = testing::TexturedPlane::Camera();
+  testing::TexturedPlane plane(Eigen::Vector3d(0.0, 0.7, 1.0), 1.6);
+  InitializerOptions o;
+  o.min_parallax_deg = 60.0;
+  o.fallback_parallax_deg = 60.0;
+  o.last_chance_parallax_deg = last_chance_deg;
+  o.max_frames_per_reference = 10;
+  TwoViewInitializer init(cam, o);
+  LeavingRun run;
+  std::vector<Rigid3d> poses;
+  for (int i = 0; i < 30 && !run.res; ++i) {
+    poses.emplace_back(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.05 * i, 0.0, 0.0));
+    run.res = init.AddFrame(i, plane.Render(cam, poses.back()));
+    if (run.res) run.returned_at = i;
+  }
+  if (run.res) run.pose_of_second = poses.at(run.res->second_id);
+  return run;
+}
+
+TEST(TwoViewInitializerTest, AGivenUpReferenceStartsFromItsBestView) {
+  const LeavingRun run = RunLeavingCamera(1.0);
+  ASSERT_TRUE(run.res.has_value());
+  // An earlier frame than the one that gave the reference up, on that reference.
+  EXPECT_EQ(run.res->reference_id, 0);
+  EXPECT_LT(run.res->second_id, run.returned_at);
+  EXPECT_GE(run.res->median_parallax_deg, 1.0);
+  const Eigen::Vector3d expected = -run.pose_of_second.translation.normalized();
+  EXPECT_GT(run.res->second_from_reference.translation.normalized().dot(expected), 0.995);
+  EXPECT_LT(common::RotationAngle(run.res->second_from_reference.rotation) * 180 / M_PI, 0.5);
+  EXPECT_GT(static_cast<int>(run.res->seeds.size()), InitializerOptions{}.min_inliers);
+}
+
+TEST(TwoViewInitializerTest, WithoutALastChanceTheLeavingReferenceIsGivenUp) {
+  // The counterfactual of the test above: no view is good enough, so no start.
+  EXPECT_FALSE(RunLeavingCamera(90.0).res.has_value());
 }
 
 }  // namespace
