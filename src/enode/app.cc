@@ -26,6 +26,10 @@
 namespace dslam::enode {
 namespace {
 
+// Frames a --realtime replay may queue for tracking before it drops one (1.6 s at KITTI's
+// 10 Hz, 0.53 s at 30 Hz: the burst after a two-view start at 30 Hz was 5 frames beyond 8).
+constexpr size_t kRealtimeReplayQueue = 16;
+
 // The AR window's view of tracking, called on the window thread only: the latest tracked
 // frame, with its keyframe's points converted once per tracking snapshot.
 class ArFrameSource {
@@ -324,8 +328,10 @@ int RunApp(const AppOptions& options) {
   // Room for two frames: live, tracking works on the newest (drops, not latency); in
   // replay the reader stays a frame ahead of tracking. A longer replay queue only held more
   // pyramids alive, whose first-touch page faults took CPU from tracking and mapping
-  // (docs/enode.md, "Where the time goes").
-  common::BoundedQueue<FramePtr> frames(2);
+  // (docs/enode.md, "Where the time goes"). A --realtime replay is paced, so its reader
+  // cannot run ahead: its queue absorbs tracking's bursts instead (the frames buffered
+  // during the two-view start are tracked at once after it), which it would otherwise drop.
+  common::BoundedQueue<FramePtr> frames(options.input.realtime && !live ? kRealtimeReplayQueue : 2);
   common::BoundedQueue<MappingRequest> mapping_in(deterministic ? 2 : 4);
   common::BoundedQueue<MappingUpdate> updates(2);
   common::BoundedQueue<FinishedKeyframe> keyframes(16);

@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
             "use every N-th frame from --first on, timestamps kept (emulates a lower frame "
             "rate: N times the motion per frame)");
   flags.Add("node-id", &o.node_id, "node id (high 32 bits of keyframe ids, log tag)");
-  flags.AddSwitch("realtime", &o.input.realtime, "replay at the recorded frame rate (drops frames)");
+  flags.AddSwitch("realtime", &o.input.realtime, "replay at the recorded frame rate: frames wait for tracking in a queue of 16, "
+                  "and one that finds the queue full is dropped");
   flags.AddSwitch("deterministic", &deterministic,
                   "tracking waits for mapping after every frame (default unless --realtime)");
   flags.AddSwitch("async", &asynchronous, "asynchronous mapping even without --realtime");
