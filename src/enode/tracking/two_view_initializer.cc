@@ -227,12 +227,12 @@ std::optional<TwoViewResult> TwoViewInitializer::FromCandidate() {
   if (!candidate_) return std::nullopt;
   Geometry g = std::move(*candidate_);
   candidate_.reset();
-  const std::string lost = last_reason_;
+  const std::string last = last_reason_;
   std::optional<TwoViewResult> res = Solve(std::move(g), options_.last_chance_parallax_deg);
   if (res) {
     std::ostringstream s;
-    s << "initialised from frame " << res->second_id << ", this reference's best view ("
-      << res->median_parallax_deg << " deg), as its corners are lost (" << lost << ")";
+    s << "initialised from frame " << res->second_id << ", the given-up reference's best view ("
+      << res->median_parallax_deg << " deg; last frame: " << last << ")";
     last_reason_ = s.str();
     DSLAM_VLOG(1, "tracking") << "two-view: " << last_reason_;
   }
