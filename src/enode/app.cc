@@ -243,7 +243,8 @@ common::Status AppOptions::Check() const {
     return common::Status::Error("--ar and --ar-out draw the frames after the run from the input, which a "
                                  "camera cannot give again: use --ar-window, or --record and replay the "
                                  "recording with --ar");
-  if (calib.empty()) return common::Status::Error("--calib is required");
+  if (calib.empty())
+    return common::Status::Error("--calib is required: the dataset has no calibration file of its own (calib.txt, mav0/cam0/sensor.yaml or camera.yaml)");
   if (out.empty()) return common::Status::Error("--out is required");
   if (node_id < 0) return common::Status::Error("--node-id must be >= 0");
   if ((!save_map.empty() || !load_map.empty()) &&

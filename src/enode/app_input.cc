@@ -1,6 +1,7 @@
 #include "enode/app_input.h"
 
 #include <cstdio>
+#include <filesystem>
 
 #include "common/io/paced_source.h"
 #include "common/io/v4l2_camera.h"
@@ -16,6 +17,16 @@ common::Status ParseImageSize(const std::string& text, int* width, int* height) 
   *width = w;
   *height = h;
   return common::Status::Ok();
+}
+
+std::string DatasetCalibration(const std::string& dataset, const std::string& format) {
+  if (dataset.empty()) return "";
+  const std::filesystem::path root(dataset);
+  const std::filesystem::path file = format == "kitti"   ? root / "calib.txt"
+                                     : format == "euroc" ? root / "mav0" / "cam0" / "sensor.yaml"
+                                                         : root / "camera.yaml";
+  std::error_code ec;
+  return std::filesystem::is_regular_file(file, ec) ? file.string() : "";
 }
 
 common::Result<AppInput> OpenAppInput(const AppOptions& options) {

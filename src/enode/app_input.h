@@ -19,6 +19,11 @@ struct AppInput {
 
 common::Result<AppInput> OpenAppInput(const AppOptions& options);
 
+// The calibration file a dataset of `format` keeps in its own folder, if it is there:
+// KITTI's calib.txt, EuRoC's mav0/cam0/sensor.yaml, camera.yaml for the others (what
+// dslam-render and enode --record write). Empty when there is none.
+std::string DatasetCalibration(const std::string& dataset, const std::string& format);
+
 // "640x480" -> 640, 480.
 common::Status ParseImageSize(const std::string& text, int* width, int* height);
 

@@ -7,6 +7,7 @@
 #include "common/core/flags.h"
 #include "common/core/logging.h"
 #include "enode/app.h"
+#include "enode/app_input.h"
 #include "enode/stop_signal.h"
 
 int main(int argc, char** argv) {
@@ -60,7 +61,8 @@ int main(int argc, char** argv) {
             "in this folder (rgb.txt, rgb/, camera.yaml) that replays with --format tum");
   flags.Add("calib", &o.calib,
             "calibration: OpenCV YAML, KITTI calib.txt (P0) or EuRoC sensor.yaml; distorted "
-            "input is undistorted");
+            "input is undistorted (default: the dataset's own, if it has one: calib.txt for "
+            "kitti, mav0/cam0/sensor.yaml for euroc, camera.yaml otherwise)");
   flags.Add("out", &o.out, "output directory (created)");
   flags.Add("first", &o.first, "first frame index");
   flags.Add("last", &o.last, "last frame index, inclusive (-1 = to the end)");
@@ -245,6 +247,12 @@ int main(int argc, char** argv) {
     std::cerr << "enode: --window-points, --window-iterations and --window-max-sigma must be "
                  "positive\n";
     return enode::kExitError;
+  }
+  if (o.calib.empty() && o.camera.empty()) {
+    o.calib = enode::DatasetCalibration(!o.camera_emulate.empty() ? o.camera_emulate : o.dataset,
+                                        o.format);
+    if (!o.calib.empty())
+      DSLAM_LOG(INFO, "app") << "calibration " << o.calib << " (the dataset's own; --calib takes another)";
   }
   o.constraints = !no_constraints;
   o.relocalise = !no_relocalise;

@@ -12,3 +12,4 @@ dslam_test(enode_photometric_window_test LABEL unit SOURCES photometric_window_t
 dslam_test(enode_frame_poses_test LABEL unit SOURCES frame_poses_test.cc DEPS dslam_enode_pipeline)
 dslam_test(enode_optimisation_stage_test LABEL unit SOURCES optimisation_stage_test.cc
   DEPS dslam_enode_pipeline dslam_merge)
+dslam_test(enode_app_input_test LABEL unit SOURCES app_input_test.cc DEPS dslam_enode_app)
