@@ -260,6 +260,15 @@ common::Status AppOptions::Check() const {
   if (wire.depth.max_features < 0) return common::Status::Error("--wire-features must be >= 0 (0 = all)");
   if (wire.depth.descriptor_bits < 2 || wire.depth.descriptor_bits > 8)
     return common::Status::Error("--wire-descriptor-bits must be in 2..8");
+  {
+    const InitializerOptions& init = tracking.initializer;
+    const auto angle = [](double deg) { return deg > 0.0 && deg < 90.0; };
+    if (!angle(init.min_parallax_deg) || !angle(init.fallback_parallax_deg) ||
+        !angle(init.last_chance_parallax_deg))
+      return common::Status::Error(
+          "--init-parallax, --init-leaving-parallax and --init-last-chance-parallax must be "
+          "angles in (0, 90) degrees");
+  }
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   if (tls.verify_host && !tls.enabled())
