@@ -87,7 +87,6 @@ void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
 std::optional<TwoViewResult> TwoViewInitializer::AddFrame(int id, const cv::Mat& image) {
   if (reference_id_ < 0 || frames_since_reference_ >= options_.max_frames_per_reference ||
       static_cast<int>(current_points_.size()) < options_.min_inliers) {
-    if (std::optional<TwoViewResult> res = FromCandidate()) return res;
     Restart(id, image);
     last_reason_ = "first frame of a new reference";
     return std::nullopt;
@@ -231,8 +230,8 @@ std::optional<TwoViewResult> TwoViewInitializer::FromCandidate() {
   std::optional<TwoViewResult> res = Solve(std::move(g), options_.last_chance_parallax_deg);
   if (res) {
     std::ostringstream s;
-    s << "initialised from frame " << res->second_id << ", the given-up reference's best view ("
-      << res->median_parallax_deg << " deg; last frame: " << last << ")";
+    s << "initialised from frame " << res->second_id << ", the best view of a reference whose "
+      << "corners are lost (" << res->median_parallax_deg << " deg; " << last << ")";
     last_reason_ = s.str();
     DSLAM_VLOG(1, "tracking") << "two-view: " << last_reason_;
   }

@@ -32,10 +32,12 @@ struct InitializerOptions {
   // at 1.5 deg it starts from more corners sooner (docs/enode.md, "Two-view start").
   double fallback_parallax_deg = 1.5;
   double fallback_tracked_fraction = 0.4;
-  // A reference given up (its corners lost, or max_frames_per_reference reached) starts the
-  // map from its best view so far if that view has at least this median parallax, instead
-  // of starting over: a fast forward camera (KITTI at 2.3 m a frame) loses its corners
-  // before 1.5 deg, and each new reference loses the frames before it.
+  // A reference whose corners are lost (fewer than min_inliers tracked) starts the map from
+  // its best view so far if that view has at least this median parallax, instead of
+  // starting over: a fast forward camera (KITTI at 2.3 m a frame) loses its corners before
+  // 1.5 deg, and each new reference loses the frames before it. A slow camera that reaches
+  // max_frames_per_reference still starts over (a later reference can reach the angles
+  // above, a stronger start).
   double last_chance_parallax_deg = 1.0;
   int min_inliers = 60;
   double ransac_threshold_px = 1.0;
@@ -89,7 +91,8 @@ class TwoViewInitializer {
   // The start from `g` (refined when options_.bundle_adjust) if its median parallax reaches
   // `need`; otherwise nullopt with last_reason_ saying why.
   std::optional<TwoViewResult> Solve(Geometry g, double need);
-  // The reference's best view kept by TryTwoView, solved at last_chance_parallax_deg.
+  // The reference's best view kept by TryTwoView, solved at last_chance_parallax_deg (when
+  // the reference's corners are lost).
   std::optional<TwoViewResult> FromCandidate();
   // Median triangulation angle (degrees) of g's essential-matrix inliers for its pose;
   // nullopt below options_.min_inliers. Appends the seeds.

@@ -54,9 +54,9 @@ TEST(TwoViewInitializerTest, SidewaysMotionInitialisesWithRightDirection) {
   EXPECT_GT(static_cast<int>(res->seeds.size()), InitializerOptions{}.min_inliers);
 }
 
-// A camera moving sideways by 5 cm a frame over the slanted plane, with the parallax needed
-// out of reach (60 deg): the reference is given up after 10 frames (as one whose corners
-// are lost is); `last_chance_deg` decides what happens then.
+// A camera moving sideways by 10 cm a frame over the slanted plane (depths 1-3): its
+// corners leave the view within 20 frames, with the parallax needed out of reach (60 deg);
+// `last_chance_deg` decides what happens then.
 struct LeavingRun {
   std::optional<TwoViewResult> res;
   int returned_at = -1;  // frame whose AddFrame returned the start
@@ -70,12 +70,11 @@ LeavingRun RunLeavingCamera(double last_chance_deg) {
   o.min_parallax_deg = 60.0;
   o.fallback_parallax_deg = 60.0;
   o.last_chance_parallax_deg = last_chance_deg;
-  o.max_frames_per_reference = 10;
   TwoViewInitializer init(cam, o);
   LeavingRun run;
   std::vector<Rigid3d> poses;
   for (int i = 0; i < 30 && !run.res; ++i) {
-    poses.emplace_back(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.05 * i, 0.0, 0.0));
+    poses.emplace_back(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1 * i, 0.0, 0.0));
     run.res = init.AddFrame(i, plane.Render(cam, poses.back()));
     if (run.res) run.returned_at = i;
   }
@@ -83,16 +82,19 @@ LeavingRun RunLeavingCamera(double last_chance_deg) {
   return run;
 }
 
-TEST(TwoViewInitializerTest, AGivenUpReferenceStartsFromItsBestView) {
+TEST(TwoViewInitializerTest, CornersLostBeforeTheParallaxStartFromTheBestView) {
   const LeavingRun run = RunLeavingCamera(1.0);
   ASSERT_TRUE(run.res.has_value());
-  // An earlier frame than the one that gave the reference up, on that reference.
+  // An earlier frame than the one that lost the corners, on the same reference.
   EXPECT_EQ(run.res->reference_id, 0);
   EXPECT_LT(run.res->second_id, run.returned_at);
   EXPECT_GE(run.res->median_parallax_deg, 1.0);
+  // The view is the last before the corners left (frame 22 of 24, 46 deg, 81 seeds): the
+  // corners have drifted over 22 frames, so the rotation is held to 1 deg, not the 0.5 deg
+  // of the short start above.
   const Eigen::Vector3d expected = -run.pose_of_second.translation.normalized();
   EXPECT_GT(run.res->second_from_reference.translation.normalized().dot(expected), 0.995);
-  EXPECT_LT(common::RotationAngle(run.res->second_from_reference.rotation) * 180 / M_PI, 0.5);
+  EXPECT_LT(common::RotationAngle(run.res->second_from_reference.rotation) * 180 / M_PI, 1.0);
   EXPECT_GT(static_cast<int>(run.res->seeds.size()), InitializerOptions{}.min_inliers);
 }
 
