@@ -19,6 +19,10 @@ common::Status ParseImageSize(const std::string& text, int* width, int* height) 
   return common::Status::Ok();
 }
 
+const std::string& ReplayFolder(const AppOptions& options) {
+  return !options.camera_emulate.empty() ? options.camera_emulate : options.dataset;
+}
+
 std::string DatasetCalibration(const std::string& dataset, const std::string& format) {
   if (dataset.empty()) return "";
   const std::filesystem::path root(dataset);
@@ -43,8 +47,7 @@ common::Result<AppInput> OpenAppInput(const AppOptions& options) {
     input.name = options.camera;
     return input;
   }
-  const std::string& path =
-      !options.camera_emulate.empty() ? options.camera_emulate : options.dataset;
+  const std::string& path = ReplayFolder(options);
   common::SequenceOptions sequence;
   sequence.format = options.format;
   sequence.path = path;

@@ -19,6 +19,9 @@ struct AppInput {
 
 common::Result<AppInput> OpenAppInput(const AppOptions& options);
 
+// The folder a replay reads (--camera-emulate's, else --dataset's; empty for --camera).
+const std::string& ReplayFolder(const AppOptions& options);
+
 // The calibration file a dataset of `format` keeps in its own folder, if it is there:
 // KITTI's calib.txt, EuRoC's mav0/cam0/sensor.yaml, camera.yaml for the others (what
 // dslam-render and enode --record write). Empty when there is none.

@@ -249,8 +249,7 @@ int main(int argc, char** argv) {
     return enode::kExitError;
   }
   if (o.calib.empty() && o.camera.empty()) {
-    o.calib = enode::DatasetCalibration(!o.camera_emulate.empty() ? o.camera_emulate : o.dataset,
-                                        o.format);
+    o.calib = enode::DatasetCalibration(enode::ReplayFolder(o), o.format);
     if (!o.calib.empty())
       DSLAM_LOG(INFO, "app") << "calibration " << o.calib << " (the dataset's own; --calib takes another)";
   }

@@ -70,6 +70,13 @@ void RefineTwoView(const common::PinholeCamera& cam, const std::vector<Eigen::Ve
   *t = Eigen::Vector3d(tt[0], tt[1], tt[2]).normalized();
 }
 
+// Why a view did not start the map: its median parallax below the one needed.
+std::string TooLittleParallax(const char* what, double parallax, double need) {
+  std::ostringstream s;
+  s << what << "median parallax " << parallax << " deg < " << need << " deg";
+  return s.str();
+}
+
 }  // namespace
 
 void TwoViewInitializer::Restart(int id, const cv::Mat& image) {
@@ -214,9 +221,7 @@ std::optional<TwoViewResult> TwoViewInitializer::TryTwoView(int id) {
   // starts (a few percent on KITTI): a pose whose parallax is below half of what is needed
   // is not refined, and not taken (most frames of a start; the same start either way).
   if (options_.bundle_adjust && rough && *rough < kUnrefinedParallaxFraction * need) {
-    std::ostringstream s;
-    s << "before refinement: median parallax " << *rough << " deg < " << need << " deg";
-    last_reason_ = s.str();
+    last_reason_ = TooLittleParallax("before refinement: ", *rough, need);
     return std::nullopt;
   }
   return Solve(std::move(g), need);
@@ -268,9 +273,7 @@ std::optional<TwoViewResult> TwoViewInitializer::Solve(Geometry g, double need) 
   res.median_parallax_deg = *parallax;
   best_parallax_deg_ = std::max(best_parallax_deg_, res.median_parallax_deg);
   if (res.median_parallax_deg < need) {
-    std::ostringstream s;
-    s << "median parallax " << res.median_parallax_deg << " deg < " << need << " deg";
-    last_reason_ = s.str();
+    last_reason_ = TooLittleParallax("", res.median_parallax_deg, need);
     return std::nullopt;
   }
   res.second_from_reference = common::Rigid3d(Eigen::Quaterniond(g.R), g.t);
