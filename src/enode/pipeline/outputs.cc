@@ -183,6 +183,7 @@ common::Status WriteRunOutputs(const RunSnapshot& snapshot, const RunSummary& su
      << "  \"tracking_lost\": " << snapshot.tracking_lost << ",\n"
      << "  \"relocalisations\": " << snapshot.relocalisations << ",\n"
      << "  \"relocalise_waits_timed_out\": " << snapshot.relocalise_waits_timed_out << ",\n"
+     << "  \"hypothesis_frames\": " << snapshot.hypothesis_frames << ",\n"
      << "  \"submaps\": " << snapshot.submaps << ",\n"
      << "  \"submap_joins\": " << snapshot.submap_joins << ",\n"
      << "  \"detached_keyframes\": " << snapshot.detached.size() << ",\n"

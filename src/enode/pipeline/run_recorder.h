@@ -41,6 +41,9 @@ struct RunSnapshot {
   // Deterministic replay: relocalisations tried before constraint search had indexed every
   // keyframe handed on to it (it was still busy after TrackingOptions::relocalise_wait_s).
   int relocalise_waits_timed_out = 0;
+  // Frames whose first alignment (from the motion model's guess) fell short, so that the
+  // tracker searched its hypotheses (alternative motions, rotations around the guess).
+  int hypothesis_frames = 0;
   int submaps = 0;        // sub-maps started after tracking losses
   int submap_joins = 0;   // parts of the pose graph joined by a constraint
   // Keyframes whose pose is not in the node's first map's frame: the map id of the part of
@@ -73,6 +76,7 @@ class RunRecorder {
   void AddLost() { std::lock_guard<std::mutex> l(mutex_); ++data_.tracking_lost; }
   void AddRelocalisation() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalisations; }
   void AddRelocaliseWaitTimeout() { std::lock_guard<std::mutex> l(mutex_); ++data_.relocalise_waits_timed_out; }
+  void AddHypothesisFrame() { std::lock_guard<std::mutex> l(mutex_); ++data_.hypothesis_frames; }
   void AddSubmap() { std::lock_guard<std::mutex> l(mutex_); ++data_.submaps; }
   void AddSubmapJoin() { std::lock_guard<std::mutex> l(mutex_); ++data_.submap_joins; }
   void SetDetached(std::map<common::KeyframeId, uint32_t> detached) {

@@ -333,20 +333,26 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   }
   // Constant velocity guesses; other motions a real camera makes (stopping, slowing,
   // speeding up) are the alternatives. A frame replayed after the two-view start is guessed
-  // by its pose interpolated along the two-view motion, constant velocity being one more
-  // alternative (a car accelerating from rest is far from the interpolation).
+  // by its pose interpolated along the two-view motion, and when that alignment falls short,
+  // from the second replayed frame on, by constant velocity before the hypotheses are
+  // searched: the motion of the frame before follows a camera that speeds up or turns during
+  // the start (KITTI 07: the car accelerates from rest into a turn, and the interpolation is
+  // 4-5 deg off on frames 8-24).
   Rigid3d guess = motion * last_from_kf_;
   std::vector<Rigid3d> alternatives = {last_from_kf_, motion * motion * last_from_kf_,
                                        Rigid3d::Exp(0.5 * motion.Log()) * last_from_kf_};
   if (extrapolated) alternatives.push_back(frame_motion * last_from_kf_);
+  const Rigid3d constant_velocity = guess;
+  const Rigid3d* second_guess = nullptr;
   if (interpolated) {
-    if (have_prev_) alternatives.push_back(guess);
+    if (have_prev_) second_guess = &constant_velocity;
     guess = *interpolated;
   }
   const auto t0 = std::chrono::steady_clock::now();
   DirectTracker& tracker = replaying && !options_.deterministic ? replay_tracker_ : tracker_;
   const TrackResult res = tracker.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_,
-                                        alternatives, last_inlier_fraction_);
+                                        alternatives, last_inlier_fraction_, second_guess);
+  if (res.searched) recorder_->AddHypothesisFrame();
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   recorder_->AddTrackingTime(ms);

@@ -222,7 +222,8 @@ std::vector<Eigen::Vector3d> RingDirections() {
 
 TrackResult DirectTracker::Track(const TrackingReference& ref, const common::ImagePyramid& frame,
                                  const Rigid3d& guess, float a, float b,
-                                 const std::vector<Rigid3d>& alternatives, float expected_inliers) {
+                                 const std::vector<Rigid3d>& alternatives, float expected_inliers,
+                                 const Rigid3d* second_guess) {
   point_evaluations_ = 0;
   // The keyframe side of every comparison divided by the fall-off once per call, not per
   // evaluation (Evaluate reads it by level and point).
@@ -245,6 +246,14 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
   const float want =
       std::max(options_.lost_inlier_fraction, options_.retry_ratio * expected_inliers);
   if (!first.lost && first.inlier_fraction >= want) return first;
+  if (second_guess) {
+    TrackResult second = TrackFrom(ref, frame, State{*second_guess, a, b}, prior, options_.finest_level);
+    second.attempts = 2;
+    second.point_evaluations = point_evaluations_;
+    if (!second.lost && second.inlier_fraction >= want) return second;
+    if ((first.lost && !second.lost) || (second.lost == first.lost && second.score < first.score))
+      first = second;
+  }
   // More hypotheses: the caller's alternatives, then rotations around the guess (a camera
   // turning faster or slower than it did). Each is aligned on the coarse levels only.
   std::vector<Rigid3d> starts = alternatives;
@@ -280,7 +289,8 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
                             << " score " << best.score << ", "
                             << common::RotationAngle(best_from_first.rotation) * 180 / M_PI
                             << " deg from the first";
-  best.attempts = 1 + static_cast<int>(starts.size());
+  best.attempts = (second_guess ? 2 : 1) + static_cast<int>(starts.size());
+  best.searched = true;
   best.point_evaluations = point_evaluations_;
   return best;
 }

@@ -63,6 +63,7 @@ struct TrackResult {
   int points = 0;
   bool lost = true;
   int attempts = 1;            // hypotheses tried
+  bool searched = false;       // the first guesses fell short: the hypotheses were searched
   int point_evaluations = 0;  // points evaluated over all levels and iterations
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Identity();
 };
@@ -73,13 +74,15 @@ class DirectTracker {
 
   // Aligns `frame` to `ref` from the start `guess` (frame_from_kf) and brightness (a, b).
   // When the result is poor (lost, or inlier fraction below retry_ratio *
-  // expected_inliers), tries more hypotheses: `alternatives` (e.g. zero, half and double
+  // expected_inliers), aligns from `second_guess` the same way if there is one, and when
+  // that is poor too tries more hypotheses: `alternatives` (e.g. zero, half and double
   // motion) and a ring of rotations around the guess, each on the coarse levels; the best
   // are refined to the finest level and the result with the lowest photometric score wins.
   TrackResult Track(const TrackingReference& ref, const common::ImagePyramid& frame,
                     const common::Rigid3d& guess, float a, float b,
                     const std::vector<common::Rigid3d>& alternatives = {},
-                    float expected_inliers = 0.f);
+                    float expected_inliers = 0.f,
+                    const common::Rigid3d* second_guess = nullptr);
 
   const TrackerOptions& options() const { return options_; }
 

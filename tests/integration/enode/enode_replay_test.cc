@@ -74,6 +74,11 @@ TEST(EnodeReplayTest, KittiFirst45FramesTrackedAccurately) {
     length += ((*gt)[i].world_from_cam.translation - (*gt)[i - 1].world_from_cam.translation).norm();
   // The bar is 2% of the path length (about 15 m).
   EXPECT_LT(rmse, 0.02 * length) << "ATE RMSE (m) over " << matched << " frames, path " << length;
+  // The car accelerates from rest into a turn while the two-view start waits for parallax:
+  // where a replayed frame's pose interpolated along the two-view motion is too far off, the
+  // motion of the frame before holds, and no frame needs the tracker's hypotheses (without
+  // that second guess, 4 did).
+  EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "hypothesis_frames"), 0);
 }
 
 // A KITTI-layout run that used `frames` frames from o.first on: every one tracked, in one
