@@ -41,8 +41,9 @@ struct RunSnapshot {
   // Deterministic replay: relocalisations tried before constraint search had indexed every
   // keyframe handed on to it (it was still busy after TrackingOptions::relocalise_wait_s).
   int relocalise_waits_timed_out = 0;
-  // Frames whose first alignment (from the motion model's guess) fell short, so that the
-  // tracker searched its hypotheses (alternative motions, rotations around the guess).
+  // Frames whose guesses fell short (the motion model's; for a frame replayed after the
+  // two-view start, its interpolated pose and then constant velocity), so that the tracker
+  // searched its hypotheses (alternative motions, rotations around the guess).
   int hypothesis_frames = 0;
   int submaps = 0;        // sub-maps started after tracking losses
   int submap_joins = 0;   // parts of the pose graph joined by a constraint

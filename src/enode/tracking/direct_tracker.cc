@@ -208,6 +208,12 @@ TrackResult DirectTracker::TrackFrom(const TrackingReference& ref,
 
 namespace {
 
+// Which of two alignments of the same frame wins: one that is not lost beats a lost one,
+// then the photometric score decides.
+bool Better(const TrackResult& a, const TrackResult& b) {
+  return (b.lost && !a.lost) || (a.lost == b.lost && a.score < b.score);
+}
+
 // The 26 directions of a 3x3x3 neighbourhood: axes, their pairs and triples, unit length.
 std::vector<Eigen::Vector3d> RingDirections() {
   std::vector<Eigen::Vector3d> dirs;
@@ -251,8 +257,7 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
     second.attempts = 2;
     second.point_evaluations = point_evaluations_;
     if (!second.lost && second.inlier_fraction >= want) return second;
-    if ((first.lost && !second.lost) || (second.lost == first.lost && second.score < first.score))
-      first = second;
+    if (Better(second, first)) first = second;
   }
   // More hypotheses: the caller's alternatives, then rotations around the guess (a camera
   // turning faster or slower than it did). Each is aligned on the coarse levels only.
@@ -279,8 +284,7 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
   for (int i = 0; i < refine; ++i) {
     const TrackResult r = TrackFrom(ref, frame, coarse[i].second, prior, options_.finest_level,
                                     std::max(coarse_finest - 1, options_.finest_level));
-    // The photometric score decides; a result that is not lost beats a lost one.
-    if ((best.lost && !r.lost) || (r.lost == best.lost && r.score < best.score)) best = r;
+    if (Better(r, best)) best = r;
   }
   const Rigid3d best_from_first = best.frame_from_kf * first.frame_from_kf.Inverse();
   DSLAM_VLOG(2, "tracking") << "hypotheses: first inliers " << first.inlier_fraction << " score "
