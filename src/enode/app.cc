@@ -269,6 +269,9 @@ common::Status AppOptions::Check() const {
           "--init-parallax, --init-leaving-parallax and --init-last-chance-parallax must be "
           "angles in (0, 90) degrees");
   }
+  if (!oracle_poses.empty())
+    if (const common::Result<OracleParts> parts = ParseOracleParts(oracle_parts); !parts.ok())
+      return common::Status::Error("--oracle-parts: " + parts.message());
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   if (tls.verify_host && !tls.enabled())
@@ -357,6 +360,20 @@ int RunApp(const AppOptions& options) {
   mapping_options.deterministic = deterministic;
   mapping_options.first_local_id = loaded ? NextLocalId(*loaded) : 0;
   mapping_options.first_submap = loaded ? NextSubmap(*loaded) : 1;
+  if (!options.oracle_poses.empty()) {
+    common::Result<common::Trajectory> truth = common::ReadTumTrajectory(options.oracle_poses);
+    if (!truth.ok() || truth->empty()) {
+      DSLAM_LOG(ERROR, "app") << "--oracle-poses " << options.oracle_poses << ": "
+                              << (truth.ok() ? "no poses" : truth.message());
+      return kExitError;
+    }
+    const size_t n = truth->size();
+    mapping_options.oracle = std::make_shared<const PoseOracle>(
+        std::move(*truth), *ParseOracleParts(options.oracle_parts));
+    DSLAM_LOG(WARNING, "app") << "diagnostic: the depth filter observes with the true "
+                              << options.oracle_parts << " of " << n << " poses from "
+                              << options.oracle_poses << " (--oracle-poses)";
+  }
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;
   input_options.live = live;

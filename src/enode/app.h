@@ -82,6 +82,10 @@ struct AppOptions {
   std::string save_map;
   std::string load_map;
   int load_relocalise_frames = 30;
+  // Diagnostic for sequences with ground truth (enode/pipeline/pose_oracle.h): a TUM file of
+  // the true camera poses, and which parts of them the depth filter observes with.
+  std::string oracle_poses;
+  std::string oracle_parts = "rotation";
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

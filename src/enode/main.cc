@@ -152,6 +152,13 @@ int main(int argc, char** argv) {
   flags.Add("load-relocalise-frames", &o.load_relocalise_frames,
             "with --load-map: frames tried against the loaded map before two-view "
             "initialisation starts a new one");
+  flags.Add("oracle-poses", &o.oracle_poses,
+            "diagnostic, sequences with ground truth only: a TUM file of the true camera poses; "
+            "the depth filter observes every frame with parts of its true pose (--oracle-parts), "
+            "tracking and its output stay as they are");
+  flags.Add("oracle-parts", &o.oracle_parts,
+            "with --oracle-poses: rotation (the true rotation), direction (the true translation "
+            "direction, tracking's length) or both");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
             "finest pyramid level used by tracking (0 = full resolution)");

@@ -128,7 +128,11 @@ void MappingStage::HandleTracked(const TrackedFrame& tf) {
     Publish(std::nullopt);  // stale frame (asynchronous mode): just answer
     return;
   }
-  current_->depth->Observe(*tf.frame->pyramid, tf.frame_from_kf, tf.affine_a, tf.affine_b,
+  const Rigid3d observed_from_kf =
+      options_.oracle ? options_.oracle->Apply(tf.frame->timestamp_s, current_->frame->timestamp_s,
+                                               tf.frame_from_kf)
+                      : tf.frame_from_kf;
+  current_->depth->Observe(*tf.frame->pyramid, observed_from_kf, tf.affine_a, tf.affine_b,
                            /*create=*/true, tf.vignette.get());
   const bool young = ++current_->frames_observed <= options_.refresh_young_frames;
   const bool refresh = tf.make_keyframe || young ||

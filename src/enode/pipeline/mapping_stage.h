@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "common/camera/pinhole_camera.h"
+#include "enode/pipeline/pose_oracle.h"
 #include "common/concurrency/bounded_queue.h"
 #include "enode/mapping/depth_map.h"
 #include "enode/tracking/direct_tracker.h"
@@ -62,6 +63,9 @@ struct MappingStageOptions {
   // keyframe.
   int refresh_every = 2;
   int refresh_young_frames = 3;
+  // Diagnostic (pose_oracle.h; null: off): the depth filter observes with parts of the true
+  // pose.
+  std::shared_ptr<const PoseOracle> oracle;
 };
 
 class MappingStage {
