@@ -367,11 +367,11 @@ int RunApp(const AppOptions& options) {
                               << (truth.ok() ? "no poses" : truth.message());
       return kExitError;
     }
-    const size_t n = truth->size();
     mapping_options.oracle = std::make_shared<const PoseOracle>(
         std::move(*truth), *ParseOracleParts(options.oracle_parts));
     DSLAM_LOG(WARNING, "app") << "diagnostic: the depth filter observes with the true "
-                              << options.oracle_parts << " of " << n << " poses from "
+                              << options.oracle_parts << " of " << mapping_options.oracle->size()
+                              << " poses from "
                               << options.oracle_poses << " (--oracle-poses)";
   }
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;

@@ -12,12 +12,12 @@
 #include <optional>
 
 #include "common/camera/pinhole_camera.h"
-#include "enode/pipeline/pose_oracle.h"
 #include "common/concurrency/bounded_queue.h"
 #include "enode/mapping/depth_map.h"
 #include "enode/tracking/direct_tracker.h"
 #include "enode/window/photometric_window.h"
 #include "enode/pipeline/messages.h"
+#include "enode/pipeline/pose_oracle.h"
 
 namespace dslam::enode {
 
