@@ -272,6 +272,8 @@ common::Status AppOptions::Check() const {
   if (!oracle_poses.empty())
     if (const common::Result<OracleParts> parts = ParseOracleParts(oracle_parts); !parts.ok())
       return common::Status::Error("--oracle-parts: " + parts.message());
+  if (oracle_tracking && oracle_poses.empty())
+    return common::Status::Error("--oracle-tracking needs --oracle-poses");
   if (input.pyramid_levels < 2 || input.pyramid_levels > 7)
     return common::Status::Error("--pyramid-levels must be in [2, 7]");
   if (tls.verify_host && !tls.enabled())
@@ -373,6 +375,10 @@ int RunApp(const AppOptions& options) {
                               << options.oracle_parts << " of " << mapping_options.oracle->size()
                               << " poses from "
                               << options.oracle_poses << " (--oracle-poses)";
+    if (options.oracle_tracking) {
+      tracking_options.rotation_oracle = mapping_options.oracle;
+      DSLAM_LOG(WARNING, "app") << "diagnostic: tracking holds the true rotation (--oracle-tracking)";
+    }
   }
   tracking_options.start_relocalise_frames = loaded ? options.load_relocalise_frames : 0;
   InputStageOptions input_options = options.input;

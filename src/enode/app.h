@@ -86,6 +86,8 @@ struct AppOptions {
   // the true camera poses, and which parts of them the depth filter observes with.
   std::string oracle_poses;
   std::string oracle_parts = "rotation";
+  // ... and tracking aligns every frame with the true rotation held (the rest estimated).
+  bool oracle_tracking = false;
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

@@ -155,10 +155,13 @@ int main(int argc, char** argv) {
   flags.Add("oracle-poses", &o.oracle_poses,
             "diagnostic, sequences with ground truth only: a TUM file of the true camera poses; "
             "the depth filter observes every frame with parts of its true pose (--oracle-parts), "
-            "tracking and its output stay as they are");
+            "tracking and its output stay as they are (unless --oracle-tracking)");
   flags.Add("oracle-parts", &o.oracle_parts,
             "with --oracle-poses: rotation (the true rotation), direction (the true translation "
             "direction, tracking's length) or both");
+  flags.AddSwitch("oracle-tracking", &o.oracle_tracking,
+                  "with --oracle-poses: tracking too aligns every frame with its true rotation "
+                  "relative to the keyframe held, translation and brightness estimated");
   flags.Add("pyramid-levels", &o.input.pyramid_levels, "image pyramid levels (tracking)");
   flags.Add("track-finest-level", &o.tracking.tracker.finest_level,
             "finest pyramid level used by tracking (0 = full resolution)");

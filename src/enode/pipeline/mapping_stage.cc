@@ -247,7 +247,8 @@ void MappingStage::Publish(std::optional<Rigid3d> second_from_kf, std::optional<
     current_->depth->Export(&d, &v);
     up.reference = BuildTrackingReference(current_->id, current_->world_from_kf, camera_,
                                           *current_->frame->pyramid, std::move(d), v,
-                                          options_.tracking_max_points);
+                                          options_.tracking_max_points,
+                                          current_->frame->timestamp_s);
   }
   up.second_from_kf = second_from_kf;
   up.relocalised = relocalised;

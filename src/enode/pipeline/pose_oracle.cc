@@ -31,6 +31,13 @@ const common::Rigid3d* PoseOracle::Find(double t) const {
   return &best->world_from_cam;
 }
 
+std::optional<Eigen::Quaterniond> PoseOracle::Rotation(double frame_s, double keyframe_s) const {
+  const common::Rigid3d* world_from_frame = Find(frame_s);
+  const common::Rigid3d* world_from_kf = Find(keyframe_s);
+  if (!world_from_frame || !world_from_kf) return std::nullopt;
+  return (world_from_frame->Inverse() * *world_from_kf).rotation;
+}
+
 common::Rigid3d PoseOracle::Apply(double frame_s, double keyframe_s,
                                   const common::Rigid3d& tracked) const {
   const common::Rigid3d* world_from_frame = Find(frame_s);

@@ -2,9 +2,12 @@
 // frame with parts of its true pose relative to the keyframe instead of tracking's, while
 // tracking, its output and the rest of mapping stay as they are. What the filter then gains
 // is what tracking's error costs it (docs/enode.md, "Unfinished": tracking's rotation error
-// through a turn). Not for use without ground truth.
+// through a turn). With enode --oracle-tracking, tracking itself aligns every frame with the
+// true rotation held (Rotation below): what a perfect rotation estimate would give the whole
+// node. Not for use without ground truth.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "common/core/status.h"
@@ -32,6 +35,9 @@ class PoseOracle {
   // true frame_from_kf between the frames stamped `frame_s` and `keyframe_s`; unchanged when
   // either has no true pose or the true motion has no translation.
   common::Rigid3d Apply(double frame_s, double keyframe_s, const common::Rigid3d& tracked) const;
+  // The true rotation of frame_from_kf between the frames stamped `frame_s` and
+  // `keyframe_s`; none when either has no true pose.
+  std::optional<Eigen::Quaterniond> Rotation(double frame_s, double keyframe_s) const;
 
   size_t size() const { return truth_.size(); }
 

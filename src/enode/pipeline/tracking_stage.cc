@@ -350,8 +350,12 @@ void TrackingStage::TrackFrame(const FramePtr& frame, const Rigid3d* interpolate
   }
   const auto t0 = std::chrono::steady_clock::now();
   DirectTracker& tracker = replaying && !options_.deterministic ? replay_tracker_ : tracker_;
+  tracker.HoldRotation(options_.rotation_oracle && ref_->timestamp_s >= 0.0
+                           ? options_.rotation_oracle->Rotation(frame->timestamp_s, ref_->timestamp_s)
+                           : std::nullopt);
   const TrackResult res = tracker.Track(*ref_, *frame->pyramid, guess, affine_a_, affine_b_,
                                         alternatives, last_inlier_fraction_, second_guess);
+  tracker.HoldRotation(std::nullopt);
   if (res.searched) recorder_->AddHypothesisFrame();
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

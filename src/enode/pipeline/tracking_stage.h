@@ -14,6 +14,7 @@
 #include "common/concurrency/bounded_queue.h"
 #include "enode/constraint_search/map_index.h"
 #include "enode/pipeline/messages.h"
+#include "enode/pipeline/pose_oracle.h"
 #include "enode/pipeline/run_recorder.h"
 #include "enode/tracking/direct_tracker.h"
 #include "enode/tracking/two_view_initializer.h"
@@ -84,6 +85,10 @@ struct TrackingStageOptions {
     v.enabled = false;
     return v;
   }();
+  // Diagnostic (pose_oracle.h, enode --oracle-tracking; null: off): every frame is aligned
+  // with its true rotation relative to the keyframe held, translation and brightness
+  // estimated; the depth filter then observes that pose.
+  std::shared_ptr<const PoseOracle> rotation_oracle;
 };
 
 // Fraction of pyramid level 1's pixels with |gradient| >= min_gradient.

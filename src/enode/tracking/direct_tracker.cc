@@ -151,7 +151,14 @@ DirectTracker::Accumulator DirectTracker::OptimiseLevel(const ReferenceLevel& re
   for (int it = 0; it < max_iterations; ++it) {
     Eigen::Matrix<float, 8, 8> A = cur.H;
     for (int p = 0; p < 8; ++p) A(p, p) *= (1.f + lambda);
-    const Eigen::Matrix<float, 8, 1> delta = -A.ldlt().solve(cur.g);
+    Eigen::Matrix<float, 8, 1> g = cur.g;
+    if (held_rotation_) {  // no rotation step: rows and columns 3-5 decoupled, zero gradient
+      A.middleRows<3>(3).setZero();
+      A.middleCols<3>(3).setZero();
+      A.block<3, 3>(3, 3).setIdentity();
+      g.segment<3>(3).setZero();
+    }
+    const Eigen::Matrix<float, 8, 1> delta = -A.ldlt().solve(g);
     if (!delta.allFinite()) break;
     State next = *state;
     next.pose = Rigid3d::Exp(delta.head<6>().cast<double>()) * state->pose;
@@ -183,6 +190,7 @@ TrackResult DirectTracker::TrackFrom(const TrackingReference& ref,
       std::min(coarsest_level >= 0 ? coarsest_level : options_.coarsest_level, num_levels - 1);
   const int finest = std::min(finest_level, coarsest);
   State s = start;
+  if (held_rotation_) s.pose.rotation = *held_rotation_;
   Accumulator acc;
   for (int l = coarsest; l >= finest; --l) {
     const int iterations = l == 0 ? options_.max_iterations_level0 : options_.max_iterations;

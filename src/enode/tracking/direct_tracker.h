@@ -3,6 +3,7 @@
 // variance-normalised residuals with Huber weights (docs/enode.md, "Tracking").
 #pragma once
 
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -86,6 +87,11 @@ class DirectTracker {
 
   const TrackerOptions& options() const { return options_; }
 
+  // A diagnostic (enode --oracle-tracking): the next Track calls keep frame_from_kf's
+  // rotation at `rotation` and estimate only the translation and the brightness; null: the
+  // whole pose again. The information returned is still the photometric one.
+  void HoldRotation(const std::optional<Eigen::Quaterniond>& rotation) { held_rotation_ = rotation; }
+
   // The camera's fall-off the comparisons divide by (identity: none).
   void SetVignette(const common::Vignette& vignette) { vignette_ = vignette; }
   const common::Vignette& vignette() const { return vignette_; }
@@ -150,6 +156,7 @@ class DirectTracker {
 
   TrackerOptions options_;
   common::Vignette vignette_;
+  std::optional<Eigen::Quaterniond> held_rotation_;
   // With a vignette: per level and point, the reference intensity divided by the fall-off
   // (filled by Track for its reference).
   std::vector<std::vector<float>> divided_ref_intensity_;

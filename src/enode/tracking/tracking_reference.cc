@@ -56,10 +56,11 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const common::ImagePyramid& pyramid,
                                             std::vector<float> inv_depth,
                                             const std::vector<float>& variance,
-                                            int max_points_per_level) {
+                                            int max_points_per_level, double timestamp_s) {
   auto ref = std::make_shared<TrackingReference>();
   ref->id = id;
   ref->world_from_kf = world_from_kf;
+  ref->timestamp_s = timestamp_s;
   const int levels = pyramid.num_levels();
   ref->levels.resize(levels);
   const int w0 = pyramid.level(0).width, h0 = pyramid.level(0).height;

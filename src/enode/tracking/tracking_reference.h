@@ -29,6 +29,7 @@ struct TrackingReference {
   // Pose of the keyframe in the node's map, fixed when the keyframe is created.
   common::Sim3d world_from_kf;
   float mean_inv_depth = 1.f;
+  double timestamp_s = -1.0;  // the keyframe's frame time (-1: not given)
   std::vector<ReferenceLevel> levels;
   // The whole level-0 inverse depth (width x height, 0 = no depth), before levels[0] was
   // thinned to max_points_per_level: what the AR window draws and places cubes on.
@@ -47,7 +48,8 @@ TrackingReferencePtr BuildTrackingReference(common::KeyframeId id,
                                             const common::ImagePyramid& pyramid,
                                             std::vector<float> inv_depth,
                                             const std::vector<float>& variance,
-                                            int max_points_per_level = 0);
+                                            int max_points_per_level = 0,
+                                            double timestamp_s = -1.0);
 
 // The keyframe's semi-dense points in its own coordinates, from full_inv_depth (every pixel
 // with depth; else the thinned finest level): what the AR window draws and places on.

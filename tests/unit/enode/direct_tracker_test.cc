@@ -27,7 +27,18 @@ struct Scene {
       if (l0.gradient_sq[i] < 16.f) d[i] = v[i] = 0.f;
     ref = BuildTrackingReference({0, 0}, common::Sim3d(), cam, *kf_pyr, d, v);
   }
+  // The plane seen from `xi` (world_from_frame = Exp(xi); the keyframe is the world).
+  common::ImagePyramid Frame(const Eigen::Matrix<double, 6, 1>& xi) const {
+    return common::ImagePyramid(plane.Render(cam, Rigid3d::Exp(xi)), 4);
+  }
 };
+
+// Coarse to fine from pyramid level 3.
+DirectTracker CoarseToFineTracker() {
+  TrackerOptions opt;
+  opt.coarsest_level = 3;
+  return DirectTracker(opt);
+}
 
 TEST(DirectTrackerTest, RecoversKnownMotion) {
   Scene s;
@@ -67,6 +78,34 @@ TEST(DirectTrackerTest, EstimatesAffineBrightness) {
   // a * I_frame + b = I_kf  =>  a = 1.25, b = -25.
   EXPECT_NEAR(r.affine_a, 1.25f, 0.03f);
   EXPECT_NEAR(r.affine_b, -25.f, 4.f);
+}
+
+// With the rotation held (enode --oracle-tracking), the alignment keeps it to the bit and
+// finds the translation: the true rotation gives the true translation; a held rotation
+// half a degree off stays held (a free alignment would have returned the true one).
+TEST(DirectTrackerTest, HeldRotationIsKeptAndTheTranslationEstimated) {
+  Scene s;
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.06, -0.04, 0.10, 0.02, -0.03, 0.015;
+  const common::ImagePyramid frame = s.Frame(xi);
+  const Rigid3d truth = Rigid3d::Exp(xi).Inverse();
+  DirectTracker tracker = CoarseToFineTracker();
+  tracker.HoldRotation(truth.rotation);
+  const TrackResult held = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  ASSERT_FALSE(held.lost);
+  EXPECT_EQ(held.frame_from_kf.rotation.coeffs(), truth.rotation.coeffs());
+  EXPECT_LT((held.frame_from_kf.translation - truth.translation).norm(), 0.003);
+
+  const Eigen::Quaterniond off =
+      truth.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d::UnitX()));
+  tracker.HoldRotation(off);
+  const TrackResult wrong = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  EXPECT_EQ(wrong.frame_from_kf.rotation.coeffs(), off.coeffs());
+
+  tracker.HoldRotation(std::nullopt);
+  const TrackResult free = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
+  EXPECT_LT(common::RotationAngle(free.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+            0.05);
 }
 
 TEST(DirectTrackerTest, DetectsLossOnUnrelatedImage) {

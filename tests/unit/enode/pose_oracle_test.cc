@@ -54,6 +54,15 @@ TEST_F(PoseOracleTest, AFrameWithoutATruePoseKeepsTrackingsPose) {
   }
 }
 
+TEST_F(PoseOracleTest, RotationIsTheTrueFrameFromKeyframeRotationWhenBothArePosed) {
+  const PoseOracle oracle(Truth(), OracleParts::kDirection);  // whatever the parts
+  const std::optional<Eigen::Quaterniond> r = oracle.Rotation(2.0, 1.0);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_LT(r->angularDistance(truth.rotation), 1e-12);
+  EXPECT_FALSE(oracle.Rotation(2.0, 0.5).has_value());
+  EXPECT_FALSE(oracle.Rotation(3.0, 1.0).has_value());
+}
+
 TEST(PoseOracleParts, ParsesTheThreeNamesAndRefusesOthers) {
   EXPECT_EQ(*ParseOracleParts("rotation"), OracleParts::kRotation);
   EXPECT_EQ(*ParseOracleParts("direction"), OracleParts::kDirection);
