@@ -31,19 +31,25 @@ const common::Rigid3d* PoseOracle::Find(double t) const {
   return &best->world_from_cam;
 }
 
-std::optional<Eigen::Quaterniond> PoseOracle::Rotation(double frame_s, double keyframe_s) const {
+std::optional<common::Rigid3d> PoseOracle::FrameFromKeyframe(double frame_s,
+                                                              double keyframe_s) const {
   const common::Rigid3d* world_from_frame = Find(frame_s);
   const common::Rigid3d* world_from_kf = Find(keyframe_s);
   if (!world_from_frame || !world_from_kf) return std::nullopt;
-  return (world_from_frame->Inverse() * *world_from_kf).rotation;
+  return world_from_frame->Inverse() * *world_from_kf;
+}
+
+std::optional<Eigen::Quaterniond> PoseOracle::Rotation(double frame_s, double keyframe_s) const {
+  const std::optional<common::Rigid3d> truth = FrameFromKeyframe(frame_s, keyframe_s);
+  if (!truth) return std::nullopt;
+  return truth->rotation;
 }
 
 common::Rigid3d PoseOracle::Apply(double frame_s, double keyframe_s,
                                   const common::Rigid3d& tracked) const {
-  const common::Rigid3d* world_from_frame = Find(frame_s);
-  const common::Rigid3d* world_from_kf = Find(keyframe_s);
-  if (!world_from_frame || !world_from_kf) return tracked;
-  const common::Rigid3d truth = world_from_frame->Inverse() * *world_from_kf;
+  const std::optional<common::Rigid3d> found = FrameFromKeyframe(frame_s, keyframe_s);
+  if (!found) return tracked;
+  const common::Rigid3d& truth = *found;
   common::Rigid3d out = tracked;
   if (parts_ != OracleParts::kDirection) out.rotation = truth.rotation;
   if (parts_ != OracleParts::kRotation && truth.translation.norm() > 1e-12)

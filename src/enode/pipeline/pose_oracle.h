@@ -43,6 +43,8 @@ class PoseOracle {
 
  private:
   const common::Rigid3d* Find(double t) const;
+  // The true frame_from_kf between the two stamps; none when either has no true pose.
+  std::optional<common::Rigid3d> FrameFromKeyframe(double frame_s, double keyframe_s) const;
 
   common::Trajectory truth_;  // sorted by time
   OracleParts parts_;
