@@ -301,11 +301,16 @@ common::Status App::SendMerge(uint32_t node, const common::MergeCommand& c) {
       merges_.push_back(
           {t_s, a, b, a == node ? c.own_map_from_peer_map : c.own_map_from_peer_map.Inverse()});
   }
-  if (state_) {
-    const common::Status recorded = state_->RecordMerge(node, c);
+  if (state_) {  // sent again with a new peer address: the restored command carries it
+    const common::Status recorded = state_->UpdateMergeCommand(node, c);
     if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
   }
   return server_.Send(node, c, common::Priority::kControl);
+}
+
+common::Status App::RecordMerge(uint32_t node_a, const common::MergeCommand& to_a, uint32_t node_b,
+                                const common::MergeCommand& to_b) {
+  return state_ ? state_->RecordMerge(node_a, to_a, node_b, to_b) : common::Status::Ok();
 }
 
 }  // namespace dslam::mnode

@@ -95,6 +95,8 @@ class App : public CommandChannel {
 
   common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) override;
   common::Status SendMerge(uint32_t node, const common::MergeCommand& c) override;
+  common::Status RecordMerge(uint32_t node_a, const common::MergeCommand& to_a, uint32_t node_b,
+                             const common::MergeCommand& to_b) override;
 
  private:
   const AppOptions options_;

@@ -15,6 +15,12 @@ class CommandChannel {
   virtual ~CommandChannel() = default;
   virtual common::Status SendLoopClosure(uint32_t node, const common::LoopClosureCommand& c) = 0;
   virtual common::Status SendMerge(uint32_t node, const common::MergeCommand& c) = 0;
+  // A merge just decided, its commands to both nodes, before the decision is announced or
+  // either is sent: an mnode with a state dir persists it here, as one decision.
+  virtual common::Status RecordMerge(uint32_t /*node_a*/, const common::MergeCommand& /*to_a*/,
+                                     uint32_t /*node_b*/, const common::MergeCommand& /*to_b*/) {
+    return common::Status::Ok();
+  }
 };
 
 }  // namespace dslam::mnode

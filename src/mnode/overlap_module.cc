@@ -24,6 +24,10 @@ OverlapModule::OverlapModule(OverlapModuleOptions options, CommandChannel* chann
     if (!kf) return std::nullopt;
     return kf->timestamp_s;
   });
+  planner_.SetMergeRecorder([this](const OutgoingCommand& a, const OutgoingCommand& b) {
+    return channel_->RecordMerge(a.to_node, std::get<common::MergeCommand>(a.command), b.to_node,
+                                 std::get<common::MergeCommand>(b.command));
+  });
 }
 
 OverlapModule::~OverlapModule() { Stop(); }

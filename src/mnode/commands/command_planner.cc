@@ -317,6 +317,12 @@ std::vector<OutgoingCommand> CommandPlanner::OnOverlaps(const std::vector<Detect
                                                     .Add("inliers", o.inliers)
                                                     .str();
     pairs += "]";
+    if (record_merge_) {
+      const common::Status recorded = record_merge_(out[out.size() - 2], out.back());
+      if (!recorded.ok())
+        DSLAM_LOG(ERROR, "commands") << "merge of nodes " << d->node_a << " and " << d->node_b
+                                     << " not persisted: " << recorded.message();
+    }
     if (log_)
       log_->Write("merge", JsonObject()
                                .Add("node_a", d->node_a)

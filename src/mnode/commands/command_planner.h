@@ -52,6 +52,13 @@ class CommandPlanner {
     timestamp_of_ = std::move(lookup);
   }
 
+  // Persists a merge as it is decided, before its event is written and its commands are
+  // returned (a failure is logged; the commands still go out).
+  void SetMergeRecorder(
+      std::function<common::Status(const OutgoingCommand&, const OutgoingCommand&)> record) {
+    record_merge_ = std::move(record);
+  }
+
   std::vector<OutgoingCommand> OnOverlaps(const std::vector<DetectedOverlap>& overlaps,
                                           const FusionGraph::PoseLookup& poses);
   // A keyframe arrived (announces a new sub-map once).
@@ -117,6 +124,7 @@ class CommandPlanner {
   FusionGraph graph_;
   EventLog* log_;
   std::function<std::optional<double>(common::KeyframeId)> timestamp_of_;
+  std::function<common::Status(const OutgoingCommand&, const OutgoingCommand&)> record_merge_;
   std::map<uint32_t, std::string> addresses_;
   std::vector<OutgoingCommand> issued_merges_;  // every merge command sent, for re-delivery
   // The transform of each merge decided in this process, map_a_from_map_b by (a, b), a < b.

@@ -292,6 +292,13 @@ common::Result<PersistedState> StateStore::Load() const {
     }
     state.pose_graphs.push_back(std::make_shared<const common::PoseGraph>(std::move(*graph)));
   }
+  {
+    std::ifstream in(dir_ + "/decisions.log");
+    std::string header;
+    std::getline(in, header);  // checked by Open
+    ReadDecisions(in, &state);
+  }
+  const std::set<std::pair<uint32_t, uint32_t>> decided(state.merges.begin(), state.merges.end());
   std::vector<fs::path> merge_files;
   for (const auto& entry : fs::directory_iterator(fs::path(dir_) / "merges"))
     if (entry.path().extension() == ".mc") merge_files.push_back(entry.path());
@@ -306,12 +313,14 @@ common::Result<PersistedState> StateStore::Load() const {
       state.skipped_files++;
       continue;
     }
+    if (!decided.count({std::min(to, peer), std::max(to, peer)})) {
+      // Written for a decision the process died before committing: decided again.
+      DSLAM_LOG(WARNING, kModule) << "ignoring " << file.string()
+                                  << ": its merge was not committed";
+      continue;
+    }
     state.merge_commands.emplace_back(to, std::move(*merge));
   }
-  std::ifstream in(dir_ + "/decisions.log");
-  std::string header;
-  std::getline(in, header);  // checked by Open
-  ReadDecisions(in, &state);
   auto overlaps = ReadOverlapsFile(dir_ + "/overlaps.bin");
   if (!overlaps.ok()) return overlaps.status();
   ReadOverlapRecords(*overlaps, &state.overlaps);
@@ -369,20 +378,36 @@ common::Status StateStore::RecordOverlaps(const std::vector<DetectedOverlap>& ov
   return AppendDurably(dir_ + "/overlaps.bin", records);
 }
 
-common::Status StateStore::RecordMerge(uint32_t to_node, const common::MergeCommand& command) {
-  const uint32_t a = std::min(to_node, command.peer_node), b = std::max(to_node, command.peer_node);
-  bool first = false;
-  {
-    std::lock_guard<std::mutex> lock(decisions_mutex_);
-    first = merges_recorded_.insert({a, b}).second;
-  }
-  if (first)
-    DSLAM_RETURN_IF_ERROR(AppendDecision("merge " + std::to_string(a) + " " + std::to_string(b)));
+common::Status StateStore::WriteMergeCommand(uint32_t to_node,
+                                             const common::MergeCommand& command) const {
   auto bytes = EncodeFile(kMergeMagic, command);
   if (!bytes.ok()) return bytes.status();
   return common::WriteFileAtomically(
       dir_ + "/merges/" + std::to_string(to_node) + "-" + std::to_string(command.peer_node) + ".mc",
       *bytes);
+}
+
+common::Status StateStore::RecordMerge(uint32_t node_a, const common::MergeCommand& to_a,
+                                       uint32_t node_b, const common::MergeCommand& to_b) {
+  DSLAM_RETURN_IF_ERROR(WriteMergeCommand(node_a, to_a));
+  DSLAM_RETURN_IF_ERROR(WriteMergeCommand(node_b, to_b));
+  const std::pair<uint32_t, uint32_t> pair{std::min(node_a, node_b), std::max(node_a, node_b)};
+  {
+    std::lock_guard<std::mutex> lock(decisions_mutex_);
+    if (!merges_recorded_.insert(pair).second) return common::Status::Ok();
+  }
+  return AppendDecision("merge " + std::to_string(pair.first) + " " + std::to_string(pair.second));
+}
+
+common::Status StateStore::UpdateMergeCommand(uint32_t to_node,
+                                              const common::MergeCommand& command) {
+  {
+    std::lock_guard<std::mutex> lock(decisions_mutex_);
+    if (!merges_recorded_.count(
+            {std::min(to_node, command.peer_node), std::max(to_node, command.peer_node)}))
+      return common::Status::Ok();
+  }
+  return WriteMergeCommand(to_node, command);
 }
 
 common::Status StateStore::RecordLoop(common::KeyframeId a, common::KeyframeId b, int inliers) {

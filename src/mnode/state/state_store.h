@@ -4,7 +4,8 @@
 //   DIR/pose_graphs/<node>.pg                  the latest pose graph of each node
 //   DIR/decisions.log                          issued merges and loop closures, one a line
 //   DIR/merges/<to node>-<peer node>.mc        each merge command as sent (re-delivered to
-//                                              a node that connects again)
+//                                              a node that connects again); a pair's two
+//                                              count once its decision line is written
 //   DIR/overlaps.bin                           every verified overlap between two nodes'
 //                                              keyframes (points and deviations), appended
 //                                              before the planner sees it: the fusion graph's
@@ -59,9 +60,15 @@ class StateStore : public KeyframeSink {
 
   void OnKeyframe(const common::KeyframePtr& keyframe) override;
   void OnPoseGraph(const std::shared_ptr<const common::PoseGraph>& graph) override;
-  // From the overlap module's thread, before the command is sent.
-  // The decision line once per pair, and the command to `to_node` (rewritten when sent again).
-  common::Status RecordMerge(uint32_t to_node, const common::MergeCommand& command);
+  // From the overlap module's thread, when a merge is decided, before it is announced or
+  // sent: the commands to both nodes, then the decision line, the commit point. A restart
+  // finds the decision with both its commands, or (killed before the line) neither, and the
+  // fusion graph decides the merge again.
+  common::Status RecordMerge(uint32_t node_a, const common::MergeCommand& to_a, uint32_t node_b,
+                             const common::MergeCommand& to_b);
+  // A decided merge's command as it is sent again (a new peer address): rewritten in place.
+  // A command of a pair never decided is not written.
+  common::Status UpdateMergeCommand(uint32_t to_node, const common::MergeCommand& command);
   common::Status RecordLoop(common::KeyframeId a, common::KeyframeId b, int inliers = 0);
   // From the overlap module's thread, before the planner takes them: the overlaps between
   // keyframes of two different nodes (others are skipped), one write and one sync.
@@ -71,6 +78,7 @@ class StateStore : public KeyframeSink {
 
  private:
   common::Status AppendDecision(const std::string& line);
+  common::Status WriteMergeCommand(uint32_t to_node, const common::MergeCommand& command) const;
   // Appends and syncs (decisions_mutex_ serialises every append).
   common::Status AppendDurably(const std::string& path, std::string_view bytes);
   static common::Status CutTornLine(const std::string& path);

@@ -121,8 +121,11 @@ TEST(FaultDelivery, MnodeRestartWithStateDirKeepsKeyframesAndDecisions) {
       ASSERT_TRUE(link.SendKeyframe(common::testing::MakeTestKeyframe(1, i, 320, 240, 20)));
     ASSERT_TRUE(link.SendPoseGraph(common::testing::MakeTestPoseGraph(1, 5)));
     ASSERT_TRUE(Eventually([&] { return link.unacked_messages() == 0; }));
-    // A merge of nodes 1 and 2 decided through the command channel (as the planner does).
-    ASSERT_TRUE(first.SendMerge(1, common::testing::MakeTestMerge(2)).ok());
+    // A merge of nodes 1 and 2 decided through the command channel (as the planner does:
+    // recorded as one decision, then sent).
+    const common::MergeCommand to_1 = common::testing::MakeTestMerge(2);
+    ASSERT_TRUE(first.RecordMerge(1, to_1, 2, common::testing::MakeTestMerge(1)).ok());
+    ASSERT_TRUE(first.SendMerge(1, to_1).ok());
     first.Stop();
   }
   // While the mnode is down the enode keeps producing.

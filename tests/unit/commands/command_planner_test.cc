@@ -94,9 +94,23 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   planner.SetNodeAddress(2, "10.0.0.2:7002");
   planner.SetNodeSize(1, 30);
   planner.SetNodeSize(2, 10);
+  // The decision is recorded, both commands at once, before its event is written.
+  std::vector<std::pair<OutgoingCommand, OutgoingCommand>> recorded;
+  int merge_events_when_recorded = -1;
+  planner.SetMergeRecorder([&](const OutgoingCommand& a, const OutgoingCommand& b) {
+    recorded.emplace_back(a, b);
+    merge_events_when_recorded = CountLines(path, "\"merge\"");
+    return common::Status::Ok();
+  });
   EXPECT_TRUE(planner.OnOverlaps({Overlap({2, 5}, {1, 3}, 40)}, Identity).empty());
+  EXPECT_TRUE(recorded.empty());
   auto cmds = planner.OnOverlaps({Overlap({2, 6}, {1, 4}, 40)}, Identity);
   ASSERT_EQ(cmds.size(), 2u);
+  ASSERT_EQ(recorded.size(), 1u);
+  EXPECT_EQ(merge_events_when_recorded, 0);
+  EXPECT_EQ(recorded[0].first.to_node, 1u);
+  EXPECT_EQ(recorded[0].second.to_node, 2u);
+  EXPECT_EQ(std::get<common::MergeCommand>(recorded[0].second.command).peer_node, 1u);
   const auto& to1 = std::get<common::MergeCommand>(cmds[0].command);
   const auto& to2 = std::get<common::MergeCommand>(cmds[1].command);
   EXPECT_EQ(cmds[0].to_node, 1u);
@@ -130,6 +144,7 @@ TEST(CommandPlanner, MergeOrdersBothNodesOnceWithInverseTransforms) {
   EXPECT_EQ(planner.inter_map_issued(), 1);
   EXPECT_EQ(planner.loops_issued(), 0);
   EXPECT_EQ(CountLines(path, "\"merge\""), 1);
+  EXPECT_EQ(recorded.size(), 1u);  // loop closures across the merged maps are not merges
   EXPECT_EQ(CountLines(path, "inter_map_edge"), 1);
   EXPECT_EQ(CountLines(path, "refit_moved_deg"), 1);  // how far the merge moved since
   EXPECT_EQ(CountLines(path, "\"overlap\""), 5);

@@ -1,6 +1,7 @@
 // The mnode's decisions.log after a crash: a torn last line (the process died writing it)
 // is cut off when the store opens again, so the next decision starts on a line of its own
-// and is read back, and the decisions before it are kept.
+// and is read back, and the decisions before it are kept. A merge counts once its decision
+// line is written, after both its commands.
 #include "mnode/state/state_store.h"
 
 #include <gtest/gtest.h>
@@ -31,7 +32,7 @@ TEST(StateStore, DecisionAfterATornLineIsKept) {
   {
     StateStore store;
     ASSERT_TRUE(store.Open(dir).ok());
-    ASSERT_TRUE(store.RecordMerge(1, MergeWith(2)).ok());
+    ASSERT_TRUE(store.RecordMerge(1, MergeWith(2), 2, MergeWith(1)).ok());
     ASSERT_TRUE(store.RecordLoop({1, 3}, {1, 9}).ok());
   }
   // The process died in the middle of its next line.
@@ -43,7 +44,7 @@ TEST(StateStore, DecisionAfterATornLineIsKept) {
   StateStore store;
   ASSERT_TRUE(store.Open(dir).ok());
   ASSERT_TRUE(store.RecordLoop({1, 4}, {1, 11}).ok());
-  ASSERT_TRUE(store.RecordMerge(3, MergeWith(1)).ok());
+  ASSERT_TRUE(store.RecordMerge(3, MergeWith(1), 1, MergeWith(3)).ok());
   const std::string text = dslam::testing::ReadText(log);
   EXPECT_EQ(text.find("merge 9"), std::string::npos) << text;
   ASSERT_FALSE(text.empty());
@@ -56,6 +57,42 @@ TEST(StateStore, DecisionAfterATornLineIsKept) {
   EXPECT_EQ(state->loops, loops);
   const std::vector<std::pair<uint32_t, uint32_t>> merges = {{1, 2}, {1, 3}};
   EXPECT_EQ(state->merges, merges);
+}
+
+TEST(StateStore, AMergeIsRestoredWithBothCommandsOrNotAtAll) {
+  const std::string dir = FreshDir("merge_commit");
+  {
+    StateStore store;
+    ASSERT_TRUE(store.Open(dir).ok());
+    ASSERT_TRUE(store.RecordMerge(2, MergeWith(1), 1, MergeWith(2)).ok());
+    common::MergeCommand moved = MergeWith(1);
+    moved.peer_address = "127.0.0.1:7100";  // node 1 came back elsewhere
+    ASSERT_TRUE(store.UpdateMergeCommand(2, moved).ok());
+    // Never decided: not written.
+    ASSERT_TRUE(store.UpdateMergeCommand(3, MergeWith(1)).ok());
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/merges/3-1.mc"));
+  // The process died between the commands of a decision (nodes 3 and 4) and its line.
+  {
+    const std::string other = FreshDir("merge_commit_other");
+    StateStore store;
+    ASSERT_TRUE(store.Open(other).ok());
+    ASSERT_TRUE(store.RecordMerge(3, MergeWith(4), 4, MergeWith(3)).ok());
+    std::filesystem::copy_file(other + "/merges/3-4.mc", dir + "/merges/3-4.mc");
+  }
+  StateStore store;
+  ASSERT_TRUE(store.Open(dir).ok());
+  auto state = store.Load();
+  ASSERT_TRUE(state.ok()) << state.message();
+  const std::vector<std::pair<uint32_t, uint32_t>> merges = {{1, 2}};
+  EXPECT_EQ(state->merges, merges);
+  EXPECT_EQ(state->skipped_files, 0);
+  ASSERT_EQ(state->merge_commands.size(), 2u);
+  for (const auto& [to, command] : state->merge_commands) {
+    EXPECT_TRUE(to == 1 || to == 2) << to;
+    EXPECT_EQ(command.peer_node, 3 - to);
+    EXPECT_EQ(command.peer_address, to == 2 ? "127.0.0.1:7100" : "127.0.0.1:7000");
+  }
 }
 
 TEST(StateStore, AnIntactLogIsLeftAsItIs) {
