@@ -1,6 +1,7 @@
 // Placing a virtual object on the surface under a pixel: the keyframe's semi-dense points
-// are projected into the current view, those near the pixel give the surface point
-// (median depth) and its normal (plane fit), and the object is anchored to the keyframe.
+// are projected into the current view, those near the pixel give the surface (the plane most
+// of them lie on, the nearest counting most) where the pixel's ray meets it, and its normal;
+// the object is anchored to the keyframe.
 // Scripted placement (--ar-script) and the AR window's clicks both end here.
 #pragma once
 
@@ -15,6 +16,10 @@ namespace dslam::enode {
 struct PlacementOptions {
   double radius_px = 12.0;       // neighbourhood of the click
   int min_points = 6;            // fewer semi-dense points there: no surface
+  // The surface is the plane most of the points nearest the pixel lie on, within this
+  // fraction of their median depth (RANSAC over this many three-point planes).
+  double plane_tolerance_rel = 0.005;
+  int plane_hypotheses = 200;
   double size_rel_depth = 0.15;  // default cube edge, relative to the surface depth
 };
 

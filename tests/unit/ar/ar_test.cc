@@ -68,6 +68,25 @@ TEST(ObjectPlacement, OnPointsIsPlacementOnTheKeyframesDepth) {
   EXPECT_FALSE(PlaceOnPoints({}, kf.id, kf_from_cam.Inverse(), Camera(), click, {}).ok());
 }
 
+// A click beside an object's edge: the object's face (7.5 % nearer, within the 12 px around
+// the pixel) must not tilt the surface or move the anchor off the plane the pixel is on.
+TEST(ObjectPlacement, BesideAnEdgeSitsOnTheSurfaceUnderThePixel) {
+  common::Keyframe kf = PlaneKeyframe();
+  const Eigen::Vector2d click(200.0, 90.0);
+  for (int y = 0; y < kf.inv_depth.rows; ++y)
+    for (int x = 205; x < kf.inv_depth.cols; ++x)
+      if (float& d = kf.inv_depth.at<float>(y, x); d > 0) d = static_cast<float>(1.0 / 1.85);
+  auto obj = PlaceOnSurface(kf, kf.map_from_kf.Inverse(), Camera(), click, {});
+  ASSERT_TRUE(obj.ok()) << obj.message();
+  EXPECT_NEAR(obj->anchor_from_object.translation.z(), 2.0, 1e-6);
+  const Eigen::Vector3d normal = obj->anchor_from_object.rotation * Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(normal.z(), -1.0, 1e-6);
+  // On the face itself (the click moved onto it): the face.
+  auto on_face = PlaceOnSurface(kf, kf.map_from_kf.Inverse(), Camera(), {210.0, 90.0}, {});
+  ASSERT_TRUE(on_face.ok()) << on_face.message();
+  EXPECT_NEAR(on_face->anchor_from_object.translation.z(), 1.85, 1e-6);
+}
+
 TEST(ObjectPlacement, RefusesWhereThereIsNoDepth) {
   common::Keyframe kf = PlaneKeyframe();
   kf.inv_depth.setTo(0);
