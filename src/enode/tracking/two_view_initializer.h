@@ -37,8 +37,10 @@ struct InitializerOptions {
   // starting over: a fast forward camera (KITTI at 2.3 m a frame) loses its corners before
   // 1.5 deg, and each new reference loses the frames before it. A slow camera that reaches
   // max_frames_per_reference still starts over (a later reference can reach the angles
-  // above, a stronger start).
-  double last_chance_parallax_deg = 1.0;
+  // above, a stronger start). The highway at 4 m a frame loses its first reference's
+  // corners after a best view of 0.76 deg (174 inliers): from it every frame is tracked,
+  // where 1 deg started over twice and lost 6 of 13 frames.
+  double last_chance_parallax_deg = 0.7;
   int min_inliers = 60;
   double ransac_threshold_px = 1.0;
   double max_reprojection_px = 2.0;
