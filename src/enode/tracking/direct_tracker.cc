@@ -279,19 +279,31 @@ TrackResult DirectTracker::Track(const TrackingReference& ref, const common::Ima
       starts.push_back(Rigid3d::Exp(xi) * guess);
     }
   const int coarse_finest = std::min(options_.coarsest_level, options_.hypothesis_finest_level);
-  std::vector<std::pair<float, State>> coarse;
+  struct Coarse {
+    float score;
+    State state;
+    Rigid3d start;
+  };
+  std::vector<Coarse> coarse;
   coarse.reserve(starts.size());
   for (const Rigid3d& start : starts) {
     const TrackResult r = TrackFrom(ref, frame, State{start, a, b}, prior, coarse_finest);
-    if (r.inside_fraction > 0.f) coarse.push_back({r.score, State{r.frame_from_kf, r.affine_a, r.affine_b}});
+    if (r.inside_fraction > 0.f)
+      coarse.push_back({r.score, State{r.frame_from_kf, r.affine_a, r.affine_b}, start});
   }
   std::sort(coarse.begin(), coarse.end(),
-            [](const auto& x, const auto& y) { return x.first < y.first; });
+            [](const auto& x, const auto& y) { return x.score < y.score; });
   TrackResult best = first;
   const int refine = std::min<int>(options_.refine_best, static_cast<int>(coarse.size()));
   for (int i = 0; i < refine; ++i) {
-    const TrackResult r = TrackFrom(ref, frame, coarse[i].second, prior, options_.finest_level,
+    const TrackResult r = TrackFrom(ref, frame, coarse[i].state, prior, options_.finest_level,
                                     std::max(coarse_finest - 1, options_.finest_level));
+    // A hypothesis whose alignment slid far from where it started found another basin
+    // (a pan half out of the keyframe's view can score a pose that keeps more points inside
+    // better than the true one): not taken.
+    const double slide_deg =
+        common::RotationAngle((r.frame_from_kf * coarse[i].start.Inverse()).rotation) * 180 / M_PI;
+    if (slide_deg > options_.max_hypothesis_slide_deg) continue;
     if (Better(r, best)) best = r;
   }
   const Rigid3d best_from_first = best.frame_from_kf * first.frame_from_kf.Inverse();

@@ -44,6 +44,10 @@ struct TrackerOptions {
   // lowest photometric cost wins.
   int hypothesis_finest_level = 4;
   int refine_best = 3;
+  // A hypothesis whose aligned rotation ends further than this from its start is not taken.
+  // Winning hypotheses slide up to 8 deg on KITTI 07 and the renders; in a 15 deg-a-frame pan
+  // (S01-A-PAN at --stride 3) two slid 51-57 deg to poses 45 deg off that scored better.
+  double max_hypothesis_slide_deg = 20.0;
   // Lost: fewer than min_points inside, an inlier fraction below lost_inlier_fraction, or
   // fewer than min_good_points inliers.
   float lost_inlier_fraction = 0.25f;

@@ -168,6 +168,29 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
 }
 
+// The same pans at 10 Hz (every 3rd frame: 7.5-15 deg a frame, half the view new each
+// time). The hypothesis search used to take a pose 45 deg off there, one whose alignment
+// had slid 51-57 deg from its start and scored better with more points kept inside the
+// view; the map then went on from it, no frame lost (keyframes 14 % of the path off). As
+// `enode` runs without --mnode: no keyframe interval (with the mnode's 1 s one the second
+// pan still goes wrong, docs/enode.md "Unfinished").
+TEST(EnodeReplayTest, FastPansAtTenHertzAreTrackedWithoutAWrongTurn) {
+  const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0);
+  AppOptions o = Replay(seq, "tum", "camera.yaml", "fast_pans_10hz");
+  o.stride = 3;
+  o.tracking.keyframe_max_interval_s = 0;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "frames"), 100);
+  auto est = common::ReadTumTrajectory(o.out + "/keyframes.tum");
+  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, static_cast<int>(est->size()));
+  const double length = tools::PathLength(*gt);
+  EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
+}
+
 // The same fast pans through a lens that darkens the corners by 35 % (dslam-render
 // --vignetting): with --vignette the node learns the fall-off while tracking and divides it
 // out. Without learning (the default) the pans cost 9x the error (2.1 mm against 0.22 mm over 0.42 m
