@@ -301,7 +301,7 @@ common::Status App::SendMerge(uint32_t node, const common::MergeCommand& c) {
       merges_.push_back(
           {t_s, a, b, a == node ? c.own_map_from_peer_map : c.own_map_from_peer_map.Inverse()});
   }
-  if (state_) {  // sent again with a new peer address: the restored command carries it
+  if (state_) {  // a command sent again with a new peer address is rewritten with it
     const common::Status recorded = state_->UpdateMergeCommand(node, c);
     if (!recorded.ok()) DSLAM_LOG(ERROR, kModule) << recorded.message();
   }

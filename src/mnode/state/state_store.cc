@@ -18,6 +18,11 @@
 namespace dslam::mnode {
 namespace {
 
+// A merge's two nodes, the smaller id first (as its decision line has them).
+std::pair<uint32_t, uint32_t> MergePair(uint32_t a, uint32_t b) {
+  return {std::min(a, b), std::max(a, b)};
+}
+
 constexpr const char* kModule = "state";
 constexpr char kKeyframeMagic[8] = {'D', 'S', 'L', 'A', 'M', 'K', 'F', '\n'};
 constexpr char kPoseGraphMagic[8] = {'D', 'S', 'L', 'A', 'M', 'P', 'G', '\n'};
@@ -313,7 +318,7 @@ common::Result<PersistedState> StateStore::Load() const {
       state.skipped_files++;
       continue;
     }
-    if (!decided.count({std::min(to, peer), std::max(to, peer)})) {
+    if (!decided.count(MergePair(to, peer))) {
       // Written for a decision the process died before committing: decided again.
       DSLAM_LOG(WARNING, kModule) << "ignoring " << file.string()
                                   << ": its merge was not committed";
@@ -379,19 +384,22 @@ common::Status StateStore::RecordOverlaps(const std::vector<DetectedOverlap>& ov
 }
 
 common::Status StateStore::WriteMergeCommand(uint32_t to_node,
-                                             const common::MergeCommand& command) const {
+                                             const common::MergeCommand& command) {
   auto bytes = EncodeFile(kMergeMagic, command);
   if (!bytes.ok()) return bytes.status();
-  return common::WriteFileAtomically(
+  DSLAM_RETURN_IF_ERROR(common::WriteFileAtomically(
       dir_ + "/merges/" + std::to_string(to_node) + "-" + std::to_string(command.peer_node) + ".mc",
-      *bytes);
+      *bytes));
+  std::lock_guard<std::mutex> lock(decisions_mutex_);
+  written_peer_address_[{to_node, command.peer_node}] = command.peer_address;
+  return common::Status::Ok();
 }
 
 common::Status StateStore::RecordMerge(uint32_t node_a, const common::MergeCommand& to_a,
                                        uint32_t node_b, const common::MergeCommand& to_b) {
   DSLAM_RETURN_IF_ERROR(WriteMergeCommand(node_a, to_a));
   DSLAM_RETURN_IF_ERROR(WriteMergeCommand(node_b, to_b));
-  const std::pair<uint32_t, uint32_t> pair{std::min(node_a, node_b), std::max(node_a, node_b)};
+  const std::pair<uint32_t, uint32_t> pair = MergePair(node_a, node_b);
   {
     std::lock_guard<std::mutex> lock(decisions_mutex_);
     if (!merges_recorded_.insert(pair).second) return common::Status::Ok();
@@ -402,9 +410,12 @@ common::Status StateStore::RecordMerge(uint32_t node_a, const common::MergeComma
 common::Status StateStore::UpdateMergeCommand(uint32_t to_node,
                                               const common::MergeCommand& command) {
   {
+    // Only the peer address changes when a command goes out again: a command sent as it
+    // was written (the first send, right after RecordMerge) is not written again.
     std::lock_guard<std::mutex> lock(decisions_mutex_);
-    if (!merges_recorded_.count(
-            {std::min(to_node, command.peer_node), std::max(to_node, command.peer_node)}))
+    if (!merges_recorded_.count(MergePair(to_node, command.peer_node))) return common::Status::Ok();
+    const auto written = written_peer_address_.find({to_node, command.peer_node});
+    if (written != written_peer_address_.end() && written->second == command.peer_address)
       return common::Status::Ok();
   }
   return WriteMergeCommand(to_node, command);

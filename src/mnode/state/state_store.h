@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -78,7 +79,7 @@ class StateStore : public KeyframeSink {
 
  private:
   common::Status AppendDecision(const std::string& line);
-  common::Status WriteMergeCommand(uint32_t to_node, const common::MergeCommand& command) const;
+  common::Status WriteMergeCommand(uint32_t to_node, const common::MergeCommand& command);
   // Appends and syncs (decisions_mutex_ serialises every append).
   common::Status AppendDurably(const std::string& path, std::string_view bytes);
   static common::Status CutTornLine(const std::string& path);
@@ -88,6 +89,9 @@ class StateStore : public KeyframeSink {
   std::string dir_;
   std::mutex decisions_mutex_;  // serialises appends to decisions.log and overlaps.bin
   std::set<std::pair<uint32_t, uint32_t>> merges_recorded_;  // under decisions_mutex_
+  // (to node, peer node) -> the peer address its .mc file holds, written by this process;
+  // under decisions_mutex_.
+  std::map<std::pair<uint32_t, uint32_t>, std::string> written_peer_address_;
   uint64_t write_failures_ = 0;  // input thread only
 };
 
