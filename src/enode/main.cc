@@ -221,6 +221,11 @@ int main(int argc, char** argv) {
             "local window: the new frame sees only the points of its newest this many keyframes (0 = all)");
   flags.Add("window-prior-scale", &o.mapping.window.prior_variance_scale,
             "local window: depth prior variance multiplier");
+  bool window_depth_field = false;
+  flags.AddSwitch("window-depth-field", &window_depth_field,
+                  "local window: the rest of a keyframe's depth follows its refined points by "
+                  "a field over the image and the depth, not one factor; with "
+                  "--window-prior-scale 100 for a wide camera that turns (docs/enode.md)");
   double window_max_sigma = o.mapping.window.max_relative_sigma;
   flags.Add("window-max-sigma", &window_max_sigma,
             "local window: points need inverse-depth sigma below this fraction of it");
@@ -251,6 +256,7 @@ int main(int argc, char** argv) {
   o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
+  o.mapping.window_depth_field = window_depth_field;
   o.tracking.vignette.enabled = vignette;
   o.mapping.window.max_relative_sigma = static_cast<float>(window_max_sigma);
   if (!o.mapping.window.Check()) {

@@ -18,12 +18,13 @@
 namespace dslam::testing {
 
 // The folder of `sequence` rendered at `fps` for `seconds` (TUM layout, camera.yaml beside),
-// with the sensor's radial vignetting when `vignetting` is set.
+// with the sensor's radial vignetting when `vignetting` is set, width x height pixels.
 inline std::string RenderedSequence(const std::string& sequence, double seconds, double fps,
-                                    bool vignetting = false) {
+                                    bool vignetting = false, int width = 640, int height = 480) {
   namespace fs = std::filesystem;
   std::ostringstream name;
   name << sequence << "-" << seconds << "s-" << fps << "fps" << (vignetting ? "-vignetting" : "");
+  if (width != 640 || height != 480) name << "-" << width << "x" << height;
   const fs::path root = fs::path(DSLAM_BINARY_DIR) / "test_out" / "rendered";
   const fs::path dir = root / name.str();
   if (fs::exists(dir / "groundtruth.txt")) return dir.string();
@@ -39,6 +40,8 @@ inline std::string RenderedSequence(const std::string& sequence, double seconds,
   o.fps = fps;
   o.progress = false;
   o.sensor.vignetting = vignetting;
+  o.width = width;
+  o.height = height;
   const auto r = tools::WriteDataset(o);
   EXPECT_TRUE(r.ok()) << r.message();
   fs::rename(tmp, dir, ec);  // fails when another process got there first: use its copy

@@ -293,6 +293,17 @@ void DepthMap::ScaleInvDepth(float factor) {
   }
 }
 
+void DepthMap::ScaleInvDepth(const std::function<float(int, int, float)>& factor) {
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      DepthPixel& p = pixels_[static_cast<size_t>(y) * width_ + x];
+      const float f = factor(x, y, p.inv_depth);
+      p.inv_depth *= f;
+      p.smoothed *= f;
+      p.variance *= f * f;
+    }
+}
+
 void DepthMap::Export(std::vector<float>* inv_depth, std::vector<float>* variance) const {
   inv_depth->resize(pixels_.size());
   variance->resize(pixels_.size());

@@ -4,6 +4,7 @@
 // only.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -84,6 +85,9 @@ class DepthMap {
   float MeanInvDepth() const;
   // d *= factor, v *= factor^2 (changes the keyframe's scale).
   void ScaleInvDepth(float factor);
+  // Each pixel's inverse depth, its smoothed value and variance (squared) times
+  // factor(x, y, inverse depth).
+  void ScaleInvDepth(const std::function<float(int, int, float)>& factor);
 
   // Dense level-0 arrays (0 = no depth), for tracking and export.
   void Export(std::vector<float>* inv_depth, std::vector<float>* variance) const;

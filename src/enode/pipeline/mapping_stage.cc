@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/core/logging.h"
+#include "enode/window/depth_change.h"
 
 namespace dslam::enode {
 
@@ -273,15 +274,11 @@ std::vector<float> MatToVector(const cv::Mat& m) {
   return v;
 }
 
-// Median of refined / prior inverse depth over the refined points (1 when none).
-double ScaleChange(const std::vector<WindowPoint>& points) {
-  std::vector<double> r;
-  for (const WindowPoint& p : points)
-    if (p.refined) r.push_back(p.refined_inv_depth / p.inv_depth);
-  if (r.empty()) return 1.0;
-  std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
-  return r[r.size() / 2];
-}
+// A refined point replaces the filter's value only when the solve knows it better than the
+// filter did: with a loose prior (window.prior_variance_scale) a point the frames hardly
+// constrain (a pan) would otherwise come back with the solve's noise (the filter's value
+// and variance stay; the field still scales it).
+bool WriteBack(const WindowPoint& p) { return p.refined_variance <= p.variance; }
 
 WindowKeyframe MakeWindowKeyframe(std::shared_ptr<const common::ImagePyramid> pyramid,
                                   const Sim3d& world_from_kf, double log_a, double b) {
@@ -382,7 +379,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
   std::vector<double> scale_change(kfs.size(), 1.0);
   bool keep = sum.points > 0 && sum.final_cost < sum.initial_cost;
   for (size_t k = n_anchors; k < kfs.size() && keep; ++k) {
-    scale_change[k] = ScaleChange(kfs[k].points);
+    scale_change[k] = DepthChange::Median(kfs[k].points).median();
     if (scale_change[k] > options_.window_max_scale_change ||
         scale_change[k] < 1.0 / options_.window_max_scale_change)
       keep = false;
@@ -397,7 +394,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
                            << (keep ? "" : " (not kept)");
   if (!keep) return tf.frame_from_kf;
   // Back into the keyframes: poses (scale kept), brightness, depth (refined points, the
-  // rest scaled by the keyframe's median change).
+  // rest by the field fitted to their changes, window/depth_change.h).
   auto pose_of = [](const WindowKeyframe& w) {
     return Sim3d(w.world_from_kf.rotation, w.world_from_kf.translation, w.scale);
   };
@@ -406,11 +403,26 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
     e.keyframe->map_from_kf = pose_of(kfs[k]);
     e.log_a = kfs[k].log_a;
     e.b = kfs[k].b;
-    const float f = static_cast<float>(scale_change[k]);
-    e.keyframe->inv_depth *= f;
-    e.keyframe->variance *= f * f;
+    const DepthChange change = options_.window_depth_field
+                                   ? DepthChange::Fit(kfs[k].points, camera_.width, camera_.height)
+                                   : DepthChange::Median(kfs[k].points);
+    if (!change.fitted()) {
+      const float f = static_cast<float>(change.median());
+      e.keyframe->inv_depth *= f;
+      e.keyframe->variance *= f * f;
+    } else {
+      for (int y = 0; y < e.keyframe->inv_depth.rows; ++y) {
+        float* d = e.keyframe->inv_depth.ptr<float>(y);
+        float* v = e.keyframe->variance.ptr<float>(y);
+        for (int x = 0; x < e.keyframe->inv_depth.cols; ++x) {
+          const float f = static_cast<float>(change.At(x, y, d[x]));
+          d[x] *= f;
+          v[x] *= f * f;
+        }
+      }
+    }
     for (const WindowPoint& p : kfs[k].points)
-      if (p.refined) {
+      if (p.refined && WriteBack(p)) {
         e.keyframe->inv_depth.at<float>(p.y, p.x) = static_cast<float>(p.refined_inv_depth);
         e.keyframe->variance.at<float>(p.y, p.x) = static_cast<float>(p.refined_variance);
       }
@@ -419,9 +431,16 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
   current_->world_from_kf = pose_of(cur);
   current_->log_a = cur.log_a;
   current_->b = cur.b;
-  current_->depth->ScaleInvDepth(static_cast<float>(scale_change[n_finished]));
+  const DepthChange change = options_.window_depth_field
+                                 ? DepthChange::Fit(cur.points, camera_.width, camera_.height)
+                                 : DepthChange::Median(cur.points);
+  if (!change.fitted())
+    current_->depth->ScaleInvDepth(static_cast<float>(change.median()));
+  else
+    current_->depth->ScaleInvDepth(
+        [&change](int x, int y, float d) { return static_cast<float>(change.At(x, y, d)); });
   for (const WindowPoint& p : cur.points)
-    if (p.refined)
+    if (p.refined && WriteBack(p))
       current_->depth->SetHypothesis(p.x, p.y, static_cast<float>(p.refined_inv_depth),
                                      static_cast<float>(p.refined_variance),
                                      current_->depth->at(p.x, p.y).validity);

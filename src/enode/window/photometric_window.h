@@ -38,7 +38,11 @@ struct WindowOptions {
   float max_relative_sigma = 0.5f;
   // A point is observed in a target when its pattern projects at least this far inside.
   float border_px = 3.f;
-  // Each point's prior is the depth filter's estimate with its variance times this.
+  // Each point's prior is the depth filter's estimate with its variance times this. The
+  // filter's variance counts each frame's observation as independent, but a rotation error
+  // shared by the frames of a turn biases them all alike: held to that variance (1) the
+  // window hardly moves the depth; 100 with MappingStageOptions::window_depth_field lets it
+  // correct the bias (docs/enode.md, "Local window": not the default yet).
   double prior_variance_scale = 1.0;
   // A point is observed only in keyframes at most this many window positions from its host
   // (0: in all). 1 on KITTI 07 0-99: frames.tum 0.69 -> 0.53 %, but fast pans (S01-A-PAN)

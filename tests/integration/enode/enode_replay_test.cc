@@ -42,6 +42,20 @@ double AlignedRmse(const common::Trajectory& gt, const common::Trajectory& est, 
   return std::sqrt(s / src.size());
 }
 
+// `file` of a finished run (frames.tum, keyframes.tum) against `seq`'s ground truth:
+// `poses` of them matched, ATE (Sim(3)-aligned) within `fraction` of the path.
+void ExpectAteWithin(const AppOptions& o, const std::string& seq, const std::string& file,
+                     int poses, double fraction) {
+  auto est = common::ReadTumTrajectory(o.out + "/" + file);
+  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
+  ASSERT_TRUE(est.ok() && gt.ok());
+  int matched = 0;
+  const double rmse = AlignedRmse(*gt, *est, &matched);
+  EXPECT_EQ(matched, poses);
+  const double length = tools::PathLength(*gt);
+  EXPECT_LT(rmse, fraction * length) << file << " ATE RMSE (m) " << rmse << ", path " << length;
+}
+
 // A replay of `seq` with the defaults, outputs in test_out/`out`.
 AppOptions Replay(const std::string& seq, const std::string& format, const std::string& calib,
                   const std::string& out) {
@@ -158,14 +172,7 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   const std::string stats = o.out + "/stats.json";
   EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
   EXPECT_EQ(testing::JsonInt(stats, "tracking_lost"), 0);
-  auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
-  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
-  ASSERT_TRUE(est.ok() && gt.ok());
-  int matched = 0;
-  const double rmse = AlignedRmse(*gt, *est, &matched);
-  EXPECT_EQ(matched, 300);
-  const double length = tools::PathLength(*gt);
-  EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
+  ExpectAteWithin(o, seq, "frames.tum", 300, 0.002);
 }
 
 // The same pans at 10 Hz (every 3rd frame: 7.5-15 deg a frame, half the view new each
@@ -189,6 +196,24 @@ TEST(EnodeReplayTest, FastPansAtTenHertzAreTrackedWithoutAWrongTurn) {
   EXPECT_EQ(matched, static_cast<int>(est->size()));
   const double length = tools::PathLength(*gt);
   EXPECT_LT(rmse, 0.002 * length) << "ATE RMSE (m) " << rmse << ", path " << length;
+}
+
+// A half turn through a wide, short image (KITTI's 1226x370 at a 63 x 21 deg view): there
+// the tracked rotation drifts by a few thousandths of a degree a frame, the depth filter
+// turns that into a scale drift along the turn (3 % of the path with the defaults), and a
+// window held to the filter's variances cannot undo it. With the prior loosened and the
+// window's changes carried to the whole depth map (`--window-prior-scale 100
+// --window-depth-field`) the run is as good as with the true rotation given to mapping.
+TEST(EnodeReplayTest, WideTurnWithTheWindowsDepthFieldKeepsItsScale) {
+  const std::string seq =
+      testing::RenderedSequence("S01-D-TURN", 10.0, 30.0, /*vignetting=*/false, 1226, 370);
+  AppOptions o = Replay(seq, "tum", "camera.yaml", "wide_turn_field");
+  o.tracking.initializer.min_parallax_deg = 1.5;
+  o.mapping.window.prior_variance_scale = 100.0;
+  o.mapping.window_depth_field = true;
+  ASSERT_EQ(RunApp(o), kExitOk);
+  EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "frames"), 300);
+  ExpectAteWithin(o, seq, "frames.tum", 300, 0.002);
 }
 
 // The same fast pans through a lens that darkens the corners by 35 % (dslam-render

@@ -7,6 +7,7 @@ dslam_test(enode_two_view_initializer_test LABEL unit SOURCES two_view_initializ
   DEPS dslam_enode_tracking)
 dslam_test(enode_live_input_test LABEL unit SOURCES live_input_test.cc
   DEPS dslam_enode_pipeline dslam_io dslam_camera)
+dslam_test(enode_depth_change_test LABEL unit SOURCES depth_change_test.cc DEPS dslam_enode_window)
 dslam_test(enode_photometric_window_test LABEL unit SOURCES photometric_window_test.cc
   DEPS dslam_enode_window)
 dslam_test(enode_frame_poses_test LABEL unit SOURCES frame_poses_test.cc DEPS dslam_enode_pipeline)
