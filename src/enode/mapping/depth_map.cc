@@ -297,6 +297,7 @@ void DepthMap::ScaleInvDepth(const std::function<float(int, int, float)>& factor
   for (int y = 0; y < height_; ++y)
     for (int x = 0; x < width_; ++x) {
       DepthPixel& p = pixels_[static_cast<size_t>(y) * width_ + x];
+      if (!(p.inv_depth > 0.f)) continue;  // no depth: nothing to scale
       const float f = factor(x, y, p.inv_depth);
       p.inv_depth *= f;
       p.smoothed *= f;

@@ -85,7 +85,7 @@ class DepthMap {
   float MeanInvDepth() const;
   // d *= factor, v *= factor^2 (changes the keyframe's scale).
   void ScaleInvDepth(float factor);
-  // Each pixel's inverse depth, its smoothed value and variance (squared) times
+  // Each pixel with depth: its inverse depth, smoothed value and variance (squared) times
   // factor(x, y, inverse depth).
   void ScaleInvDepth(const std::function<float(int, int, float)>& factor);
 

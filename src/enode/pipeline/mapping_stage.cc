@@ -415,6 +415,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
         float* d = e.keyframe->inv_depth.ptr<float>(y);
         float* v = e.keyframe->variance.ptr<float>(y);
         for (int x = 0; x < e.keyframe->inv_depth.cols; ++x) {
+          if (!(d[x] > 0.f)) continue;  // no depth: nothing to scale
           const float f = static_cast<float>(change.At(x, y, d[x]));
           d[x] *= f;
           v[x] *= f * f;

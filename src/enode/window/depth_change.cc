@@ -30,6 +30,7 @@ DepthChange DepthChange::Median(const std::vector<WindowPoint>& points) {
 DepthChange DepthChange::Fit(const std::vector<WindowPoint>& points, int width, int height,
                              const DepthChangeOptions& options) {
   DepthChange m = Median(points);
+  if (!options.Check()) return m;
   m.cx_ = 0.5 * width;
   m.cy_ = 0.5 * height;
   m.sx_ = std::max(1.0, 0.5 * width);
@@ -69,13 +70,14 @@ DepthChange DepthChange::Fit(const std::vector<WindowPoint>& points, int width, 
   const Eigen::Vector4d c = a.ldlt().solve(b);
   if (!c.allFinite()) return m;
   for (int k = 0; k < 4; ++k) m.c_[k] = c[k];
+  m.centre_ = std::exp(m.c_[0]);
   m.fitted_ = true;
   return m;
 }
 
 double DepthChange::At(double x, double y, double d) const {
   if (!fitted_) return median_;
-  if (!(d > 0)) return std::exp(c_[0]);
+  if (!(d > 0)) return centre_;
   return std::exp(c_[0] + c_[1] * (x - cx_) / sx_ + c_[2] * (y - cy_) / sy_ +
                   c_[3] * (std::log(d) - log_d_median_));
 }

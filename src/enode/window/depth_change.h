@@ -46,6 +46,7 @@ class DepthChange {
  private:
   double c_[4] = {0, 0, 0, 0};
   double median_ = 1.0;   // the median change, exactly
+  double centre_ = 1.0;   // exp(c0)
   bool fitted_ = false;  // false: every pixel gets median_
   double cx_ = 0, cy_ = 0, sx_ = 1, sy_ = 1, log_d_median_ = 0;
 };
