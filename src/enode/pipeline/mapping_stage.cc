@@ -376,12 +376,16 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
   kfs.front().fixed = true;  // an anchor, or the oldest keyframe at the start of a chain
   const WindowSummary sum = OptimiseWindow(camera_, &kfs, options_.window, tf.vignette.get());
   const size_t n_finished = n_anchors + window_.size();  // kfs[n_finished] is the current
-  std::vector<double> scale_change(kfs.size(), 1.0);
+  // Each keyframe's depth change: the median for the test below, the field (or the median)
+  // for the rest of its depth.
+  std::vector<DepthChange> changes(kfs.size());
   bool keep = sum.points > 0 && sum.final_cost < sum.initial_cost;
   for (size_t k = n_anchors; k < kfs.size() && keep; ++k) {
-    scale_change[k] = DepthChange::Median(kfs[k].points).median();
-    if (scale_change[k] > options_.window_max_scale_change ||
-        scale_change[k] < 1.0 / options_.window_max_scale_change)
+    changes[k] = options_.window_depth_field
+                     ? DepthChange::Fit(kfs[k].points, camera_.width, camera_.height)
+                     : DepthChange::Median(kfs[k].points);
+    if (changes[k].median() > options_.window_max_scale_change ||
+        changes[k].median() < 1.0 / options_.window_max_scale_change)
       keep = false;
   }
   DSLAM_VLOG(1, "mapping") << "window at frame " << tf.frame->index << ": " << sum.keyframes
@@ -390,7 +394,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
                            << sum.initial_cost << " -> " << sum.final_cost << ", median |r| "
                            << sum.initial_median_residual << " -> " << sum.final_median_residual
                            << " sigma, "
-                           << sum.solve_ms << " ms, current depth x" << scale_change[n_finished]
+                           << sum.solve_ms << " ms, current depth x" << changes[n_finished].median()
                            << (keep ? "" : " (not kept)");
   if (!keep) return tf.frame_from_kf;
   // Back into the keyframes: poses (scale kept), brightness, depth (refined points, the
@@ -403,9 +407,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
     e.keyframe->map_from_kf = pose_of(kfs[k]);
     e.log_a = kfs[k].log_a;
     e.b = kfs[k].b;
-    const DepthChange change = options_.window_depth_field
-                                   ? DepthChange::Fit(kfs[k].points, camera_.width, camera_.height)
-                                   : DepthChange::Median(kfs[k].points);
+    const DepthChange& change = changes[k];
     if (!change.fitted()) {
       const float f = static_cast<float>(change.median());
       e.keyframe->inv_depth *= f;
@@ -432,9 +434,7 @@ Rigid3d MappingStage::RefineWindow(const TrackedFrame& tf, double* log_a, double
   current_->world_from_kf = pose_of(cur);
   current_->log_a = cur.log_a;
   current_->b = cur.b;
-  const DepthChange change = options_.window_depth_field
-                                 ? DepthChange::Fit(cur.points, camera_.width, camera_.height)
-                                 : DepthChange::Median(cur.points);
+  const DepthChange& change = changes[n_finished];
   if (!change.fitted())
     current_->depth->ScaleInvDepth(static_cast<float>(change.median()));
   else

@@ -5,15 +5,9 @@
 
 #include <Eigen/Dense>
 
+#include "common/core/percentile.h"
+
 namespace dslam::enode {
-namespace {
-
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
-}  // namespace
 
 DepthChange DepthChange::Median(const std::vector<WindowPoint>& points) {
   std::vector<double> r;
@@ -21,7 +15,7 @@ DepthChange DepthChange::Median(const std::vector<WindowPoint>& points) {
     if (p.refined) r.push_back(p.refined_inv_depth / p.inv_depth);
   DepthChange m;
   if (!r.empty()) {
-    m.median_ = enode::Median(r);
+    m.median_ = common::Percentile(r, 0.5);
     m.c_[0] = std::log(m.median_);
   }
   return m;
@@ -44,11 +38,11 @@ DepthChange DepthChange::Fit(const std::vector<WindowPoint>& points, int width, 
       used.push_back(&p);
     }
   if (static_cast<int>(change.size()) < options.min_points) return m;
-  const double med = enode::Median(change);
+  const double med = common::Percentile(change, 0.5);
   std::vector<double> dev(change.size());
   for (size_t i = 0; i < change.size(); ++i) dev[i] = std::abs(change[i] - med);
-  const double mad = std::max(1.4826 * enode::Median(dev), options.min_mad);
-  m.log_d_median_ = enode::Median(log_d);
+  const double mad = std::max(1.4826 * common::Percentile(dev, 0.5), options.min_mad);
+  m.log_d_median_ = common::Percentile(log_d, 0.5);
   Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
   Eigen::Vector4d b = Eigen::Vector4d::Zero();
   int n = 0;
@@ -81,6 +75,5 @@ double DepthChange::At(double x, double y, double d) const {
   return std::exp(c_[0] + c_[1] * (x - cx_) / sx_ + c_[2] * (y - cy_) / sy_ +
                   c_[3] * (std::log(d) - log_d_median_));
 }
-
 
 }  // namespace dslam::enode
