@@ -313,6 +313,20 @@ int RunApp(const AppOptions& options) {
     DSLAM_LOG(ERROR, "app") << camera.message();
     return kExitError;
   }
+  double lens_s = 0.0;  // counted in the run's elapsed time
+  std::optional<LensSelfCalibrationResult> lens;
+  if (options.lens_calibration && !live && options.load_map.empty()) {
+    const auto lens_t0 = std::chrono::steady_clock::now();
+    common::Result<LensSelfCalibrationResult> r = CalibrateLens(options, *camera);
+    lens_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - lens_t0).count();
+    if (!r.ok()) {
+      DSLAM_LOG(ERROR, "app") << "lens self-calibration: " << r.message();
+      return kExitError;
+    }
+    DSLAM_LOG(INFO, "app") << "lens self-calibration (" << lens_s << " s): " << r->message;
+    if (r->applied) *camera = WithRadialCorrection(*camera, r->k1);
+    lens = *r;
+  }
   const common::PinholeCamera slam_camera = camera->Undistorted();
   DSLAM_LOG(INFO, "app") << "camera " << camera->ToString() << ", "
                          << (source.reader->size() >= 0 ? std::to_string(source.reader->size()) : "?")
@@ -543,7 +557,13 @@ int RunApp(const AppOptions& options) {
 
   const RunSnapshot snapshot = recorder.Snapshot();
   RunSummary summary;
-  summary.elapsed_s = elapsed;
+  summary.elapsed_s = elapsed + lens_s;
+  summary.lens_calibration_s = lens_s;
+  if (lens) {
+    summary.lens_k1 = lens->k1;
+    summary.lens_applied = lens->applied;
+    summary.lens_message = lens->message;
+  }
   summary.frames_delivered = input.delivered();
   summary.dropped_frames = input.dropped();
   summary.camera_missed = source.live ? source.live->missed() : 0;

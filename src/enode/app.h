@@ -11,6 +11,7 @@
 #include "enode/pipeline/input_stage.h"
 #include "enode/pipeline/mapping_stage.h"
 #include "enode/pipeline/tracking_stage.h"
+#include "enode/tracking/lens_self_calibration.h"
 
 namespace dslam::enode {
 
@@ -88,6 +89,11 @@ struct AppOptions {
   std::string oracle_parts = "rotation";
   // ... and tracking aligns every frame with the true rotation held (the rest estimated).
   bool oracle_tracking = false;
+  // Replay: the radial distortion the calibration leaves in the images, estimated from the
+  // first frames and added to the calibration (docs/enode.md, "Lens self-calibration").
+  // Not for live input or a loaded map (its keyframes were made with the calibration as is).
+  bool lens_calibration = true;
+  LensSelfCalibrationOptions lens;
   InputStageOptions input;
   TrackingStageOptions tracking;
   MappingStageOptions mapping;

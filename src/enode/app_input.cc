@@ -33,6 +33,16 @@ std::string DatasetCalibration(const std::string& dataset, const std::string& fo
   return std::filesystem::is_regular_file(file, ec) ? file.string() : "";
 }
 
+common::SequenceOptions ReplaySequence(const AppOptions& options) {
+  common::SequenceOptions sequence;
+  sequence.format = options.format;
+  sequence.path = ReplayFolder(options);
+  sequence.first = options.first;
+  sequence.last = options.last;
+  sequence.stride = options.stride;
+  return sequence;
+}
+
 common::Result<AppInput> OpenAppInput(const AppOptions& options) {
   AppInput input;
   if (!options.camera.empty()) {
@@ -48,13 +58,7 @@ common::Result<AppInput> OpenAppInput(const AppOptions& options) {
     return input;
   }
   const std::string& path = ReplayFolder(options);
-  common::SequenceOptions sequence;
-  sequence.format = options.format;
-  sequence.path = path;
-  sequence.first = options.first;
-  sequence.last = options.last;
-  sequence.stride = options.stride;
-  auto reader = common::OpenSequence(sequence);
+  auto reader = common::OpenSequence(ReplaySequence(options));
   if (!reader.ok()) return reader.status();
   input.name = path;
   if (options.camera_emulate.empty()) {
@@ -70,6 +74,21 @@ common::Result<AppInput> OpenAppInput(const AppOptions& options) {
   input.reader = std::move(source);
   input.name = path + " (emulated)";
   return input;
+}
+
+common::Result<LensSelfCalibrationResult> CalibrateLens(const AppOptions& options,
+                                                        const common::PinholeCamera& camera) {
+  auto reader = common::OpenSequence(ReplaySequence(options));
+  if (!reader.ok()) return reader.status();
+  const common::UndistortMaps maps = common::MakeUndistortMaps(camera);
+  LensSelfCalibration lens(camera.Undistorted(), options.lens);
+  while (!lens.Done()) {
+    common::Result<std::optional<common::Frame>> frame = (*reader)->Next();
+    if (!frame.ok()) return frame.status();
+    if (!frame->has_value()) break;
+    lens.Add(common::Undistort((*frame)->image, maps));
+  }
+  return lens.Solve();
 }
 
 }  // namespace dslam::enode

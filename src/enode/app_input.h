@@ -8,6 +8,7 @@
 #include "common/core/status.h"
 #include "common/io/live_source.h"
 #include "enode/app.h"
+#include "enode/tracking/lens_self_calibration.h"
 
 namespace dslam::enode {
 
@@ -26,6 +27,15 @@ const std::string& ReplayFolder(const AppOptions& options);
 // KITTI's calib.txt, EuRoC's mav0/cam0/sensor.yaml, camera.yaml for the others (what
 // dslam-render and enode --record write). Empty when there is none.
 std::string DatasetCalibration(const std::string& dataset, const std::string& format);
+
+// The radial term the first frames of the replay show `camera` lacks (read again from the
+// start with a reader of their own, undistorted as the pipeline will; docs/enode.md, "Lens
+// self-calibration").
+common::Result<LensSelfCalibrationResult> CalibrateLens(const AppOptions& options,
+                                                        const common::PinholeCamera& camera);
+
+// The sequence a replay reads (dataset or emulated camera, first/last/stride).
+common::SequenceOptions ReplaySequence(const AppOptions& options);
 
 // "640x480" -> 640, 480.
 common::Status ParseImageSize(const std::string& text, int* width, int* height);

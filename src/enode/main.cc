@@ -236,6 +236,10 @@ int main(int argc, char** argv) {
                   "learn the camera's vignetting while tracking and divide it out (for a "
                   "handheld or turning camera whose lens darkens the corners; not for forward "
                   "driving, docs/enode.md)");
+  bool no_lens_calibration = false;
+  flags.AddSwitch("no-lens-calibration", &no_lens_calibration,
+                  "replay: do not estimate the radial distortion the calibration leaves in the "
+                  "images from the first frames (docs/enode.md, \"Lens self-calibration\")");
   const common::Status st = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();
@@ -258,6 +262,7 @@ int main(int argc, char** argv) {
   o.tracking.tracker.estimate_affine = !no_affine;
   o.mapping.window_depth_field = window_depth_field;
   o.tracking.vignette.enabled = vignette;
+  o.lens_calibration = !no_lens_calibration;
   o.mapping.window.max_relative_sigma = static_cast<float>(window_max_sigma);
   if (!o.mapping.window.Check()) {
     std::cerr << "enode: --window-points, --window-iterations and --window-max-sigma must be "

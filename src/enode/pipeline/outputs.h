@@ -12,7 +12,13 @@
 namespace dslam::enode {
 
 struct RunSummary {
-  double elapsed_s = 0.0;
+  double elapsed_s = 0.0;  // the whole run, with the lens self-calibration before it
+  // The lens self-calibration (app.cc; 0 / false / empty when it did not run): its time, the
+  // radial term estimated, whether it was added to the calibration, and what it found.
+  double lens_calibration_s = 0.0;
+  double lens_k1 = 0.0;
+  bool lens_applied = false;
+  std::string lens_message;
   // Frames the input delivered; of those, frames tracking was not ready for (realtime and
   // live input): frames_delivered = frames_in + dropped_frames.
   int frames_delivered = 0;

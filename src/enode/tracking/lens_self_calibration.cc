@@ -1,0 +1,476 @@
+#include "enode/tracking/lens_self_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "common/core/logging.h"
+
+namespace dslam::enode {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+const cv::Size kFlowWindow(21, 21);
+constexpr int kFlowLevels = 3;
+
+// Pixel of a camera-frame point through the pinhole with one radial term.
+template <typename T>
+void ProjectRadial(const T* p, double f_x, double f_y, double c_x, double c_y, const T& k1, T* uv) {
+  const T xn = p[0] / p[2], yn = p[1] / p[2];
+  const T s = T(1) + k1 * (xn * xn + yn * yn);
+  uv[0] = T(f_x) * xn * s + T(c_x);
+  uv[1] = T(f_y) * yn * s + T(c_y);
+}
+
+struct Reprojection {
+  Reprojection(const cv::Point2f& px, const common::PinholeCamera& c)
+      : u(px.x), v(px.y), fx(c.fx), fy(c.fy), cx(c.cx), cy(c.cy) {}
+  // pose: angle-axis and translation of cam_from_world; point in the world (the first frame).
+  template <typename T>
+  bool operator()(const T* k1, const T* pose, const T* point, T* r) const {
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, point, p);
+    p[0] += pose[3];
+    p[1] += pose[4];
+    p[2] += pose[5];
+    if (!(p[2] > T(1e-6))) {
+      r[0] = r[1] = T(0);
+      return true;
+    }
+    T uv[2];
+    ProjectRadial(p, fx, fy, cx, cy, k1[0], uv);
+    r[0] = uv[0] - T(u);
+    r[1] = uv[1] - T(v);
+    return true;
+  }
+  double u, v, fx, fy, cx, cy;
+};
+
+// Holds the distance of a camera from the first one (the scale of the reconstruction).
+struct DistanceGauge {
+  explicit DistanceGauge(double d) : distance(d) {}
+  template <typename T>
+  bool operator()(const T* pose, T* r) const {
+    const T minus_aa[3] = {-pose[0], -pose[1], -pose[2]};
+    const T minus_t[3] = {-pose[3], -pose[4], -pose[5]};
+    T centre[3];
+    ceres::AngleAxisRotatePoint(minus_aa, minus_t, centre);
+    r[0] = T(100) * (ceres::sqrt(centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]) -
+                     T(distance));
+    return true;
+  }
+  double distance;
+};
+
+struct PriorK1 {
+  explicit PriorK1(double sigma) : inv_sigma(1.0 / sigma) {}
+  template <typename T>
+  bool operator()(const T* k1, T* r) const {
+    r[0] = k1[0] * T(inv_sigma);
+    return true;
+  }
+  double inv_sigma;
+};
+
+struct Pose {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_world
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  bool known = false;
+  Eigen::Vector3d Centre() const { return -rotation.transpose() * translation; }
+};
+
+double AngleDeg(const Eigen::Matrix3d& r) {
+  return Eigen::AngleAxisd(r).angle() * 180.0 / kPi;
+}
+
+Eigen::Vector3d Ray(const common::PinholeCamera& c, const cv::Point2f& px) {
+  return Eigen::Vector3d((px.x - c.cx) / c.fx, (px.y - c.cy) / c.fy, 1.0);
+}
+
+// Midpoint triangulation of two rays (world frame); false when they do not meet in front of
+// both cameras at the angle asked.
+bool Triangulate(const Pose& a, const Eigen::Vector3d& ray_a, const Pose& b,
+                 const Eigen::Vector3d& ray_b, double min_angle_deg, Eigen::Vector3d* point) {
+  const Eigen::Vector3d da = (a.rotation.transpose() * ray_a).normalized();
+  const Eigen::Vector3d db = (b.rotation.transpose() * ray_b).normalized();
+  const double cosine = std::clamp(da.dot(db), -1.0, 1.0);
+  if (std::acos(cosine) * 180.0 / kPi < min_angle_deg) return false;
+  const Eigen::Vector3d ca = a.Centre(), cb = b.Centre();
+  // ca + s da = cb + t db in least squares.
+  Eigen::Matrix<double, 3, 2> m;
+  m << da, -db;
+  const Eigen::Vector2d st = (m.transpose() * m).ldlt().solve(m.transpose() * (cb - ca));
+  if (!(st(0) > 0.0 && st(1) > 0.0)) return false;
+  *point = 0.5 * (ca + st(0) * da + cb + st(1) * db);
+  return (a.rotation * *point + a.translation).z() > 0.0 && (b.rotation * *point + b.translation).z() > 0.0;
+}
+
+}  // namespace
+
+common::Status LensSelfCalibrationOptions::Check() const {
+  if (max_frames < 3) return common::Status::Error("lens self-calibration: max_frames must be >= 3");
+  if (!(enough_rotation_deg > 0.0 && min_rotation_deg >= 0.0 && min_rotation_deg <= enough_rotation_deg))
+    return common::Status::Error("lens self-calibration: need 0 <= min_rotation_deg <= enough_rotation_deg");
+  if (corners < 50 || !(corner_spacing_px > 0.0) || !(max_forward_backward_px > 0.0))
+    return common::Status::Error("lens self-calibration: bad corner tracking settings");
+  if (!(start_displacement_px > 0.0) || !(min_triangulation_deg > 0.0) || min_points < 20)
+    return common::Status::Error("lens self-calibration: bad reconstruction settings");
+  if (!(prior_sigma > 0.0) || !(min_abs_k1 >= 0.0) || !(max_abs_k1 > min_abs_k1) || max_iterations < 1)
+    return common::Status::Error("lens self-calibration: bad adjustment settings");
+  return common::Status::Ok();
+}
+
+LensSelfCalibration::LensSelfCalibration(const common::PinholeCamera& camera,
+                                         LensSelfCalibrationOptions options)
+    : camera_(camera), options_(options) {
+  CHECK(options_.Check().ok()) << options_.Check().message();
+}
+
+void LensSelfCalibration::Detect(const cv::Mat& image) {
+  cv::Mat mask(image.size(), CV_8UC1, cv::Scalar(255));
+  const int radius = static_cast<int>(std::lround(options_.corner_spacing_px));
+  for (int t : active_) cv::circle(mask, tracks_[t].pixels.back(), radius, cv::Scalar(0), -1);
+  std::vector<cv::Point2f> corners;
+  const int wanted = options_.corners - static_cast<int>(active_.size());
+  if (wanted <= 0) return;
+  cv::goodFeaturesToTrack(image, corners, wanted, 0.01, options_.corner_spacing_px, mask);
+  for (const cv::Point2f& c : corners) {
+    tracks_.push_back({{frames_}, {c}});
+    active_.push_back(static_cast<int>(tracks_.size()) - 1);
+  }
+}
+
+void LensSelfCalibration::Add(const cv::Mat& image) {
+  CHECK(image.type() == CV_8UC1 && image.cols == camera_.width && image.rows == camera_.height)
+      << "lens self-calibration: frames must be CV_8UC1 of the camera's size";
+  if (frames_ > 0 && !active_.empty()) {
+    std::vector<cv::Point2f> from, to, back;
+    for (int t : active_) from.push_back(tracks_[t].pixels.back());
+    std::vector<uchar> ok_f, ok_b;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(previous_, image, from, to, ok_f, err, kFlowWindow, kFlowLevels);
+    cv::calcOpticalFlowPyrLK(image, previous_, to, back, ok_b, err, kFlowWindow, kFlowLevels);
+    std::vector<int> still;
+    const float border = 8.f;
+    for (size_t i = 0; i < active_.size(); ++i) {
+      const cv::Point2f& p = to[i];
+      if (!ok_f[i] || !ok_b[i] || cv::norm(back[i] - from[i]) > options_.max_forward_backward_px)
+        continue;
+      if (p.x < border || p.y < border || p.x >= image.cols - border || p.y >= image.rows - border)
+        continue;
+      tracks_[active_[i]].frames.push_back(frames_);
+      tracks_[active_[i]].pixels.push_back(p);
+      still.push_back(active_[i]);
+    }
+    // The rotation since the last measurement, from the essential matrix of every third
+    // frame (what Done() looks at; the reconstruction in Solve() has its own poses).
+    active_ = std::move(still);
+    if (frames_ % 3 == 0) {
+      std::vector<cv::Point2f> a, b;
+      for (int t : active_) {
+        const Track& tr = tracks_[t];
+        const int n = static_cast<int>(tr.frames.size());
+        if (n >= 4 && tr.frames[n - 4] == frames_ - 3) {
+          a.push_back(tr.pixels[n - 4]);
+          b.push_back(tr.pixels[n - 1]);
+        }
+      }
+      if (a.size() >= 30) {
+        cv::theRNG().state = 0x5eed + frames_;
+        cv::Mat inliers;
+        const cv::Mat e = cv::findEssentialMat(a, b, camera_.CvK(), cv::RANSAC, 0.999, 1.0, inliers);
+        if (e.rows == 3 && e.cols == 3) {
+          cv::Mat r, t;
+          cv::recoverPose(e, a, b, camera_.CvK(), r, t, inliers);
+          Eigen::Matrix3d rr;
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) rr(i, j) = r.at<double>(i, j);
+          rotation_deg_ += AngleDeg(rr);
+        }
+      }
+    }
+  }
+  if (static_cast<int>(active_.size()) < options_.corners * 7 / 10) Detect(image);
+  previous_ = image.clone();
+  ++frames_;
+}
+
+bool LensSelfCalibration::Done() const {
+  return frames_ >= options_.max_frames || rotation_deg_ >= options_.enough_rotation_deg;
+}
+
+LensSelfCalibrationResult LensSelfCalibration::Solve() const {
+  LensSelfCalibrationResult result;
+  result.frames = frames_;
+  const cv::Mat k = camera_.CvK();
+  cv::theRNG().state = 0x5eed;
+  // Per frame, its observations: (track, pixel).
+  std::vector<std::vector<std::pair<int, cv::Point2f>>> seen(frames_);
+  for (int t = 0; t < static_cast<int>(tracks_.size()); ++t)
+    for (size_t i = 0; i < tracks_[t].frames.size(); ++i)
+      seen[tracks_[t].frames[i]].push_back({t, tracks_[t].pixels[i]});
+
+  // Two-view start: the first frame whose corners shared with frame 0 moved far enough.
+  std::vector<Pose> poses(frames_);
+  std::vector<Eigen::Vector3d> points(tracks_.size());
+  std::vector<bool> has_point(tracks_.size(), false);
+  poses[0].known = true;
+  int start = -1;
+  for (int f = 1; f < frames_ && start < 0; ++f) {
+    std::vector<cv::Point2f> a, b;
+    std::vector<int> ids;
+    for (const auto& [t, px] : seen[f]) {
+      if (tracks_[t].frames.front() != 0) continue;
+      a.push_back(tracks_[t].pixels.front());
+      b.push_back(px);
+      ids.push_back(t);
+    }
+    if (a.size() < 50) break;  // frame 0's corners are gone before the camera moved enough
+    std::vector<double> moved;
+    for (size_t i = 0; i < a.size(); ++i) moved.push_back(cv::norm(a[i] - b[i]));
+    std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+    if (moved[moved.size() / 2] < options_.start_displacement_px) continue;
+    cv::Mat inliers;
+    const cv::Mat e = cv::findEssentialMat(a, b, k, cv::RANSAC, 0.999, 1.0, inliers);
+    if (e.rows != 3 || e.cols != 3) continue;
+    cv::Mat r, tr;
+    cv::recoverPose(e, a, b, k, r, tr, inliers);
+    Pose p;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) p.rotation(i, j) = r.at<double>(i, j);
+      p.translation(i) = tr.at<double>(i);
+    }
+    p.known = true;
+    int made = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (!inliers.at<uchar>(static_cast<int>(i))) continue;
+      Eigen::Vector3d x;
+      if (!Triangulate(poses[0], Ray(camera_, a[i]), p, Ray(camera_, b[i]),
+                       options_.min_triangulation_deg, &x))
+        continue;
+      points[ids[i]] = x;
+      has_point[ids[i]] = true;
+      ++made;
+    }
+    if (made < 40) {
+      std::fill(has_point.begin(), has_point.end(), false);
+      continue;
+    }
+    poses[f] = p;
+    start = f;
+  }
+  if (start < 0) {
+    result.message = "no two-view start: the camera did not move enough over " +
+                     std::to_string(frames_) + " frames";
+    return result;
+  }
+
+  // Every other frame by PnP on the points so far, in order; after each, the tracks it sees
+  // without a point are triangulated against their earliest posed observation.
+  auto triangulate_from = [&](int f) {
+    for (const auto& [t, px] : seen[f]) {
+      if (has_point[t]) continue;
+      const Track& tr = tracks_[t];
+      for (size_t i = 0; i < tr.frames.size(); ++i) {
+        const int g = tr.frames[i];
+        if (g == f || !poses[g].known) continue;
+        Eigen::Vector3d x;
+        if (Triangulate(poses[g], Ray(camera_, tr.pixels[i]), poses[f], Ray(camera_, px),
+                        options_.min_triangulation_deg, &x)) {
+          points[t] = x;
+          has_point[t] = true;
+        }
+        break;
+      }
+    }
+  };
+  for (int f = 1; f < frames_; ++f) {
+    if (f == start) continue;
+    std::vector<cv::Point3f> object;
+    std::vector<cv::Point2f> image;
+    for (const auto& [t, px] : seen[f]) {
+      if (!has_point[t]) continue;
+      object.emplace_back(static_cast<float>(points[t].x()), static_cast<float>(points[t].y()),
+                          static_cast<float>(points[t].z()));
+      image.push_back(px);
+    }
+    if (object.size() < 20) break;  // the reconstruction lost the view: stop here
+    int g = f - 1;
+    while (!poses[g].known) --g;
+    const Pose& guess = poses[g];
+    cv::Mat rvec, tvec, r;
+    cv::Mat rm(3, 3, CV_64F), tv(3, 1, CV_64F);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) rm.at<double>(i, j) = guess.rotation(i, j);
+      tv.at<double>(i) = guess.translation(i);
+    }
+    cv::Rodrigues(rm, rvec);
+    tvec = tv;
+    std::vector<int> inliers;
+    if (!cv::solvePnPRansac(object, image, k, cv::noArray(), rvec, tvec, true, 100, 2.0f, 0.99,
+                            inliers, cv::SOLVEPNP_ITERATIVE) ||
+        inliers.size() < 15)
+      break;
+    cv::Rodrigues(rvec, r);
+    Pose p;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) p.rotation(i, j) = r.at<double>(i, j);
+      p.translation(i) = tvec.at<double>(i);
+    }
+    // A pose far from the last one (PnP's other solution) is left out, not followed.
+    const double step = (p.Centre() - guess.Centre()).norm();
+    const double last_step = g > 0 ? (guess.Centre() - poses[g - 1].Centre()).norm() : 0.0;
+    if (AngleDeg(p.rotation * guess.rotation.transpose()) > 10.0 * (f - g) ||
+        (last_step > 0.0 && step > 5.0 * (f - g) * last_step))
+      continue;
+    p.known = true;
+    poses[f] = p;
+    triangulate_from(f);
+  }
+  int last = 0;
+  for (int f = 0; f < frames_; ++f)
+    if (poses[f].known) last = f;
+  result.rotation_deg = 0.0;
+  for (int f = 0; f < frames_; ++f)
+    if (poses[f].known) result.rotation_deg = std::max(result.rotation_deg, AngleDeg(poses[f].rotation));
+  if (result.rotation_deg < options_.min_rotation_deg) {
+    std::ostringstream s;
+    s << "the camera turned " << result.rotation_deg << " deg over the reconstruction (at least "
+      << options_.min_rotation_deg << " needed to see the lens)";
+    result.message = s.str();
+    return result;
+  }
+
+  // The adjustment: every posed frame but the first, every point, k1 with its prior.
+  std::vector<std::array<double, 6>> pose_params(frames_);
+  for (int f = 0; f < frames_; ++f) {
+    if (!poses[f].known) continue;
+    const Eigen::AngleAxisd aa(poses[f].rotation);
+    const Eigen::Vector3d w = aa.angle() * aa.axis();
+    pose_params[f] = {w.x(), w.y(), w.z(), poses[f].translation.x(), poses[f].translation.y(),
+                      poses[f].translation.z()};
+  }
+  std::vector<std::array<double, 3>> point_params(tracks_.size());
+  int used_points = 0, observations = 0;
+  for (size_t t = 0; t < tracks_.size(); ++t)
+    if (has_point[t]) point_params[t] = {points[t].x(), points[t].y(), points[t].z()};
+  // Observations in the adjustment: those of posed frames, less what prune() drops.
+  std::vector<std::vector<char>> use(tracks_.size());
+  for (size_t t = 0; t < tracks_.size(); ++t) {
+    use[t].assign(tracks_[t].frames.size(), 0);
+    if (!has_point[t]) continue;
+    for (size_t i = 0; i < tracks_[t].frames.size(); ++i) use[t][i] = poses[tracks_[t].frames[i]].known;
+  }
+  auto usable = [&](size_t t) {
+    return has_point[t] && std::count(use[t].begin(), use[t].end(), 1) >= 3;
+  };
+  auto solve = [&](bool free_k1, double* k1, double* cost) {
+    ceres::Problem problem;
+    used_points = observations = 0;
+    problem.AddParameterBlock(k1, 1);
+    for (size_t t = 0; t < tracks_.size(); ++t) {
+      if (!usable(t)) continue;
+      ++used_points;
+      for (size_t i = 0; i < tracks_[t].frames.size(); ++i) {
+        if (!use[t][i]) continue;
+        const int f = tracks_[t].frames[i];
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Reprojection, 2, 1, 6, 3>(
+                                     new Reprojection(tracks_[t].pixels[i], camera_)),
+                                 new ceres::HuberLoss(1.0), k1, pose_params[f].data(),
+                                 point_params[t].data());
+        ++observations;
+      }
+    }
+    if (problem.HasParameterBlock(pose_params[0].data()))
+      problem.SetParameterBlockConstant(pose_params[0].data());
+    if (problem.HasParameterBlock(pose_params[last].data()))
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DistanceGauge, 1, 6>(
+                                   new DistanceGauge(poses[last].Centre().norm())),
+                               nullptr, pose_params[last].data());
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorK1, 1, 1>(new PriorK1(options_.prior_sigma)),
+                             nullptr, k1);
+    if (!free_k1) problem.SetParameterBlockConstant(k1);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;  // a few dozen frames
+    so.max_num_iterations = options_.max_iterations;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    *cost = summary.final_cost;
+    return summary.IsSolutionUsable();
+  };
+  // Drops the observations farther than `max_px` from their projection (or behind the camera).
+  auto prune = [&](double k1, double max_px) {
+    for (size_t t = 0; t < tracks_.size(); ++t) {
+      if (!has_point[t]) continue;
+      for (size_t i = 0; i < tracks_[t].frames.size(); ++i) {
+        if (!use[t][i]) continue;
+        double r[2];
+        const Reprojection e(tracks_[t].pixels[i], camera_);
+        const double* pose = pose_params[tracks_[t].frames[i]].data();
+        double p[3];
+        ceres::AngleAxisRotatePoint(pose, point_params[t].data(), p);
+        if (!(p[2] + pose[5] > 1e-6)) {
+          use[t][i] = 0;
+          continue;
+        }
+        e(&k1, pose, point_params[t].data(), r);
+        if (r[0] * r[0] + r[1] * r[1] > max_px * max_px) use[t][i] = 0;
+      }
+    }
+  };
+  // A robust start with k1 held at 0, then k1 free twice, each time without the
+  // observations the solution before leaves farther than 3 and then 2 pixels.
+  double k1 = 0.0;
+  double cost = 0.0;
+  bool ok = solve(false, &k1, &cost);
+  if (ok) {
+    prune(k1, 3.0);
+    ok = solve(true, &k1, &cost);
+  }
+  if (ok) {
+    prune(k1, 2.0);
+    ok = solve(true, &k1, &cost);
+  }
+  if (!ok) {
+    result.message = "the bundle adjustment failed";
+    return result;
+  }
+  result.points = used_points;
+  result.observations = observations;
+  if (used_points < options_.min_points) {
+    result.message = "too few points (" + std::to_string(used_points) + ")";
+    return result;
+  }
+  result.estimated = true;
+  result.k1 = k1;
+  std::ostringstream s;
+  s << "k1 " << k1 << " from " << used_points << " points in " << (last + 1) << " of " << frames_
+    << " frames turning " << result.rotation_deg << " deg (" << observations
+    << " observations, robust cost " << cost << " px^2)";
+  if (std::abs(k1) < options_.min_abs_k1) {
+    s << ": below " << options_.min_abs_k1 << ", not applied";
+  } else if (std::abs(k1) > options_.max_abs_k1) {
+    s << ": beyond " << options_.max_abs_k1 << ", not trusted";
+  } else {
+    result.applied = true;
+    s << ": applied";
+  }
+  result.message = s.str();
+  return result;
+}
+
+common::PinholeCamera WithRadialCorrection(const common::PinholeCamera& camera, double k1) {
+  common::PinholeCamera c = camera;
+  c.distortion[0] += k1;
+  return c;
+}
+
+}  // namespace dslam::enode
