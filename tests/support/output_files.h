@@ -1,7 +1,8 @@
 // Reading what a run wrote, for tests: a whole file, lines of a log that mention a word, and
-// an integer field of a JSON file such as stats.json.
+// an integer or number field of a JSON file such as stats.json.
 #pragma once
 
+#include <cmath>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -32,6 +33,15 @@ inline int JsonInt(const std::string& file, const std::string& key) {
   const std::string text = ReadText(file);
   if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
   return std::stoi(m[1]);
+}
+
+// The number after `"key": ` in `file`; NaN when absent.
+inline double JsonNumber(const std::string& file, const std::string& key) {
+  std::smatch m;
+  const std::string text = ReadText(file);
+  if (!std::regex_search(text, m, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)")))
+    return std::nan("");
+  return std::stod(m[1]);
 }
 
 }  // namespace dslam::testing

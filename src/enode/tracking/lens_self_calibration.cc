@@ -169,32 +169,22 @@ void LensSelfCalibration::Add(const cv::Mat& image) {
       tracks_[active_[i]].pixels.push_back(p);
       still.push_back(active_[i]);
     }
-    // The rotation since the last measurement, from the essential matrix of every third
-    // frame (what Done() looks at; the reconstruction in Solve() has its own poses).
+    // How far the camera turned, for Done(): the median image motion of the corners, as an
+    // angle (a turn moves them all alike; forward motion spreads them out around the
+    // median). Solve() measures the turn itself on its poses.
     active_ = std::move(still);
-    if (frames_ % 3 == 0) {
-      std::vector<cv::Point2f> a, b;
-      for (int t : active_) {
-        const Track& tr = tracks_[t];
-        const int n = static_cast<int>(tr.frames.size());
-        if (n >= 4 && tr.frames[n - 4] == frames_ - 3) {
-          a.push_back(tr.pixels[n - 4]);
-          b.push_back(tr.pixels[n - 1]);
-        }
-      }
-      if (a.size() >= 30) {
-        cv::theRNG().state = 0x5eed + frames_;
-        cv::Mat inliers;
-        const cv::Mat e = cv::findEssentialMat(a, b, camera_.CvK(), cv::RANSAC, 0.999, 1.0, inliers);
-        if (e.rows == 3 && e.cols == 3) {
-          cv::Mat r, t;
-          cv::recoverPose(e, a, b, camera_.CvK(), r, t, inliers);
-          Eigen::Matrix3d rr;
-          for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) rr(i, j) = r.at<double>(i, j);
-          rotation_deg_ += AngleDeg(rr);
-        }
-      }
+    std::vector<double> dx, dy;
+    for (int t : active_) {
+      const Track& tr = tracks_[t];
+      const size_t n = tr.pixels.size();
+      dx.push_back(tr.pixels[n - 1].x - tr.pixels[n - 2].x);
+      dy.push_back(tr.pixels[n - 1].y - tr.pixels[n - 2].y);
+    }
+    if (!dx.empty()) {
+      std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+      std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+      rotation_deg_ += std::atan(std::hypot(dx[dx.size() / 2] / camera_.fx, dy[dy.size() / 2] / camera_.fy)) *
+                       180.0 / kPi;
     }
   }
   if (static_cast<int>(active_.size()) < options_.corners * 7 / 10) Detect(image);
@@ -217,60 +207,74 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     for (size_t i = 0; i < tracks_[t].frames.size(); ++i)
       seen[tracks_[t].frames[i]].push_back({t, tracks_[t].pixels[i]});
 
-  // Two-view start: the first frame whose corners shared with frame 0 moved far enough.
+  // Two-view start: the first frame whose corners shared with a reference frame moved far
+  // enough, the reference the first frame whose corners last that long (fast motion loses
+  // the first frame's corners before they move far enough to triangulate).
   std::vector<Pose> poses(frames_);
   std::vector<Eigen::Vector3d> points(tracks_.size());
   std::vector<bool> has_point(tracks_.size(), false);
-  poses[0].known = true;
-  int start = -1;
-  for (int f = 1; f < frames_ && start < 0; ++f) {
-    std::vector<cv::Point2f> a, b;
-    std::vector<int> ids;
-    for (const auto& [t, px] : seen[f]) {
-      if (tracks_[t].frames.front() != 0) continue;
-      a.push_back(tracks_[t].pixels.front());
-      b.push_back(px);
-      ids.push_back(t);
-    }
-    if (a.size() < 50) break;  // frame 0's corners are gone before the camera moved enough
-    std::vector<double> moved;
-    for (size_t i = 0; i < a.size(); ++i) moved.push_back(cv::norm(a[i] - b[i]));
-    std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
-    if (moved[moved.size() / 2] < options_.start_displacement_px) continue;
-    cv::Mat inliers;
-    const cv::Mat e = cv::findEssentialMat(a, b, k, cv::RANSAC, 0.999, 1.0, inliers);
-    if (e.rows != 3 || e.cols != 3) continue;
-    cv::Mat r, tr;
-    cv::recoverPose(e, a, b, k, r, tr, inliers);
-    Pose p;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) p.rotation(i, j) = r.at<double>(i, j);
-      p.translation(i) = tr.at<double>(i);
-    }
-    p.known = true;
-    int made = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-      if (!inliers.at<uchar>(static_cast<int>(i))) continue;
-      Eigen::Vector3d x;
-      if (!Triangulate(poses[0], Ray(camera_, a[i]), p, Ray(camera_, b[i]),
-                       options_.min_triangulation_deg, &x))
+  auto pixel_at = [&](int t, int frame, cv::Point2f* px) {  // tracks have no gaps
+    const Track& tr = tracks_[t];
+    const int i = frame - tr.frames.front();
+    if (i < 0 || i >= static_cast<int>(tr.frames.size())) return false;
+    *px = tr.pixels[i];
+    return true;
+  };
+  int ref = 0, start = -1;
+  for (; ref < frames_ / 2 && start < 0; ++ref) {
+    poses[ref].known = true;
+    for (int f = ref + 1; f < frames_ && start < 0; ++f) {
+      std::vector<cv::Point2f> a, b;
+      std::vector<int> ids;
+      for (const auto& [t, px] : seen[f]) {
+        cv::Point2f at_ref;
+        if (!pixel_at(t, ref, &at_ref)) continue;
+        a.push_back(at_ref);
+        b.push_back(px);
+        ids.push_back(t);
+      }
+      if (a.size() < 50) break;  // the reference's corners are gone before the camera moved enough
+      std::vector<double> moved;
+      for (size_t i = 0; i < a.size(); ++i) moved.push_back(cv::norm(a[i] - b[i]));
+      std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+      if (moved[moved.size() / 2] < options_.start_displacement_px) continue;
+      cv::Mat inliers;
+      const cv::Mat e = cv::findEssentialMat(a, b, k, cv::RANSAC, 0.999, 1.0, inliers);
+      if (e.rows != 3 || e.cols != 3) continue;
+      cv::Mat r, tr;
+      cv::recoverPose(e, a, b, k, r, tr, inliers);
+      Pose p;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) p.rotation(i, j) = r.at<double>(i, j);
+        p.translation(i) = tr.at<double>(i);
+      }
+      p.known = true;
+      int made = 0;
+      for (size_t i = 0; i < a.size(); ++i) {
+        if (!inliers.at<uchar>(static_cast<int>(i))) continue;
+        Eigen::Vector3d x;
+        if (!Triangulate(poses[ref], Ray(camera_, a[i]), p, Ray(camera_, b[i]),
+                         options_.min_triangulation_deg, &x))
+          continue;
+        points[ids[i]] = x;
+        has_point[ids[i]] = true;
+        ++made;
+      }
+      if (made < 40) {
+        std::fill(has_point.begin(), has_point.end(), false);
         continue;
-      points[ids[i]] = x;
-      has_point[ids[i]] = true;
-      ++made;
+      }
+      poses[f] = p;
+      start = f;
     }
-    if (made < 40) {
-      std::fill(has_point.begin(), has_point.end(), false);
-      continue;
-    }
-    poses[f] = p;
-    start = f;
+    if (start < 0) poses[ref].known = false;
   }
   if (start < 0) {
     result.message = "no two-view start: the camera did not move enough over " +
                      std::to_string(frames_) + " frames";
     return result;
   }
+  --ref;  // the loop stepped past it
 
   // Every other frame by PnP on the points so far, in order; after each, the tracks it sees
   // without a point are triangulated against their earliest posed observation.
@@ -291,7 +295,7 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
       }
     }
   };
-  for (int f = 1; f < frames_; ++f) {
+  for (int f = ref + 1; f < frames_; ++f) {
     if (f == start) continue;
     std::vector<cv::Point3f> object;
     std::vector<cv::Point2f> image;
@@ -326,7 +330,7 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     }
     // A pose far from the last one (PnP's other solution) is left out, not followed.
     const double step = (p.Centre() - guess.Centre()).norm();
-    const double last_step = g > 0 ? (guess.Centre() - poses[g - 1].Centre()).norm() : 0.0;
+    const double last_step = g > ref && poses[g - 1].known ? (guess.Centre() - poses[g - 1].Centre()).norm() : 0.0;
     if (AngleDeg(p.rotation * guess.rotation.transpose()) > 10.0 * (f - g) ||
         (last_step > 0.0 && step > 5.0 * (f - g) * last_step))
       continue;
@@ -388,8 +392,8 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
         ++observations;
       }
     }
-    if (problem.HasParameterBlock(pose_params[0].data()))
-      problem.SetParameterBlockConstant(pose_params[0].data());
+    if (problem.HasParameterBlock(pose_params[ref].data()))
+      problem.SetParameterBlockConstant(pose_params[ref].data());
     if (problem.HasParameterBlock(pose_params[last].data()))
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DistanceGauge, 1, 6>(
                                    new DistanceGauge(poses[last].Centre().norm())),

@@ -9,3 +9,5 @@ dslam_test(enode_map_store_test LABEL integration LABELS fault SOURCES map_store
 dslam_test(enode_live_test LABEL integration SOURCES live_test.cc
   DEPS dslam_experiment dslam_eval dslam_render dslam_camera dslam_io TIMEOUT 300)
 add_dependencies(enode_live_test enode)
+dslam_test(enode_lens_calibration_test LABEL integration SOURCES lens_calibration_test.cc
+  DEPS dslam_enode_tracking dslam_render dslam_io dslam_camera opencv_imgcodecs TIMEOUT 600)
