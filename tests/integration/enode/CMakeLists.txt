@@ -1,5 +1,5 @@
 dslam_test(enode_replay_test LABEL integration SOURCES enode_replay_test.cc
-  DEPS dslam_enode_app dslam_experiment dslam_render dslam_io dslam_geometry TIMEOUT 600)
+  DEPS dslam_enode_app dslam_experiment dslam_render dslam_io dslam_geometry opencv_imgcodecs TIMEOUT 600)
 dslam_test(enode_tracking_gt_depth_test LABEL integration SOURCES tracking_gt_depth_test.cc
   DEPS dslam_enode_tracking dslam_enode_mapping dslam_io dslam_camera)
 dslam_test(enode_relocalisation_test LABEL integration SOURCES relocalisation_test.cc

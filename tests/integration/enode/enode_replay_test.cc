@@ -11,6 +11,7 @@
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
 #include "experiment/collab_run.h"
+#include "support/distorted_sequence.h"
 #include "support/output_files.h"
 #include "support/rendered_sequence.h"
 
@@ -231,6 +232,40 @@ TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
     o.tracking.vignette.enabled = learn == 1;
     ASSERT_EQ(RunApp(o), kExitOk);
     EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
+    auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
+    ASSERT_TRUE(est.ok());
+    int matched = 0;
+    rmse[learn] = AlignedRmse(*gt, *est, &matched);
+    EXPECT_EQ(matched, 300);
+  }
+  EXPECT_LT(rmse[1], 0.002 * length) << "learnt: ATE RMSE (m) " << rmse[1] << ", path " << length;
+  EXPECT_LT(rmse[1], 0.5 * rmse[0]) << "learnt " << rmse[1] << " m, ignored " << rmse[0] << " m";
+}
+
+// A lens that bends the image (radial k1 = +0.02, about what KITTI's rectified images keep)
+// given a calibration without it: the node learns the term from the first frames
+// (docs/enode.md, "Lens self-calibration") and tracks the turn as if it were modelled;
+// without learning (--no-lens-calibration) the turn's error grows several times.
+TEST(EnodeReplayTest, ALensTheCalibrationLeavesOutIsLearntFromTheFirstFrames) {
+  const std::string seq = testing::RadiallyDistortedSequence(
+      testing::RenderedSequence("S01-D-TURN", 10.0, 30.0, /*vignetting=*/false, 1226, 370), 0.02);
+  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
+  ASSERT_TRUE(gt.ok());
+  const double length = tools::PathLength(*gt);
+  double rmse[2] = {0, 0};
+  for (int learn = 0; learn < 2; ++learn) {
+    AppOptions o = Replay(seq, "tum", "camera.yaml", learn ? "lens_learnt" : "lens_ignored");
+    o.tracking.initializer.min_parallax_deg = 1.5;
+    o.mapping.window.prior_variance_scale = 100.0;
+    o.mapping.window_depth_field = true;
+    o.lens_calibration = learn == 1;
+    ASSERT_EQ(RunApp(o), kExitOk);
+    const std::string stats = o.out + "/stats.json";
+    EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
+    if (learn) {
+      EXPECT_NEAR(testing::JsonNumber(stats, "lens_k1"), 0.02, 0.003);
+      EXPECT_NE(testing::ReadText(stats).find("\"lens_applied\": true"), std::string::npos);
+    }
     auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
     ASSERT_TRUE(est.ok());
     int matched = 0;
