@@ -317,15 +317,10 @@ int RunApp(const AppOptions& options) {
   std::optional<LensSelfCalibrationResult> lens;
   if (options.lens_calibration && !live && options.load_map.empty()) {
     const auto lens_t0 = std::chrono::steady_clock::now();
-    common::Result<LensSelfCalibrationResult> r = CalibrateLens(options, *camera);
+    lens = CalibrateLens(options, *camera);
     lens_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - lens_t0).count();
-    if (!r.ok()) {
-      DSLAM_LOG(ERROR, "app") << "lens self-calibration: " << r.message();
-      return kExitError;
-    }
-    DSLAM_LOG(INFO, "app") << "lens self-calibration (" << lens_s << " s): " << r->message;
-    if (r->applied) *camera = WithRadialCorrection(*camera, r->k1);
-    lens = *r;
+    DSLAM_LOG(INFO, "app") << "lens self-calibration (" << lens_s << " s): " << lens->message;
+    if (lens->applied) *camera = WithRadialCorrection(*camera, lens->k1);
   }
   const common::PinholeCamera slam_camera = camera->Undistorted();
   DSLAM_LOG(INFO, "app") << "camera " << camera->ToString() << ", "

@@ -2,7 +2,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <thread>
 
+#include "common/concurrency/bounded_queue.h"
 #include "common/io/paced_source.h"
 #include "common/io/v4l2_camera.h"
 
@@ -76,19 +78,39 @@ common::Result<AppInput> OpenAppInput(const AppOptions& options) {
   return input;
 }
 
-common::Result<LensSelfCalibrationResult> CalibrateLens(const AppOptions& options,
-                                                        const common::PinholeCamera& camera) {
+LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera) {
+  LensSelfCalibrationResult result;
   auto reader = common::OpenSequence(ReplaySequence(options));
-  if (!reader.ok()) return reader.status();
+  if (!reader.ok()) {
+    result.message = "cannot read the sequence again: " + reader.message();
+    return result;
+  }
   const common::UndistortMaps maps = common::MakeUndistortMaps(camera);
   LensSelfCalibration lens(camera.Undistorted(), options.lens);
-  while (!lens.Done()) {
-    common::Result<std::optional<common::Frame>> frame = (*reader)->Next();
-    if (!frame.ok()) return frame.status();
-    if (!frame->has_value()) break;
-    lens.Add(common::Undistort((*frame)->image, maps));
+  // A thread of its own decodes and undistorts the next frame while the corners of this one
+  // are tracked; closing the queue stops it early. A frame that cannot be read or used ends
+  // the pass with the frames before it (the pipeline meets that frame on its own).
+  common::BoundedQueue<cv::Mat> images(2);
+  common::Status stopped;
+  std::thread read([&] {
+    for (int n = 0; n < options.lens.max_frames; ++n) {
+      common::Result<std::optional<common::Frame>> frame = (*reader)->Next();
+      if (!frame.ok()) stopped = frame.status();
+      if (!frame.ok() || !frame->has_value() || !images.Push(common::Undistort((*frame)->image, maps)))
+        break;
+    }
+    images.Close();
+  });
+  while (!lens.Done() && stopped.ok()) {
+    std::optional<cv::Mat> image = images.Pop();
+    if (!image) break;
+    if (const common::Status s = lens.Add(*image); !s.ok()) stopped = s;
   }
-  return lens.Solve();
+  images.Close();
+  read.join();
+  result = lens.Solve();
+  if (!stopped.ok()) result.message += " (read stopped early: " + stopped.message() + ")";
+  return result;
 }
 
 }  // namespace dslam::enode

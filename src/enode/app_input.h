@@ -30,9 +30,9 @@ std::string DatasetCalibration(const std::string& dataset, const std::string& fo
 
 // The radial term the first frames of the replay show `camera` lacks (read again from the
 // start with a reader of their own, undistorted as the pipeline will; docs/enode.md, "Lens
-// self-calibration").
-common::Result<LensSelfCalibrationResult> CalibrateLens(const AppOptions& options,
-                                                        const common::PinholeCamera& camera);
+// self-calibration"). Frames that cannot be read end the pass early; nothing is applied
+// when the result says so.
+LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera);
 
 // The sequence a replay reads (dataset or emulated camera, first/last/stride).
 common::SequenceOptions ReplaySequence(const AppOptions& options);

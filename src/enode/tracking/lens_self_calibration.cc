@@ -147,9 +147,11 @@ void LensSelfCalibration::Detect(const cv::Mat& image) {
   }
 }
 
-void LensSelfCalibration::Add(const cv::Mat& image) {
-  CHECK(image.type() == CV_8UC1 && image.cols == camera_.width && image.rows == camera_.height)
-      << "lens self-calibration: frames must be CV_8UC1 of the camera's size";
+common::Status LensSelfCalibration::Add(const cv::Mat& image) {
+  if (image.type() != CV_8UC1 || image.cols != camera_.width || image.rows != camera_.height)
+    return common::Status::Error("lens self-calibration: frame " + std::to_string(frames_) + " is not " +
+                                 std::to_string(camera_.width) + "x" + std::to_string(camera_.height) +
+                                 " 8-bit grey");
   if (frames_ > 0 && !active_.empty()) {
     std::vector<cv::Point2f> from, to, back;
     for (int t : active_) from.push_back(tracks_[t].pixels.back());
@@ -190,6 +192,7 @@ void LensSelfCalibration::Add(const cv::Mat& image) {
   if (static_cast<int>(active_.size()) < options_.corners * 7 / 10) Detect(image);
   previous_ = image.clone();
   ++frames_;
+  return common::Status::Ok();
 }
 
 bool LensSelfCalibration::Done() const {

@@ -63,8 +63,8 @@ class LensSelfCalibration {
  public:
   LensSelfCalibration(const common::PinholeCamera& camera, LensSelfCalibrationOptions options);
 
-  // Tracks one CV_8UC1 frame of the camera's size.
-  void Add(const cv::Mat& image);
+  // Tracks one CV_8UC1 frame of the camera's size (an error for any other, which is left out).
+  common::Status Add(const cv::Mat& image);
   bool Done() const;
   // Structure from motion and the adjustment over the frames added so far.
   LensSelfCalibrationResult Solve() const;

@@ -9,6 +9,7 @@
 #include "common/camera/calibration_io.h"
 #include "common/io/sequence_reader.h"
 #include "support/distorted_sequence.h"
+#include "support/pinhole.h"
 #include "support/rendered_sequence.h"
 
 namespace dslam::enode {
@@ -27,7 +28,7 @@ LensSelfCalibrationResult Calibrate(const std::string& seq) {
     auto frame = (*reader)->Next();
     EXPECT_TRUE(frame.ok());
     if (!frame.ok() || !frame->has_value()) break;
-    lens.Add((*frame)->image);
+    EXPECT_TRUE(lens.Add((*frame)->image).ok());
   }
   return lens.Solve();
 }
@@ -62,13 +63,16 @@ TEST(LensSelfCalibration, ACameraThatDoesNotTurnIsNotCalibrated) {
   EXPECT_FALSE(r.message.empty());
 }
 
+TEST(LensSelfCalibration, AFrameOfAnotherSizeIsAnError) {
+  LensSelfCalibration lens(testing::CentredPinhole(64, 48, 50), LensSelfCalibrationOptions());
+  EXPECT_TRUE(lens.Add(cv::Mat(48, 64, CV_8UC1, cv::Scalar(128))).ok());
+  EXPECT_FALSE(lens.Add(cv::Mat(40, 64, CV_8UC1, cv::Scalar(128))).ok());
+  EXPECT_FALSE(lens.Add(cv::Mat(48, 64, CV_8UC3, cv::Scalar(128, 0, 0))).ok());
+  EXPECT_FALSE(lens.Solve().applied);
+}
+
 TEST(LensSelfCalibration, AddsTheTermToTheCalibration) {
-  common::PinholeCamera c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = c.fy = 500;
-  c.cx = 319.5;
-  c.cy = 239.5;
+  common::PinholeCamera c = testing::CentredPinhole(640, 480, 500);
   c.distortion = {-0.1, 0.01, 0, 0, 0};
   const common::PinholeCamera d = WithRadialCorrection(c, 0.02);
   EXPECT_DOUBLE_EQ(d.distortion[0], -0.08);

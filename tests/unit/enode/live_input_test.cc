@@ -15,21 +15,14 @@
 #include "enode/pipeline/input_stage.h"
 #include "enode/pipeline/record_stage.h"
 #include "enode/pipeline/status_line.h"
+#include "support/pinhole.h"
 
 namespace dslam::enode {
 namespace {
 
 namespace fs = std::filesystem;
 
-common::PinholeCamera SmallCamera() {
-  common::PinholeCamera c;
-  c.width = 64;
-  c.height = 48;
-  c.fx = c.fy = 50;
-  c.cx = 31.5;
-  c.cy = 23.5;
-  return c;
-}
+common::PinholeCamera SmallCamera() { return testing::CentredPinhole(64, 48, 50); }
 
 // `n` textured 64x48 frames at 30 fps (timestamps from 10 s).
 class FakeSequence : public common::SequenceReader {
