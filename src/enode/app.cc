@@ -317,7 +317,7 @@ int RunApp(const AppOptions& options) {
   std::optional<LensSelfCalibrationResult> lens;
   if (options.lens_calibration && !live && options.load_map.empty()) {
     const auto lens_t0 = std::chrono::steady_clock::now();
-    lens = CalibrateLens(options, *camera);
+    lens = CalibrateLens(options, *camera, &source);
     lens_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - lens_t0).count();
     DSLAM_LOG(INFO, "app") << "lens self-calibration (" << lens_s << " s): " << lens->message;
     if (lens->applied) *camera = WithRadialCorrection(*camera, lens->k1);

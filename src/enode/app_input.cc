@@ -1,8 +1,10 @@
 #include "enode/app_input.h"
 
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <thread>
+#include <utility>
 
 #include "common/concurrency/bounded_queue.h"
 #include "common/io/paced_source.h"
@@ -35,6 +37,9 @@ std::string DatasetCalibration(const std::string& dataset, const std::string& fo
   return std::filesystem::is_regular_file(file, ec) ? file.string() : "";
 }
 
+namespace {
+
+// The sequence a replay reads (dataset or emulated camera, first/last/stride).
 common::SequenceOptions ReplaySequence(const AppOptions& options) {
   common::SequenceOptions sequence;
   sequence.format = options.format;
@@ -44,6 +49,8 @@ common::SequenceOptions ReplaySequence(const AppOptions& options) {
   sequence.stride = options.stride;
   return sequence;
 }
+
+}  // namespace
 
 common::Result<AppInput> OpenAppInput(const AppOptions& options) {
   AppInput input;
@@ -78,38 +85,73 @@ common::Result<AppInput> OpenAppInput(const AppOptions& options) {
   return input;
 }
 
-LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera) {
-  LensSelfCalibrationResult result;
-  auto reader = common::OpenSequence(ReplaySequence(options));
-  if (!reader.ok()) {
-    result.message = "cannot read the sequence again: " + reader.message();
-    return result;
+namespace {
+
+// The frames the lens self-calibration read ahead, then the rest of the replay: the pipeline
+// sees the same frames, decoded once. A read error met ahead comes at its place.
+class ReadAhead : public common::SequenceReader {
+ public:
+  ReadAhead(std::unique_ptr<common::SequenceReader> reader, std::deque<common::Frame> ahead,
+            common::Status error)
+      : reader_(std::move(reader)), ahead_(std::move(ahead)), error_(std::move(error)) {}
+  common::Result<std::optional<common::Frame>> Next() override {
+    if (!ahead_.empty()) {
+      common::Frame f = std::move(ahead_.front());
+      ahead_.pop_front();
+      return std::optional<common::Frame>(std::move(f));
+    }
+    if (!error_.ok()) return std::exchange(error_, common::Status::Ok());
+    return reader_->Next();
   }
+  int size() const override { return reader_->size(); }
+  cv::Size image_size() const override { return reader_->image_size(); }
+
+ private:
+  std::unique_ptr<common::SequenceReader> reader_;
+  std::deque<common::Frame> ahead_;
+  common::Status error_;
+};
+
+}  // namespace
+
+LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera,
+                                        AppInput* source) {
   const common::UndistortMaps maps = common::MakeUndistortMaps(camera);
   LensSelfCalibration lens(camera.Undistorted(), options.lens);
-  // A thread of its own decodes and undistorts the next frame while the corners of this one
-  // are tracked; closing the queue stops it early. A frame that cannot be read or used ends
-  // the pass with the frames before it (the pipeline meets that frame on its own).
-  common::BoundedQueue<cv::Mat> images(2);
-  common::Status stopped;
+  // A thread of its own decodes the next frame while this one is measured; closing the
+  // queue stops it. A frame that cannot be read or used ends the pass with the frames before
+  // it (the pipeline meets that frame on its own).
+  common::BoundedQueue<common::Frame> frames(2);
+  common::Status read_error;
+  std::optional<common::Frame> unsent;  // read when the queue closed
   std::thread read([&] {
     for (int n = 0; n < options.lens.max_frames; ++n) {
-      common::Result<std::optional<common::Frame>> frame = (*reader)->Next();
-      if (!frame.ok()) stopped = frame.status();
-      if (!frame.ok() || !frame->has_value() || !images.Push(common::Undistort((*frame)->image, maps)))
+      common::Result<std::optional<common::Frame>> frame = source->reader->Next();
+      if (!frame.ok()) read_error = frame.status();
+      if (!frame.ok() || !frame->has_value()) break;
+      if (!frames.Push(**frame)) {
+        unsent = std::move(**frame);
         break;
+      }
     }
-    images.Close();
+    frames.Close();
   });
-  while (!lens.Done() && stopped.ok()) {
-    std::optional<cv::Mat> image = images.Pop();
-    if (!image) break;
-    if (const common::Status s = lens.Add(*image); !s.ok()) stopped = s;
+  std::deque<common::Frame> ahead;
+  common::Status unusable;
+  while (!lens.Done() && unusable.ok()) {
+    std::optional<common::Frame> frame = frames.Pop();
+    if (!frame) break;
+    unusable = lens.Add(common::Undistort(frame->image, maps));
+    ahead.push_back(std::move(*frame));
   }
-  images.Close();
+  frames.Close();
   read.join();
-  result = lens.Solve();
-  if (!stopped.ok()) result.message += " (read stopped early: " + stopped.message() + ")";
+  while (std::optional<common::Frame> frame = frames.Pop()) ahead.push_back(std::move(*frame));
+  if (unsent) ahead.push_back(std::move(*unsent));
+  LensSelfCalibrationResult result = lens.Solve();
+  if (!read_error.ok() || !unusable.ok())
+    result.message += " (read stopped early: " + (read_error.ok() ? unusable : read_error).message() + ")";
+  source->reader = std::make_unique<ReadAhead>(std::move(source->reader), std::move(ahead), read_error);
   return result;
 }
 

@@ -28,14 +28,12 @@ const std::string& ReplayFolder(const AppOptions& options);
 // dslam-render and enode --record write). Empty when there is none.
 std::string DatasetCalibration(const std::string& dataset, const std::string& format);
 
-// The radial term the first frames of the replay show `camera` lacks (read again from the
-// start with a reader of their own, undistorted as the pipeline will; docs/enode.md, "Lens
-// self-calibration"). Frames that cannot be read end the pass early; nothing is applied
-// when the result says so.
-LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera);
-
-// The sequence a replay reads (dataset or emulated camera, first/last/stride).
-common::SequenceOptions ReplaySequence(const AppOptions& options);
+// The radial term the first frames of the replay show `camera` lacks (undistorted as the
+// pipeline will; docs/enode.md, "Lens self-calibration"). The frames it reads are handed back:
+// `source->reader` then delivers them first, then the rest. A frame that cannot be read
+// ends the pass early; nothing is applied when the result says so.
+LensSelfCalibrationResult CalibrateLens(const AppOptions& options, const common::PinholeCamera& camera,
+                                        AppInput* source);
 
 // "640x480" -> 640, 480.
 common::Status ParseImageSize(const std::string& text, int* width, int* height);

@@ -133,18 +133,50 @@ LensSelfCalibration::LensSelfCalibration(const common::PinholeCamera& camera,
   CHECK(options_.Check().ok()) << options_.Check().message();
 }
 
-void LensSelfCalibration::Detect(const cv::Mat& image) {
+void LensSelfCalibration::Detect(const cv::Mat& image, int frame, std::vector<Track>* tracks,
+                                 std::vector<int>* active) const {
   cv::Mat mask(image.size(), CV_8UC1, cv::Scalar(255));
   const int radius = static_cast<int>(std::lround(options_.corner_spacing_px));
-  for (int t : active_) cv::circle(mask, tracks_[t].pixels.back(), radius, cv::Scalar(0), -1);
+  for (int t : *active) cv::circle(mask, (*tracks)[t].pixels.back(), radius, cv::Scalar(0), -1);
   std::vector<cv::Point2f> corners;
-  const int wanted = options_.corners - static_cast<int>(active_.size());
+  const int wanted = options_.corners - static_cast<int>(active->size());
   if (wanted <= 0) return;
   cv::goodFeaturesToTrack(image, corners, wanted, 0.01, options_.corner_spacing_px, mask);
   for (const cv::Point2f& c : corners) {
-    tracks_.push_back({{frames_}, {c}});
-    active_.push_back(static_cast<int>(tracks_.size()) - 1);
+    tracks->push_back({{frame}, {c}});
+    active->push_back(static_cast<int>(tracks->size()) - 1);
   }
+}
+
+std::vector<LensSelfCalibration::Track> LensSelfCalibration::TrackCorners(int lo, int hi) const {
+  std::vector<Track> tracks;
+  std::vector<int> active;  // tracks seen in the frame before
+  for (int f = lo; f < hi; ++f) {
+    const cv::Mat& image = images_[f];
+    if (f > lo && !active.empty()) {
+      std::vector<cv::Point2f> from, to, back;
+      for (int t : active) from.push_back(tracks[t].pixels.back());
+      std::vector<uchar> ok_f, ok_b;
+      std::vector<float> err;
+      cv::calcOpticalFlowPyrLK(images_[f - 1], image, from, to, ok_f, err, kFlowWindow, kFlowLevels);
+      cv::calcOpticalFlowPyrLK(image, images_[f - 1], to, back, ok_b, err, kFlowWindow, kFlowLevels);
+      std::vector<int> still;
+      const float border = 8.f;
+      for (size_t i = 0; i < active.size(); ++i) {
+        const cv::Point2f& p = to[i];
+        if (!ok_f[i] || !ok_b[i] || cv::norm(back[i] - from[i]) > options_.max_forward_backward_px)
+          continue;
+        if (p.x < border || p.y < border || p.x >= image.cols - border || p.y >= image.rows - border)
+          continue;
+        tracks[active[i]].frames.push_back(f);
+        tracks[active[i]].pixels.push_back(p);
+        still.push_back(active[i]);
+      }
+      active = std::move(still);
+    }
+    if (static_cast<int>(active.size()) < options_.corners * 7 / 10) Detect(image, f, &tracks, &active);
+  }
+  return tracks;
 }
 
 common::Status LensSelfCalibration::Add(const cv::Mat& image) {
@@ -152,51 +184,35 @@ common::Status LensSelfCalibration::Add(const cv::Mat& image) {
     return common::Status::Error("lens self-calibration: frame " + std::to_string(frames_) + " is not " +
                                  std::to_string(camera_.width) + "x" + std::to_string(camera_.height) +
                                  " 8-bit grey");
-  if (frames_ > 0 && !active_.empty()) {
-    std::vector<cv::Point2f> from, to, back;
-    for (int t : active_) from.push_back(tracks_[t].pixels.back());
-    std::vector<uchar> ok_f, ok_b;
-    std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(previous_, image, from, to, ok_f, err, kFlowWindow, kFlowLevels);
-    cv::calcOpticalFlowPyrLK(image, previous_, to, back, ok_b, err, kFlowWindow, kFlowLevels);
-    std::vector<int> still;
-    const float border = 8.f;
-    for (size_t i = 0; i < active_.size(); ++i) {
-      const cv::Point2f& p = to[i];
-      if (!ok_f[i] || !ok_b[i] || cv::norm(back[i] - from[i]) > options_.max_forward_backward_px)
-        continue;
-      if (p.x < border || p.y < border || p.x >= image.cols - border || p.y >= image.rows - border)
-        continue;
-      tracks_[active_[i]].frames.push_back(frames_);
-      tracks_[active_[i]].pixels.push_back(p);
-      still.push_back(active_[i]);
-    }
-    // How far the camera turned, for Done(): the median image motion of the corners, as an
-    // angle (a turn moves them all alike; forward motion spreads them out around the
-    // median). Solve() measures the turn itself on its poses.
-    active_ = std::move(still);
-    std::vector<double> dx, dy;
-    for (int t : active_) {
-      const Track& tr = tracks_[t];
-      const size_t n = tr.pixels.size();
-      dx.push_back(tr.pixels[n - 1].x - tr.pixels[n - 2].x);
-      dy.push_back(tr.pixels[n - 1].y - tr.pixels[n - 2].y);
-    }
-    if (!dx.empty()) {
-      std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
-      std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
-      rotation_deg_ += std::atan(std::hypot(dx[dx.size() / 2] / camera_.fx, dy[dy.size() / 2] / camera_.fy)) *
-                       180.0 / kPi;
-    }
+  // How far the camera turned since the frame before, for Done() and Solve(): the global
+  // shift of the image (phase correlation of small copies) as an angle. A turn shifts the
+  // whole image; forward motion spreads it out around no shift. Solve() measures the turn
+  // itself on its poses.
+  const double scale = std::min(1.0, 160.0 / image.cols);
+  cv::Mat small;
+  cv::resize(image, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  small.convertTo(small, CV_32F);
+  double turn = 0.0;
+  if (!previous_small_.empty()) {
+    if (hanning_.empty()) cv::createHanningWindow(hanning_, small.size(), CV_32F);
+    const cv::Point2d shift = cv::phaseCorrelate(previous_small_, small, hanning_);
+    turn = std::atan(std::hypot(shift.x / scale / camera_.fx, shift.y / scale / camera_.fy)) * 180.0 / kPi;
   }
-  if (static_cast<int>(active_.size()) < options_.corners * 7 / 10) Detect(image);
-  previous_ = image.clone();
+  previous_small_ = small;
+  turn_deg_.push_back(turn);
+  images_.push_back(image.clone());
   ++frames_;
   return common::Status::Ok();
 }
 
+double LensSelfCalibration::TurnDeg() const {
+  double turn = 0.0;
+  for (double t : turn_deg_) turn += t;
+  return turn;
+}
+
 bool LensSelfCalibration::Done() const {
-  return frames_ >= options_.max_frames || rotation_deg_ >= options_.enough_rotation_deg;
+  return frames_ >= options_.max_frames || TurnDeg() >= options_.enough_rotation_deg;
 }
 
 LensSelfCalibrationResult LensSelfCalibration::Solve() const {
@@ -205,28 +221,41 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   const cv::Mat k = camera_.CvK();
   cv::theRNG().state = 0x5eed;
   // Per frame, its observations: (track, pixel).
+  // The frames read from the first; a replay that turns only later is not calibrated (a
+  // window of later frames was tried: on a rendered turn its reconstructions gave k1 0.02-0.04
+  // off, docs/enode.md).
+  const int lo = 0, hi = frames_;
+  if (TurnDeg() < options_.min_rotation_deg) {
+    std::ostringstream m;
+    m << "the camera turned about " << TurnDeg() << " deg over the " << frames_
+      << " frames read (at least " << options_.min_rotation_deg << " needed to see the lens)";
+    result.message = m.str();
+    return result;
+  }
+  const std::vector<Track> tracks = TrackCorners(lo, hi);
   std::vector<std::vector<std::pair<int, cv::Point2f>>> seen(frames_);
-  for (int t = 0; t < static_cast<int>(tracks_.size()); ++t)
-    for (size_t i = 0; i < tracks_[t].frames.size(); ++i)
-      seen[tracks_[t].frames[i]].push_back({t, tracks_[t].pixels[i]});
+  for (int t = 0; t < static_cast<int>(tracks.size()); ++t)
+    for (size_t i = 0; i < tracks[t].frames.size(); ++i)
+      if (tracks[t].frames[i] >= lo && tracks[t].frames[i] < hi)
+        seen[tracks[t].frames[i]].push_back({t, tracks[t].pixels[i]});
 
   // Two-view start: the first frame whose corners shared with a reference frame moved far
   // enough, the reference the first frame whose corners last that long (fast motion loses
   // the first frame's corners before they move far enough to triangulate).
   std::vector<Pose> poses(frames_);
-  std::vector<Eigen::Vector3d> points(tracks_.size());
-  std::vector<bool> has_point(tracks_.size(), false);
+  std::vector<Eigen::Vector3d> points(tracks.size());
+  std::vector<bool> has_point(tracks.size(), false);
   auto pixel_at = [&](int t, int frame, cv::Point2f* px) {  // tracks have no gaps
-    const Track& tr = tracks_[t];
+    const Track& tr = tracks[t];
     const int i = frame - tr.frames.front();
     if (i < 0 || i >= static_cast<int>(tr.frames.size())) return false;
     *px = tr.pixels[i];
     return true;
   };
-  int ref = 0, start = -1;
-  for (; ref < frames_ / 2 && start < 0; ++ref) {
+  int ref = lo, start = -1;
+  for (; ref < lo + (hi - lo) / 2 && start < 0; ++ref) {
     poses[ref].known = true;
-    for (int f = ref + 1; f < frames_ && start < 0; ++f) {
+    for (int f = ref + 1; f < hi && start < 0; ++f) {
       std::vector<cv::Point2f> a, b;
       std::vector<int> ids;
       for (const auto& [t, px] : seen[f]) {
@@ -273,8 +302,8 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     if (start < 0) poses[ref].known = false;
   }
   if (start < 0) {
-    result.message = "no two-view start: the camera did not move enough over " +
-                     std::to_string(frames_) + " frames";
+    result.message = "no two-view start: the camera did not move enough over frames " +
+                     std::to_string(lo) + "-" + std::to_string(hi - 1);
     return result;
   }
   --ref;  // the loop stepped past it
@@ -284,10 +313,10 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   auto triangulate_from = [&](int f) {
     for (const auto& [t, px] : seen[f]) {
       if (has_point[t]) continue;
-      const Track& tr = tracks_[t];
+      const Track& tr = tracks[t];
       for (size_t i = 0; i < tr.frames.size(); ++i) {
         const int g = tr.frames[i];
-        if (g == f || !poses[g].known) continue;
+        if (g == f || g < lo || g >= hi || !poses[g].known) continue;
         Eigen::Vector3d x;
         if (Triangulate(poses[g], Ray(camera_, tr.pixels[i]), poses[f], Ray(camera_, px),
                         options_.min_triangulation_deg, &x)) {
@@ -298,7 +327,7 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
       }
     }
   };
-  for (int f = ref + 1; f < frames_; ++f) {
+  for (int f = ref + 1; f < hi; ++f) {
     if (f == start) continue;
     std::vector<cv::Point3f> object;
     std::vector<cv::Point2f> image;
@@ -364,16 +393,16 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     pose_params[f] = {w.x(), w.y(), w.z(), poses[f].translation.x(), poses[f].translation.y(),
                       poses[f].translation.z()};
   }
-  std::vector<std::array<double, 3>> point_params(tracks_.size());
+  std::vector<std::array<double, 3>> point_params(tracks.size());
   int used_points = 0, observations = 0;
-  for (size_t t = 0; t < tracks_.size(); ++t)
+  for (size_t t = 0; t < tracks.size(); ++t)
     if (has_point[t]) point_params[t] = {points[t].x(), points[t].y(), points[t].z()};
   // Observations in the adjustment: those of posed frames, less what prune() drops.
-  std::vector<std::vector<char>> use(tracks_.size());
-  for (size_t t = 0; t < tracks_.size(); ++t) {
-    use[t].assign(tracks_[t].frames.size(), 0);
+  std::vector<std::vector<char>> use(tracks.size());
+  for (size_t t = 0; t < tracks.size(); ++t) {
+    use[t].assign(tracks[t].frames.size(), 0);
     if (!has_point[t]) continue;
-    for (size_t i = 0; i < tracks_[t].frames.size(); ++i) use[t][i] = poses[tracks_[t].frames[i]].known;
+    for (size_t i = 0; i < tracks[t].frames.size(); ++i) use[t][i] = poses[tracks[t].frames[i]].known;
   }
   auto usable = [&](size_t t) {
     return has_point[t] && std::count(use[t].begin(), use[t].end(), 1) >= 3;
@@ -382,14 +411,14 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     ceres::Problem problem;
     used_points = observations = 0;
     problem.AddParameterBlock(k1, 1);
-    for (size_t t = 0; t < tracks_.size(); ++t) {
+    for (size_t t = 0; t < tracks.size(); ++t) {
       if (!usable(t)) continue;
       ++used_points;
-      for (size_t i = 0; i < tracks_[t].frames.size(); ++i) {
+      for (size_t i = 0; i < tracks[t].frames.size(); ++i) {
         if (!use[t][i]) continue;
-        const int f = tracks_[t].frames[i];
+        const int f = tracks[t].frames[i];
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Reprojection, 2, 1, 6, 3>(
-                                     new Reprojection(tracks_[t].pixels[i], camera_)),
+                                     new Reprojection(tracks[t].pixels[i], camera_)),
                                  new ceres::HuberLoss(1.0), k1, pose_params[f].data(),
                                  point_params[t].data());
         ++observations;
@@ -415,13 +444,13 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   };
   // Drops the observations farther than `max_px` from their projection (or behind the camera).
   auto prune = [&](double k1, double max_px) {
-    for (size_t t = 0; t < tracks_.size(); ++t) {
+    for (size_t t = 0; t < tracks.size(); ++t) {
       if (!has_point[t]) continue;
-      for (size_t i = 0; i < tracks_[t].frames.size(); ++i) {
+      for (size_t i = 0; i < tracks[t].frames.size(); ++i) {
         if (!use[t][i]) continue;
         double r[2];
-        const Reprojection e(tracks_[t].pixels[i], camera_);
-        const double* pose = pose_params[tracks_[t].frames[i]].data();
+        const Reprojection e(tracks[t].pixels[i], camera_);
+        const double* pose = pose_params[tracks[t].frames[i]].data();
         double p[3];
         ceres::AngleAxisRotatePoint(pose, point_params[t].data(), p);
         if (!(p[2] + pose[5] > 1e-6)) {
@@ -451,6 +480,31 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     return result;
   }
   result.points = used_points;
+  {  // the median angle at which each point's first and last rays meet
+    std::vector<double> angles;
+    for (size_t t = 0; t < tracks.size(); ++t) {
+      if (!usable(t)) continue;
+      int a = -1, b = -1;
+      for (size_t i = 0; i < tracks[t].frames.size(); ++i)
+        if (use[t][i]) (a < 0 ? a : b) = static_cast<int>(i);
+      if (b < 0) continue;
+      const Eigen::Vector3d x(point_params[t][0], point_params[t][1], point_params[t][2]);
+      auto centre = [&](int f) {
+        const double* q = pose_params[f].data();
+        const double minus[3] = {-q[0], -q[1], -q[2]}, mt[3] = {-q[3], -q[4], -q[5]};
+        double c[3];
+        ceres::AngleAxisRotatePoint(minus, mt, c);
+        return Eigen::Vector3d(c[0], c[1], c[2]);
+      };
+      const Eigen::Vector3d da = (x - centre(tracks[t].frames[a])).normalized();
+      const Eigen::Vector3d db = (x - centre(tracks[t].frames[b])).normalized();
+      angles.push_back(std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180.0 / kPi);
+    }
+    if (!angles.empty()) {
+      std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+      result.median_parallax_deg = angles[angles.size() / 2];
+    }
+  }
   result.observations = observations;
   if (used_points < options_.min_points) {
     result.message = "too few points (" + std::to_string(used_points) + ")";
@@ -459,9 +513,10 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   result.estimated = true;
   result.k1 = k1;
   std::ostringstream s;
-  s << "k1 " << k1 << " from " << used_points << " points in " << (last + 1) << " of " << frames_
-    << " frames turning " << result.rotation_deg << " deg (" << observations
-    << " observations, robust cost " << cost << " px^2)";
+  s << "k1 " << k1 << " from " << used_points << " points in frames " << ref << "-" << last << " of the "
+    << frames_ << " read, turning " << result.rotation_deg << " deg (" << observations
+    << " observations, robust cost " << cost << " px^2, median parallax "
+    << result.median_parallax_deg << " deg)";
   if (std::abs(k1) < options_.min_abs_k1) {
     s << ": below " << options_.min_abs_k1 << ", not applied";
   } else if (std::abs(k1) > options_.max_abs_k1) {

@@ -23,8 +23,8 @@
 namespace dslam::enode {
 
 struct LensSelfCalibrationOptions {
-  // Frames tracked at most, and the rotation from the first frame after which no more are
-  // read (the estimate needs corners that cross the image, not more of the same view).
+  // Frames read from the first at most, and the turn after which no more are read (the
+  // estimate needs corners that cross the image, not more of the same view).
   int max_frames = 40;
   double enough_rotation_deg = 60.0;
   // Below this rotation over the frames read the term is not estimated.
@@ -53,6 +53,7 @@ struct LensSelfCalibrationResult {
   bool applied = false;    // k1 is large enough and within the band
   double k1 = 0.0;         // the estimate (also when not applied)
   double rotation_deg = 0.0;
+  double median_parallax_deg = 0.0;  // of the points, between their first and last rays
   int frames = 0, points = 0, observations = 0;
   std::string message;  // why nothing was applied, or what was
 };
@@ -63,10 +64,12 @@ class LensSelfCalibration {
  public:
   LensSelfCalibration(const common::PinholeCamera& camera, LensSelfCalibrationOptions options);
 
-  // Tracks one CV_8UC1 frame of the camera's size (an error for any other, which is left out).
+  // Keeps one CV_8UC1 frame of the camera's size (an error for any other, which is left out)
+  // and measures the turn since the one before.
   common::Status Add(const cv::Mat& image);
   bool Done() const;
-  // Structure from motion and the adjustment over the frames added so far.
+  // Corner tracks through the frames added so far, structure from motion and the
+  // adjustment.
   LensSelfCalibrationResult Solve() const;
 
  private:
@@ -74,15 +77,18 @@ class LensSelfCalibration {
     std::vector<int> frames;
     std::vector<cv::Point2f> pixels;
   };
-  void Detect(const cv::Mat& image);
+  // Corners tracked through frames [lo, hi), re-detected as they are lost.
+  std::vector<Track> TrackCorners(int lo, int hi) const;
+  void Detect(const cv::Mat& image, int frame, std::vector<Track>* tracks, std::vector<int>* active) const;
+  // The turn over the frames added so far (the sum of turn_deg_).
+  double TurnDeg() const;
 
   common::PinholeCamera camera_;
   LensSelfCalibrationOptions options_;
-  std::vector<Track> tracks_;
-  std::vector<int> active_;  // tracks seen in the last frame
-  cv::Mat previous_;
+  std::vector<cv::Mat> images_;
+  cv::Mat previous_small_, hanning_;  // for the turn between frames
   int frames_ = 0;
-  double rotation_deg_ = 0.0;  // of the last frame from the first, from the running poses
+  std::vector<double> turn_deg_;  // per frame, since the one before
 };
 
 // The camera with the estimated radial term added to its first distortion coefficient (the

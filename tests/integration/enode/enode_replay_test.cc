@@ -276,6 +276,28 @@ TEST(EnodeReplayTest, ALensTheCalibrationLeavesOutIsLearntFromTheFirstFrames) {
   EXPECT_LT(rmse[1], 0.5 * rmse[0]) << "learnt " << rmse[1] << " m, ignored " << rmse[0] << " m";
 }
 
+// The lens self-calibration reads the first frames ahead and hands them to the pipeline: when
+// it applies nothing (a camera that does not turn), the run is the same to the byte as
+// without it, every frame delivered once and in order.
+TEST(EnodeReplayTest, LensCalibrationThatAppliesNothingLeavesTheRunAsItWas) {
+  const std::string seq = testing::RenderedSequence("S01-A-0", 4.0, 30.0);
+  std::string frames[2];
+  for (int learn = 0; learn < 2; ++learn) {
+    AppOptions o = Replay(seq, "tum", "camera.yaml", learn ? "lens_nothing" : "lens_off");
+    o.lens_calibration = learn == 1;
+    ASSERT_EQ(RunApp(o), kExitOk);
+    EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "frames"), 120);
+    if (learn) {
+      const std::string stats = testing::ReadText(o.out + "/stats.json");
+      EXPECT_NE(stats.find("\"lens_applied\": false"), std::string::npos);
+      EXPECT_NE(stats.find("needed to see the lens"), std::string::npos);
+    }
+    frames[learn] = testing::ReadText(o.out + "/frames.tum");
+  }
+  EXPECT_FALSE(frames[0].empty());
+  EXPECT_EQ(frames[0], frames[1]);
+}
+
 std::string FileText(const std::string& path) {
   std::ifstream in(path);
   std::stringstream ss;
