@@ -220,11 +220,9 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   result.frames = frames_;
   const cv::Mat k = camera_.CvK();
   cv::theRNG().state = 0x5eed;
-  // Per frame, its observations: (track, pixel).
-  // The frames read from the first; a replay that turns only later is not calibrated (a
+  // The frames read, from the first: a replay that turns only later is not calibrated (a
   // window of later frames was tried: on a rendered turn its reconstructions gave k1 0.02-0.04
   // off, docs/enode.md).
-  const int lo = 0, hi = frames_;
   if (TurnDeg() < options_.min_rotation_deg) {
     std::ostringstream m;
     m << "the camera turned about " << TurnDeg() << " deg over the " << frames_
@@ -232,12 +230,12 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     result.message = m.str();
     return result;
   }
-  const std::vector<Track> tracks = TrackCorners(lo, hi);
+  const std::vector<Track> tracks = TrackCorners(0, frames_);
+  // Per frame, its observations: (track, pixel).
   std::vector<std::vector<std::pair<int, cv::Point2f>>> seen(frames_);
   for (int t = 0; t < static_cast<int>(tracks.size()); ++t)
     for (size_t i = 0; i < tracks[t].frames.size(); ++i)
-      if (tracks[t].frames[i] >= lo && tracks[t].frames[i] < hi)
-        seen[tracks[t].frames[i]].push_back({t, tracks[t].pixels[i]});
+      seen[tracks[t].frames[i]].push_back({t, tracks[t].pixels[i]});
 
   // Two-view start: the first frame whose corners shared with a reference frame moved far
   // enough, the reference the first frame whose corners last that long (fast motion loses
@@ -252,10 +250,10 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     *px = tr.pixels[i];
     return true;
   };
-  int ref = lo, start = -1;
-  for (; ref < lo + (hi - lo) / 2 && start < 0; ++ref) {
+  int ref = 0, start = -1;
+  for (; ref < frames_ / 2 && start < 0; ++ref) {
     poses[ref].known = true;
-    for (int f = ref + 1; f < hi && start < 0; ++f) {
+    for (int f = ref + 1; f < frames_ && start < 0; ++f) {
       std::vector<cv::Point2f> a, b;
       std::vector<int> ids;
       for (const auto& [t, px] : seen[f]) {
@@ -302,8 +300,8 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
     if (start < 0) poses[ref].known = false;
   }
   if (start < 0) {
-    result.message = "no two-view start: the camera did not move enough over frames " +
-                     std::to_string(lo) + "-" + std::to_string(hi - 1);
+    result.message = "no two-view start: the camera did not move enough over " +
+                     std::to_string(frames_) + " frames";
     return result;
   }
   --ref;  // the loop stepped past it
@@ -316,7 +314,7 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
       const Track& tr = tracks[t];
       for (size_t i = 0; i < tr.frames.size(); ++i) {
         const int g = tr.frames[i];
-        if (g == f || g < lo || g >= hi || !poses[g].known) continue;
+        if (g == f || !poses[g].known) continue;
         Eigen::Vector3d x;
         if (Triangulate(poses[g], Ray(camera_, tr.pixels[i]), poses[f], Ray(camera_, px),
                         options_.min_triangulation_deg, &x)) {
@@ -327,7 +325,7 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
       }
     }
   };
-  for (int f = ref + 1; f < hi; ++f) {
+  for (int f = ref + 1; f < frames_; ++f) {
     if (f == start) continue;
     std::vector<cv::Point3f> object;
     std::vector<cv::Point2f> image;
