@@ -320,7 +320,15 @@ int RunApp(const AppOptions& options) {
     lens = CalibrateLens(options, *camera, &source);
     lens_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - lens_t0).count();
     DSLAM_LOG(INFO, "app") << "lens self-calibration (" << lens_s << " s): " << lens->message;
-    if (lens->applied) *camera = WithRadialCorrection(*camera, lens->k1);
+    if (lens->applied) {
+      *camera = WithRadialCorrection(*camera, lens->k1);
+      // For later runs of the same camera, live ones included (which do not learn it).
+      const std::string learnt = options.out + "/calibration_learnt.yaml";
+      if (const common::Status s = common::WriteOpenCvYaml(*camera, learnt); !s.ok())
+        DSLAM_LOG(WARNING, "app") << "cannot write " << learnt << ": " << s.message();
+      else
+        DSLAM_LOG(INFO, "app") << "the calibration with the learnt term: " << learnt;
+    }
   }
   const common::PinholeCamera slam_camera = camera->Undistorted();
   DSLAM_LOG(INFO, "app") << "camera " << camera->ToString() << ", "

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/camera/calibration_io.h"
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
 #include "enode/app.h"
@@ -265,6 +266,12 @@ TEST(EnodeReplayTest, ALensTheCalibrationLeavesOutIsLearntFromTheFirstFrames) {
     if (learn) {
       EXPECT_NEAR(testing::JsonNumber(stats, "lens_k1"), 0.02, 0.003);
       EXPECT_NE(testing::ReadText(stats).find("\"lens_applied\": true"), std::string::npos);
+      // The learnt calibration is written for later runs (a live one does not learn it).
+      auto learnt = common::LoadCalibration(o.out + "/calibration_learnt.yaml");
+      ASSERT_TRUE(learnt.ok()) << learnt.message();
+      EXPECT_NEAR(learnt->distortion[0], 0.02, 0.003);
+    } else {
+      EXPECT_FALSE(std::filesystem::exists(o.out + "/calibration_learnt.yaml"));
     }
     auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
     ASSERT_TRUE(est.ok());
