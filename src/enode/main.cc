@@ -239,7 +239,8 @@ int main(int argc, char** argv) {
   bool no_lens_calibration = false;
   flags.AddSwitch("no-lens-calibration", &no_lens_calibration,
                   "replay: do not estimate the radial distortion the calibration leaves in the "
-                  "images from the first frames (docs/enode.md, \"Lens self-calibration\")");
+                  "images from the first frames (when one is learnt, OUT/calibration_learnt.yaml "
+                  "holds the calibration with it; docs/enode.md, \"Lens self-calibration\")");
   const common::Status st = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();
