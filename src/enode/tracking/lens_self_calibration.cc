@@ -12,11 +12,11 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "common/core/logging.h"
+#include "common/geometry/sim3.h"
 
 namespace dslam::enode {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 const cv::Size kFlowWindow(21, 21);
 constexpr int kFlowLevels = 3;
 
@@ -29,17 +29,29 @@ void ProjectRadial(const T* p, double f_x, double f_y, double c_x, double c_y, c
   uv[1] = T(f_y) * yn * s + T(c_y);
 }
 
+// A pose of the adjustment: angle-axis and translation of cam_from_world (world: the first
+// posed frame). The point `x` in the camera's frame, and the camera's centre in the world.
+template <typename T>
+void ToCamera(const T* pose, const T* x, T* p) {
+  ceres::AngleAxisRotatePoint(pose, x, p);
+  p[0] += pose[3];
+  p[1] += pose[4];
+  p[2] += pose[5];
+}
+template <typename T>
+void CentreOf(const T* pose, T* centre) {
+  const T minus_aa[3] = {-pose[0], -pose[1], -pose[2]};
+  const T minus_t[3] = {-pose[3], -pose[4], -pose[5]};
+  ceres::AngleAxisRotatePoint(minus_aa, minus_t, centre);
+}
+
 struct Reprojection {
   Reprojection(const cv::Point2f& px, const common::PinholeCamera& c)
       : u(px.x), v(px.y), fx(c.fx), fy(c.fy), cx(c.cx), cy(c.cy) {}
-  // pose: angle-axis and translation of cam_from_world; point in the world (the first frame).
   template <typename T>
   bool operator()(const T* k1, const T* pose, const T* point, T* r) const {
     T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    p[0] += pose[3];
-    p[1] += pose[4];
-    p[2] += pose[5];
+    ToCamera(pose, point, p);
     if (!(p[2] > T(1e-6))) {
       r[0] = r[1] = T(0);
       return true;
@@ -58,10 +70,8 @@ struct DistanceGauge {
   explicit DistanceGauge(double d) : distance(d) {}
   template <typename T>
   bool operator()(const T* pose, T* r) const {
-    const T minus_aa[3] = {-pose[0], -pose[1], -pose[2]};
-    const T minus_t[3] = {-pose[3], -pose[4], -pose[5]};
     T centre[3];
-    ceres::AngleAxisRotatePoint(minus_aa, minus_t, centre);
+    CentreOf(pose, centre);
     r[0] = T(100) * (ceres::sqrt(centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]) -
                      T(distance));
     return true;
@@ -87,7 +97,7 @@ struct Pose {
 };
 
 double AngleDeg(const Eigen::Matrix3d& r) {
-  return Eigen::AngleAxisd(r).angle() * 180.0 / kPi;
+  return common::RotationAngle(Eigen::Quaterniond(r)) * 180.0 / M_PI;
 }
 
 Eigen::Vector3d Ray(const common::PinholeCamera& c, const cv::Point2f& px) {
@@ -101,7 +111,7 @@ bool Triangulate(const Pose& a, const Eigen::Vector3d& ray_a, const Pose& b,
   const Eigen::Vector3d da = (a.rotation.transpose() * ray_a).normalized();
   const Eigen::Vector3d db = (b.rotation.transpose() * ray_b).normalized();
   const double cosine = std::clamp(da.dot(db), -1.0, 1.0);
-  if (std::acos(cosine) * 180.0 / kPi < min_angle_deg) return false;
+  if (std::acos(cosine) * 180.0 / M_PI < min_angle_deg) return false;
   const Eigen::Vector3d ca = a.Centre(), cb = b.Centre();
   // ca + s da = cb + t db in least squares.
   Eigen::Matrix<double, 3, 2> m;
@@ -196,7 +206,7 @@ common::Status LensSelfCalibration::Add(const cv::Mat& image) {
   if (!previous_small_.empty()) {
     if (hanning_.empty()) cv::createHanningWindow(hanning_, small.size(), CV_32F);
     const cv::Point2d shift = cv::phaseCorrelate(previous_small_, small, hanning_);
-    turn = std::atan(std::hypot(shift.x / scale / camera_.fx, shift.y / scale / camera_.fy)) * 180.0 / kPi;
+    turn = std::atan(std::hypot(shift.x / scale / camera_.fx, shift.y / scale / camera_.fy)) * 180.0 / M_PI;
   }
   previous_small_ = small;
   turn_deg_.push_back(turn);
@@ -450,8 +460,8 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
         const Reprojection e(tracks[t].pixels[i], camera_);
         const double* pose = pose_params[tracks[t].frames[i]].data();
         double p[3];
-        ceres::AngleAxisRotatePoint(pose, point_params[t].data(), p);
-        if (!(p[2] + pose[5] > 1e-6)) {
+        ToCamera(pose, point_params[t].data(), p);
+        if (!(p[2] > 1e-6)) {
           use[t][i] = 0;
           continue;
         }
@@ -488,15 +498,13 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
       if (b < 0) continue;
       const Eigen::Vector3d x(point_params[t][0], point_params[t][1], point_params[t][2]);
       auto centre = [&](int f) {
-        const double* q = pose_params[f].data();
-        const double minus[3] = {-q[0], -q[1], -q[2]}, mt[3] = {-q[3], -q[4], -q[5]};
-        double c[3];
-        ceres::AngleAxisRotatePoint(minus, mt, c);
-        return Eigen::Vector3d(c[0], c[1], c[2]);
+        Eigen::Vector3d c;
+        CentreOf(pose_params[f].data(), c.data());
+        return c;
       };
       const Eigen::Vector3d da = (x - centre(tracks[t].frames[a])).normalized();
       const Eigen::Vector3d db = (x - centre(tracks[t].frames[b])).normalized();
-      angles.push_back(std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180.0 / kPi);
+      angles.push_back(std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180.0 / M_PI);
     }
     if (!angles.empty()) {
       std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "common/camera/calibration_io.h"
@@ -222,25 +223,39 @@ TEST(EnodeReplayTest, WideTurnWithTheWindowsDepthFieldKeepsItsScale) {
 // --vignetting): with --vignette the node learns the fall-off while tracking and divides it
 // out. Without learning (the default) the pans cost 9x the error (2.1 mm against 0.22 mm over 0.42 m
 // of path); with it 0.45 mm, within 0.2 % of the path as without vignetting.
-TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
-  const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0, /*vignetting=*/true);
+// `seq` replayed twice, without and with what `learn` switches on (outputs in
+// test_out/`name`_ignored and `name`_learnt; `check` looks at each finished run): frames.tum
+// matches all 300 poses both times, and learnt it is within 0.2 % of the path and under half
+// the error of the run without.
+void ExpectLearningHelps(const std::string& seq, const std::string& name,
+                         const std::function<void(AppOptions*, bool)>& learn,
+                         const std::function<void(const AppOptions&, bool)>& check) {
   auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
   ASSERT_TRUE(gt.ok());
   const double length = tools::PathLength(*gt);
   double rmse[2] = {0, 0};
-  for (int learn = 0; learn < 2; ++learn) {
-    AppOptions o = Replay(seq, "tum", "camera.yaml", learn ? "vignetting_learnt" : "vignetting_ignored");
-    o.tracking.vignette.enabled = learn == 1;
+  for (int learnt = 0; learnt < 2; ++learnt) {
+    AppOptions o = Replay(seq, "tum", "camera.yaml", name + (learnt ? "_learnt" : "_ignored"));
+    learn(&o, learnt == 1);
     ASSERT_EQ(RunApp(o), kExitOk);
-    EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
+    check(o, learnt == 1);
     auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
     ASSERT_TRUE(est.ok());
     int matched = 0;
-    rmse[learn] = AlignedRmse(*gt, *est, &matched);
+    rmse[learnt] = AlignedRmse(*gt, *est, &matched);
     EXPECT_EQ(matched, 300);
   }
   EXPECT_LT(rmse[1], 0.002 * length) << "learnt: ATE RMSE (m) " << rmse[1] << ", path " << length;
   EXPECT_LT(rmse[1], 0.5 * rmse[0]) << "learnt " << rmse[1] << " m, ignored " << rmse[0] << " m";
+}
+
+TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
+  ExpectLearningHelps(
+      testing::RenderedSequence("S01-A-PAN", 10.0, 30.0, /*vignetting=*/true), "vignetting",
+      [](AppOptions* o, bool learn) { o->tracking.vignette.enabled = learn; },
+      [](const AppOptions& o, bool) {
+        EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
+      });
 }
 
 // A lens that bends the image (radial k1 = +0.02, about what KITTI's rectified images keep)
@@ -250,37 +265,26 @@ TEST(EnodeReplayTest, FastPansThroughAVignettingLensAreTrackedAccurately) {
 TEST(EnodeReplayTest, ALensTheCalibrationLeavesOutIsLearntFromTheFirstFrames) {
   const std::string seq = testing::RadiallyDistortedSequence(
       testing::RenderedSequence("S01-D-TURN", 10.0, 30.0, /*vignetting=*/false, 1226, 370), 0.02);
-  auto gt = common::ReadTumTrajectory(seq + "/groundtruth.txt");
-  ASSERT_TRUE(gt.ok());
-  const double length = tools::PathLength(*gt);
-  double rmse[2] = {0, 0};
-  for (int learn = 0; learn < 2; ++learn) {
-    AppOptions o = Replay(seq, "tum", "camera.yaml", learn ? "lens_learnt" : "lens_ignored");
-    o.tracking.initializer.min_parallax_deg = 1.5;
-    o.mapping.window.prior_variance_scale = 100.0;
-    o.mapping.window_depth_field = true;
-    o.lens_calibration = learn == 1;
-    ASSERT_EQ(RunApp(o), kExitOk);
+  const auto learn = [](AppOptions* o, bool on) {
+    o->tracking.initializer.min_parallax_deg = 1.5;
+    o->mapping.window.prior_variance_scale = 100.0;
+    o->mapping.window_depth_field = true;
+    o->lens_calibration = on;
+  };
+  ExpectLearningHelps(seq, "lens", learn, [](const AppOptions& o, bool learnt) {
     const std::string stats = o.out + "/stats.json";
     EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
-    if (learn) {
+    if (learnt) {
       EXPECT_NEAR(testing::JsonNumber(stats, "lens_k1"), 0.02, 0.003);
       EXPECT_NE(testing::ReadText(stats).find("\"lens_applied\": true"), std::string::npos);
       // The learnt calibration is written for later runs (a live one does not learn it).
-      auto learnt = common::LoadCalibration(o.out + "/calibration_learnt.yaml");
-      ASSERT_TRUE(learnt.ok()) << learnt.message();
-      EXPECT_NEAR(learnt->distortion[0], 0.02, 0.003);
+      auto calibration = common::LoadCalibration(o.out + "/calibration_learnt.yaml");
+      ASSERT_TRUE(calibration.ok()) << calibration.message();
+      EXPECT_NEAR(calibration->distortion[0], 0.02, 0.003);
     } else {
       EXPECT_FALSE(std::filesystem::exists(o.out + "/calibration_learnt.yaml"));
     }
-    auto est = common::ReadTumTrajectory(o.out + "/frames.tum");
-    ASSERT_TRUE(est.ok());
-    int matched = 0;
-    rmse[learn] = AlignedRmse(*gt, *est, &matched);
-    EXPECT_EQ(matched, 300);
-  }
-  EXPECT_LT(rmse[1], 0.002 * length) << "learnt: ATE RMSE (m) " << rmse[1] << ", path " << length;
-  EXPECT_LT(rmse[1], 0.5 * rmse[0]) << "learnt " << rmse[1] << " m, ignored " << rmse[0] << " m";
+  });
 }
 
 // The lens self-calibration reads the first frames ahead and hands them to the pipeline: when
