@@ -220,12 +220,13 @@ int main(int argc, char** argv) {
   flags.Add("window-frame-gap", &o.mapping.window.frame_max_gap,
             "local window: the new frame sees only the points of its newest this many keyframes (0 = all)");
   flags.Add("window-prior-scale", &o.mapping.window.prior_variance_scale,
-            "local window: depth prior variance multiplier");
-  bool window_depth_field = false;
-  flags.AddSwitch("window-depth-field", &window_depth_field,
+            "local window: multiplier of the depth filter's variance in each point's prior "
+            "(1: the window hardly moves the depth)");
+  bool no_window_depth_field = false;
+  flags.AddSwitch("no-window-depth-field", &no_window_depth_field,
                   "local window: the rest of a keyframe's depth follows its refined points by "
-                  "a field over the image and the depth, not one factor; with "
-                  "--window-prior-scale 100 for a wide camera that turns (docs/enode.md)");
+                  "their median change alone, not by a field over the image and the depth "
+                  "(with --window-prior-scale 1: the window before 2026-12-25, docs/enode.md)");
   double window_max_sigma = o.mapping.window.max_relative_sigma;
   flags.Add("window-max-sigma", &window_max_sigma,
             "local window: points need inverse-depth sigma below this fraction of it");
@@ -261,7 +262,7 @@ int main(int argc, char** argv) {
   o.mapping.depth.stereo.sigma_epl_px = static_cast<float>(sigma_epl);
   o.mapping.depth.prediction_var_growth = static_cast<float>(var_growth);
   o.tracking.tracker.estimate_affine = !no_affine;
-  o.mapping.window_depth_field = window_depth_field;
+  o.mapping.window_depth_field = !no_window_depth_field;
   o.tracking.vignette.enabled = vignette;
   o.lens_calibration = !no_lens_calibration;
   o.mapping.window.max_relative_sigma = static_cast<float>(window_max_sigma);

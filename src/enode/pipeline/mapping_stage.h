@@ -54,9 +54,9 @@ struct MappingStageOptions {
   // scale (median refined / prior inverse depth) by more than this factor.
   double window_max_scale_change = 1.2;
   // The rest of a keyframe's depth follows the window's refined points by a field over the
-  // image and the depth (window/depth_change.h); false: by their median change alone. With
-  // window.prior_variance_scale 100 for wide cameras that turn (docs/enode.md).
-  bool window_depth_field = false;
+  // image and the depth (window/depth_change.h); false: by their median change alone. Goes
+  // with window.prior_variance_scale 100 (docs/enode.md, "Local window").
+  bool window_depth_field = true;
   // Deterministic replay: every tracked frame is mapped, in order. Otherwise (live camera,
   // --realtime) mapping that falls behind takes the newest frame and skips the frames queued
   // before it, so that a keyframe request waits for no older frame.

@@ -41,9 +41,9 @@ struct WindowOptions {
   // Each point's prior is the depth filter's estimate with its variance times this. The
   // filter's variance counts each frame's observation as independent, but a rotation error
   // shared by the frames of a turn biases them all alike: held to that variance (1) the
-  // window hardly moves the depth; 100 with MappingStageOptions::window_depth_field lets it
-  // correct the bias (docs/enode.md, "Local window": not the default yet).
-  double prior_variance_scale = 1.0;
+  // window hardly moves the depth; 100, with MappingStageOptions::window_depth_field carrying
+  // the change to the rest of the map, lets it correct the bias (docs/enode.md, "Local window").
+  double prior_variance_scale = 100.0;
   // A point is observed only in keyframes at most this many window positions from its host
   // (0: in all). 1 on KITTI 07 0-99: frames.tum 0.69 -> 0.53 %, but fast pans (S01-A-PAN)
   // 0.051 -> 0.124 %: revisits lose their constraints (docs/enode.md, "Local window").

@@ -203,17 +203,15 @@ TEST(EnodeReplayTest, FastPansAtTenHertzAreTrackedWithoutAWrongTurn) {
 
 // A half turn through a wide, short image (KITTI's 1226x370 at a 63 x 21 deg view): there
 // the tracked rotation drifts by a few thousandths of a degree a frame, the depth filter
-// turns that into a scale drift along the turn (3 % of the path with the defaults), and a
-// window held to the filter's variances cannot undo it. With the prior loosened and the
-// window's changes carried to the whole depth map (`--window-prior-scale 100
-// --window-depth-field`) the run is as good as with the true rotation given to mapping.
+// turns that into a scale drift along the turn (3 % of the path with the window held to the
+// filter's variances, `--window-prior-scale 1 --no-window-depth-field`). With the prior
+// loosened and the window's changes carried to the whole depth map (the defaults) the run
+// is as good as with the true rotation given to mapping.
 TEST(EnodeReplayTest, WideTurnWithTheWindowsDepthFieldKeepsItsScale) {
   const std::string seq =
       testing::RenderedSequence("S01-D-TURN", 10.0, 30.0, /*vignetting=*/false, 1226, 370);
   AppOptions o = Replay(seq, "tum", "camera.yaml", "wide_turn_field");
   o.tracking.initializer.min_parallax_deg = 1.5;
-  o.mapping.window.prior_variance_scale = 100.0;
-  o.mapping.window_depth_field = true;
   ASSERT_EQ(RunApp(o), kExitOk);
   EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "frames"), 300);
   ExpectAteWithin(o, seq, "frames.tum", 300, 0.002);
@@ -267,8 +265,6 @@ TEST(EnodeReplayTest, ALensTheCalibrationLeavesOutIsLearntFromTheFirstFrames) {
       testing::RenderedSequence("S01-D-TURN", 10.0, 30.0, /*vignetting=*/false, 1226, 370), 0.02);
   const auto learn = [](AppOptions* o, bool on) {
     o->tracking.initializer.min_parallax_deg = 1.5;
-    o->mapping.window.prior_variance_scale = 100.0;
-    o->mapping.window_depth_field = true;
     o->lens_calibration = on;
   };
   ExpectLearningHelps(seq, "lens", learn, [](const AppOptions& o, bool learnt) {
