@@ -242,6 +242,9 @@ int main(int argc, char** argv) {
                   "replay: do not estimate the radial distortion the calibration leaves in the "
                   "images from the first frames (when one is learnt, OUT/calibration_learnt.yaml "
                   "holds the calibration with it; docs/enode.md, \"Lens self-calibration\")");
+  flags.Add("lens-min-turn", &o.lens.min_rotation_deg,
+            "replay: the lens is estimated only when the camera turns at least this many "
+            "degrees over the first frames");
   const common::Status st = flags.Parse(argc, argv);
   if (flags.help_requested()) {
     std::cout << flags.Help();

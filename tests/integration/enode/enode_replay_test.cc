@@ -368,5 +368,24 @@ TEST(EnodeReplayTest, BadInputIsAnError) {
   EXPECT_EQ(RunApp(o), kExitError);
 }
 
+// --lens-min-turn outside 0 up to the turn after which the pass stops reading is refused
+// with the flag's name, before any frame is read.
+TEST(EnodeReplayTest, ALensTurnOutsideItsRangeIsRefused) {
+  AppOptions o;
+  o.dataset = "/some/dataset";
+  o.format = "tum";
+  o.calib = "/some/camera.yaml";
+  o.out = TempDir("lens_turn");
+  EXPECT_TRUE(o.Check().ok()) << o.Check().message();
+  for (double turn : {-1.0, o.lens.enough_rotation_deg + 1.0}) {
+    o.lens.min_rotation_deg = turn;
+    const common::Status s = o.Check();
+    EXPECT_FALSE(s.ok()) << turn;
+    EXPECT_NE(s.message().find("--lens-min-turn"), std::string::npos) << s.message();
+  }
+  o.lens.min_rotation_deg = 0.0;
+  EXPECT_TRUE(o.Check().ok()) << o.Check().message();
+}
+
 }  // namespace
 }  // namespace dslam::enode
