@@ -255,10 +255,6 @@ common::Status AppOptions::Check() const {
   if (!load_map.empty() && !relocalise)
     return common::Status::Error("--load-map continues the map by relocalisation: drop --no-relocalise");
   if (load_relocalise_frames < 1) return common::Status::Error("--load-relocalise-frames must be >= 1");
-  if (!(lens.min_rotation_deg >= 0 && lens.min_rotation_deg <= lens.enough_rotation_deg))
-    return common::Status::Error("--lens-min-turn must be >= 0 and <= " +
-                                 std::to_string(std::lround(lens.enough_rotation_deg)) +
-                                 " deg (the turn after which the pass stops reading)");
   DSLAM_RETURN_IF_ERROR(lens.Check());
   if (!(tracking.new_submap_after_lost_s >= 0))
     return common::Status::Error("--submap-after-lost must be >= 0 seconds");

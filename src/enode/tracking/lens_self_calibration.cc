@@ -127,7 +127,9 @@ bool Triangulate(const Pose& a, const Eigen::Vector3d& ray_a, const Pose& b,
 common::Status LensSelfCalibrationOptions::Check() const {
   if (max_frames < 3) return common::Status::Error("lens self-calibration: max_frames must be >= 3");
   if (!(enough_rotation_deg > 0.0 && min_rotation_deg >= 0.0 && min_rotation_deg <= enough_rotation_deg))
-    return common::Status::Error("lens self-calibration: need 0 <= min_rotation_deg <= enough_rotation_deg");
+    return common::Status::Error("lens self-calibration: the turn it needs (enode --lens-min-turn) must be >= 0 "
+                                 "and <= " + std::to_string(std::lround(enough_rotation_deg)) +
+                                 " deg, the turn after which it stops reading");
   if (corners < 50 || !(corner_spacing_px > 0.0) || !(max_forward_backward_px > 0.0))
     return common::Status::Error("lens self-calibration: bad corner tracking settings");
   if (!(start_displacement_px > 0.0) || !(min_triangulation_deg > 0.0) || min_points < 20)
@@ -158,12 +160,12 @@ void LensSelfCalibration::Detect(const cv::Mat& image, int frame, std::vector<Tr
   }
 }
 
-std::vector<LensSelfCalibration::Track> LensSelfCalibration::TrackCorners(int lo, int hi) const {
+std::vector<LensSelfCalibration::Track> LensSelfCalibration::TrackCorners() const {
   std::vector<Track> tracks;
   std::vector<int> active;  // tracks seen in the frame before
-  for (int f = lo; f < hi; ++f) {
+  for (int f = 0; f < frames_; ++f) {
     const cv::Mat& image = images_[f];
-    if (f > lo && !active.empty()) {
+    if (f > 0 && !active.empty()) {
       std::vector<cv::Point2f> from, to, back;
       for (int t : active) from.push_back(tracks[t].pixels.back());
       std::vector<uchar> ok_f, ok_b;
@@ -209,20 +211,14 @@ common::Status LensSelfCalibration::Add(const cv::Mat& image) {
     turn = std::atan(std::hypot(shift.x / scale / camera_.fx, shift.y / scale / camera_.fy)) * 180.0 / M_PI;
   }
   previous_small_ = small;
-  turn_deg_.push_back(turn);
+  turn_deg_ += turn;
   images_.push_back(image.clone());
   ++frames_;
   return common::Status::Ok();
 }
 
-double LensSelfCalibration::TurnDeg() const {
-  double turn = 0.0;
-  for (double t : turn_deg_) turn += t;
-  return turn;
-}
-
 bool LensSelfCalibration::Done() const {
-  return frames_ >= options_.max_frames || TurnDeg() >= options_.enough_rotation_deg;
+  return frames_ >= options_.max_frames || turn_deg_ >= options_.enough_rotation_deg;
 }
 
 LensSelfCalibrationResult LensSelfCalibration::Solve() const {
@@ -233,14 +229,14 @@ LensSelfCalibrationResult LensSelfCalibration::Solve() const {
   // The frames read, from the first: a replay that turns only later is not calibrated (a
   // window of later frames was tried: on a rendered turn its reconstructions gave k1 0.02-0.04
   // off, docs/enode.md).
-  if (TurnDeg() < options_.min_rotation_deg) {
+  if (turn_deg_ < options_.min_rotation_deg) {
     std::ostringstream m;
-    m << "the camera turned about " << TurnDeg() << " deg over the " << frames_
+    m << "the camera turned about " << turn_deg_ << " deg over the " << frames_
       << " frames read (at least " << options_.min_rotation_deg << " needed to see the lens)";
     result.message = m.str();
     return result;
   }
-  const std::vector<Track> tracks = TrackCorners(0, frames_);
+  const std::vector<Track> tracks = TrackCorners();
   // Per frame, its observations: (track, pixel).
   std::vector<std::vector<std::pair<int, cv::Point2f>>> seen(frames_);
   for (int t = 0; t < static_cast<int>(tracks.size()); ++t)

@@ -77,18 +77,16 @@ class LensSelfCalibration {
     std::vector<int> frames;
     std::vector<cv::Point2f> pixels;
   };
-  // Corners tracked through frames [lo, hi), re-detected as they are lost.
-  std::vector<Track> TrackCorners(int lo, int hi) const;
+  // Corners tracked through the frames added, re-detected as they are lost.
+  std::vector<Track> TrackCorners() const;
   void Detect(const cv::Mat& image, int frame, std::vector<Track>* tracks, std::vector<int>* active) const;
-  // The turn over the frames added so far (the sum of turn_deg_).
-  double TurnDeg() const;
 
   common::PinholeCamera camera_;
   LensSelfCalibrationOptions options_;
   std::vector<cv::Mat> images_;
   cv::Mat previous_small_, hanning_;  // for the turn between frames
   int frames_ = 0;
-  std::vector<double> turn_deg_;  // per frame, since the one before
+  double turn_deg_ = 0.0;  // over the frames added, each since the one before
 };
 
 // The camera with the estimated radial term added to its first distortion coefficient (the

@@ -371,11 +371,7 @@ TEST(EnodeReplayTest, BadInputIsAnError) {
 // --lens-min-turn outside 0 up to the turn after which the pass stops reading is refused
 // with the flag's name, before any frame is read.
 TEST(EnodeReplayTest, ALensTurnOutsideItsRangeIsRefused) {
-  AppOptions o;
-  o.dataset = "/some/dataset";
-  o.format = "tum";
-  o.calib = "/some/camera.yaml";
-  o.out = TempDir("lens_turn");
+  AppOptions o = Replay("/some/dataset", "tum", "camera.yaml", "lens_turn");
   EXPECT_TRUE(o.Check().ok()) << o.Check().message();
   for (double turn : {-1.0, o.lens.enough_rotation_deg + 1.0}) {
     o.lens.min_rotation_deg = turn;
