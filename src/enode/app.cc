@@ -461,7 +461,8 @@ int RunApp(const AppOptions& options) {
   MappingStage mapping(slam_camera, mapping_options, &mapping_in, &updates, &keyframes);
   const bool index_keyframes = options.constraints || options.relocalise;
   ConstraintSearchStage constraints(feature_options, index_keyframes ? &map_index : nullptr,
-                                    options.constraints, &keyframes, &constrained);
+                                    options.constraints, options.window_constraints, &keyframes,
+                                    &constrained);
   OptimisationStage::Sinks to_hub;
   to_hub.on_keyframe = [&hub, &visuals](std::shared_ptr<const common::Keyframe> kf) {
     visuals.OnOwnKeyframe(kf);

@@ -76,6 +76,9 @@ struct AppOptions {
   // Constraint search: neighbour and loop-closure edges for every keyframe; relocalisation
   // against the keyframes after a tracking loss.
   bool constraints = true;
+  // Also edges to the keyframes the local window optimised a keyframe with (by default
+  // none: the window measured them on the same images, docs/enode.md "Constraint search").
+  bool window_constraints = false;
   bool relocalise = true;
   // The node's own map on disk (docs/enode.md, "Saving and loading the map"): written at
   // the end of the run / read at the start, then the first `load_relocalise_frames` frames

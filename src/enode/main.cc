@@ -136,6 +136,9 @@ int main(int argc, char** argv) {
   bool no_constraints = false, no_relocalise = false;
   flags.AddSwitch("no-constraints", &no_constraints,
                   "no neighbour / loop-closure edges from constraint search (odometry only)");
+  flags.AddSwitch("window-constraints", &o.window_constraints,
+                  "constraint search also verifies edges to the keyframes the local window "
+                  "optimised a keyframe with (by default it leaves them to the window)");
   flags.AddSwitch("no-relocalise", &no_relocalise, "no relocalisation after tracking loss");
   flags.Add("submap-after-lost", &o.tracking.new_submap_after_lost_s,
             "seconds of tracking loss without relocalisation after which the node starts a "

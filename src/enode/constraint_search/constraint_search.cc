@@ -91,7 +91,8 @@ std::optional<FoundConstraint> ConstraintSearch::Verify(const common::Keyframe& 
 }
 
 Result<std::vector<FoundConstraint>> ConstraintSearch::FindConstraints(
-    const common::Keyframe& keyframe, const std::vector<common::KeyframePtr>& map) const {
+    const common::Keyframe& keyframe, const std::vector<common::KeyframePtr>& map,
+    const std::vector<common::KeyframeId>& skip) const {
   if (keyframe.descriptor_type != options_.database.type || keyframe.features.empty())
     return Status::Error("constraint search: keyframe " + keyframe.id.ToString() +
                          " has no features of the database type");
@@ -99,6 +100,7 @@ Result<std::vector<FoundConstraint>> ConstraintSearch::FindConstraints(
   std::unordered_map<common::KeyframeId, const common::Keyframe*> by_id;
   for (const common::KeyframePtr& kf : map)
     if (kf && kf->id != keyframe.id) by_id[kf->id] = kf.get();
+  for (const common::KeyframeId& id : skip) by_id.erase(id);
 
   // Neighbours by pose.
   const double depth_map = keyframe.map_from_kf.scale * common::MedianFeatureDepth(keyframe);

@@ -72,10 +72,11 @@ class ConstraintSearch {
   common::Status AddKeyframe(const common::Keyframe& keyframe);
 
   // Constraints between `keyframe` and the keyframes of the map snapshot `map` (their
-  // map_from_kf are the current estimates). `keyframe` itself is skipped if present; it is
-  // not added to the database (call AddKeyframe afterwards).
+  // map_from_kf are the current estimates), except those in `skip`. `keyframe` itself is
+  // skipped if present; it is not added to the database (call AddKeyframe afterwards).
   common::Result<std::vector<FoundConstraint>> FindConstraints(
-      const common::Keyframe& keyframe, const std::vector<common::KeyframePtr>& map) const;
+      const common::Keyframe& keyframe, const std::vector<common::KeyframePtr>& map,
+      const std::vector<common::KeyframeId>& skip = {}) const;
 
   // Relocalises a frame against the database keyframes present in `map`.
   common::Result<Relocalisation> Relocalise(const cv::Mat& image,

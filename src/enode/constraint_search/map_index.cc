@@ -6,8 +6,8 @@ namespace dslam::enode {
 
 using common::Result;
 
-Result<std::vector<FoundConstraint>> MapIndex::AddAndConstrain(common::KeyframePtr keyframe,
-                                                               bool search) {
+Result<std::vector<FoundConstraint>> MapIndex::AddAndConstrain(
+    common::KeyframePtr keyframe, bool search, const std::vector<common::KeyframeId>& skip) {
   std::vector<FoundConstraint> found;
   common::Status status;
   {
@@ -15,7 +15,7 @@ Result<std::vector<FoundConstraint>> MapIndex::AddAndConstrain(common::KeyframeP
     const bool usable = !keyframe->features.empty() &&
                         keyframe->descriptor_type == search_.options().database.type;
     if (usable && search && !map_.empty()) {
-      Result<std::vector<FoundConstraint>> r = search_.FindConstraints(*keyframe, map_);
+      Result<std::vector<FoundConstraint>> r = search_.FindConstraints(*keyframe, map_, skip);
       if (r.ok()) {
         found = std::move(*r);
       } else {

@@ -19,11 +19,11 @@ class MapIndex {
   explicit MapIndex(const ConstraintSearchOptions& options) : search_(options) {}
 
   // Constraint-search thread: the constraints between `keyframe` and the keyframes indexed
-  // so far (when `search`), then adds it. A keyframe without features is counted but not
-  // indexed. Poses are the mapping thread's (odometry-chained) estimates, consistent with
-  // each other.
-  common::Result<std::vector<FoundConstraint>> AddAndConstrain(common::KeyframePtr keyframe,
-                                                               bool search);
+  // so far but those in `skip` (when `search`), then adds it. A keyframe without features
+  // is counted but not indexed. Poses are the mapping thread's (odometry-chained)
+  // estimates, consistent with each other.
+  common::Result<std::vector<FoundConstraint>> AddAndConstrain(
+      common::KeyframePtr keyframe, bool search, const std::vector<common::KeyframeId>& skip = {});
 
   // Before the threads start: a keyframe of a loaded map (with its features), indexed
   // without a constraint search and not counted in processed(). Fails when it has no

@@ -17,7 +17,8 @@ void ConstraintSearchStage::Run() {
                                        << fk->keyframe->features.size() << " features";
     if (index_) {
       common::Result<std::vector<FoundConstraint>> found =
-          index_->AddAndConstrain(fk->keyframe, search_);
+          index_->AddAndConstrain(fk->keyframe, search_,
+                                  window_edges_ ? std::vector<common::KeyframeId>{} : fk->window_related);
       if (!found.ok()) {
         if (failures_logged_++ < 5)
           DSLAM_LOG(WARNING, "constraint_search")

@@ -30,11 +30,14 @@ namespace dslam::enode {
 
 class ConstraintSearchStage {
  public:
-  // `index` may be null (features only); `search` = look for constraints (else only index).
+  // `index` may be null (features only); `search` = look for constraints (else only index);
+  // `window_edges` = also to the keyframes the local window related the keyframe with
+  // (FinishedKeyframe::window_related; by default none: the window measured those).
   ConstraintSearchStage(common::FeatureExtractionOptions features, MapIndex* index, bool search,
-                        common::BoundedQueue<FinishedKeyframe>* in,
+                        bool window_edges, common::BoundedQueue<FinishedKeyframe>* in,
                         common::BoundedQueue<OptimisationInput>* out)
-      : features_(features), index_(index), search_(search), in_(in), out_(out) {}
+      : features_(features), index_(index), search_(search), window_edges_(window_edges),
+        in_(in), out_(out) {}
   // Until `in` is closed. The app closes `out` (other producers may still push to it).
   void Run();
   // After Run: constraints forwarded (neighbours and loop closures) and loop closures alone.
@@ -45,6 +48,7 @@ class ConstraintSearchStage {
   common::FeatureExtractionOptions features_;
   MapIndex* index_;
   bool search_;
+  bool window_edges_;
   common::BoundedQueue<FinishedKeyframe>* in_;
   common::BoundedQueue<OptimisationInput>* out_;
   int failures_logged_ = 0;

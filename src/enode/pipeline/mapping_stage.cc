@@ -318,7 +318,11 @@ void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
   const int max_anchors = std::max(0, options_.window_keyframes - 2 - options_.window_pending);
   while (window_.size() > keep) {
     WindowEntry& e = window_.front();
+    FinishedKeyframe fk;
+    fk.window_related.assign(window_related_.begin(), window_related_.end());
     if (max_anchors > 0 && !chain_ends) {
+      window_related_.push_back(e.keyframe->id);
+      while (static_cast<int>(window_related_.size()) > 2 * max_anchors) window_related_.pop_front();
       WindowKeyframe a = MakeWindowKeyframe(e.pyramid, e.keyframe->map_from_kf, e.log_a, e.b);
       a.points = SelectWindowPoints(*e.pyramid, MatToVector(e.keyframe->inv_depth),
                                     MatToVector(e.keyframe->variance), options_.window);
@@ -326,7 +330,6 @@ void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
       anchors_.emplace_back(e.keyframe->id, std::move(a));
       while (static_cast<int>(anchors_.size()) > max_anchors) anchors_.pop_front();
     }
-    FinishedKeyframe fk;
     fk.edge_from_previous = e.edge_from_previous;
     if (fk.edge_from_previous && last_emitted_ && fk.edge_from_previous->from == last_emitted_->first)
       fk.edge_from_previous->from_from_to = last_emitted_->second.Inverse() * e.keyframe->map_from_kf;
@@ -336,7 +339,10 @@ void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
     out_->Push(std::move(fk));
     ++handed_on_;
   }
-  if (chain_ends) anchors_.clear();
+  if (chain_ends) {
+    anchors_.clear();
+    window_related_.clear();
+  }
 }
 
 

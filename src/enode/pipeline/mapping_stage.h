@@ -148,6 +148,10 @@ class MappingStage {
   // Handed-on keyframes still in the window as fixed anchors (pose, brightness and points
   // at hand-off), oldest first; cleared where the chain breaks (sub-map, relocalisation).
   std::deque<std::pair<common::KeyframeId, WindowKeyframe>> anchors_;
+  // The window's neighbourhood of the next keyframe handed on: the keyframes handed on
+  // before it in the same chain that shared a window with it or with one of its anchors
+  // (twice the anchors, newest last; FinishedKeyframe::window_related).
+  std::deque<common::KeyframeId> window_related_;
   // The last keyframe handed on and its pose then: odometry edges from it are recomputed
   // from the window's poses.
   std::optional<std::pair<common::KeyframeId, common::Sim3d>> last_emitted_;

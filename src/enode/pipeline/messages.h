@@ -79,6 +79,10 @@ struct FinishedKeyframe {
   std::shared_ptr<common::Keyframe> keyframe;
   std::optional<common::PoseGraphEdge> edge_from_previous;
   std::vector<common::PoseGraphEdge> extra_edges;  // loop / neighbour constraints
+  // Earlier keyframes of the same chain that the local window related this one with: those
+  // it optimised this one with (its anchors) and those it optimised them with. Their
+  // relative poses are already measured, on the same images.
+  std::vector<common::KeyframeId> window_related;
 };
 
 // collaboration -> optimisation: the merged peers' part of the joined pose graph, in this

@@ -3,6 +3,8 @@
 // alignment; the static EuRoC snippet must be refused cleanly; bad input is an error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -11,7 +13,9 @@
 #include "common/camera/calibration_io.h"
 #include "common/geometry/umeyama.h"
 #include "common/io/trajectory_io.h"
+#include "common/wire/map_file.h"
 #include "enode/app.h"
+#include "enode/pipeline/mapping_stage.h"
 #include "experiment/collab_run.h"
 #include "support/distorted_sequence.h"
 #include "support/output_files.h"
@@ -176,6 +180,42 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
   EXPECT_EQ(testing::JsonInt(stats, "frames"), 300);
   EXPECT_EQ(testing::JsonInt(stats, "tracking_lost"), 0);
   ExpectAteWithin(o, seq, "frames.tum", 300, 0.002);
+}
+
+// Constraint search leaves the keyframes the local window related a keyframe with (its
+// anchors and theirs, the same chain) to the window: the pans' pose graph has edges across
+// the revisits only. With --window-constraints the near ones come back.
+TEST(EnodeReplayTest, ConstraintEdgesSkipWhatTheWindowRelated) {
+  const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0);
+  const MappingStageOptions mapping;
+  const int related = 2 * (mapping.window_keyframes - 2 - mapping.window_pending);
+  ASSERT_GT(related, 0);
+  // Keyframe pairs of the saved pose graph that are not consecutive: their least and
+  // greatest distance in keyframes.
+  auto gaps = [&](bool window_constraints, const std::string& out) {
+    AppOptions o = Replay(seq, "tum", "camera.yaml", out);
+    o.node_id = 1;
+    o.save_map = o.out + "/map.dslam";
+    o.window_constraints = window_constraints;
+    EXPECT_EQ(RunApp(o), kExitOk);
+    EXPECT_EQ(testing::JsonInt(o.out + "/stats.json", "tracking_lost"), 0);
+    common::Result<common::SavedMap> map = common::ReadMapFile(o.save_map);
+    EXPECT_TRUE(map.ok()) << map.message();
+    std::pair<int, int> range{1 << 30, 0};
+    if (!map.ok()) return range;
+    for (const common::PoseGraphEdge& e : map->pose_graph.edges) {
+      EXPECT_EQ(e.from.node, e.to.node);  // one chain: no sub-map
+      const int gap = std::abs(static_cast<int>(e.from.local) - static_cast<int>(e.to.local));
+      if (gap <= 1) continue;  // odometry
+      range = {std::min(range.first, gap), std::max(range.second, gap)};
+    }
+    return range;
+  };
+  const auto skipping = gaps(false, "window_related_skipped");
+  EXPECT_GT(skipping.first, related);
+  EXPECT_GT(skipping.second, 2 * related);  // the revisits keep their edges
+  const auto all = gaps(true, "window_related_kept");
+  EXPECT_LE(all.first, related);
 }
 
 // The same pans at 10 Hz (every 3rd frame: 7.5-15 deg a frame, half the view new each

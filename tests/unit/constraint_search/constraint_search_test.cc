@@ -1,5 +1,6 @@
 #include "enode/constraint_search/constraint_search.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -98,6 +99,41 @@ TEST_F(ConstraintSearchTest, FindsNeighbourAndLoopClosureEdges) {
   }
   EXPECT_TRUE(neighbour_10);
   EXPECT_TRUE(loop_0);
+}
+
+TEST_F(ConstraintSearchTest, SkippedKeyframesGetNoEdge) {
+  // The keyframes the local window related the new one with get no edge; the others keep
+  // theirs.
+  ConstraintSearchOptions options;
+  options.max_neighbours = 2;
+  ConstraintSearch search(options);
+  std::vector<KeyframePtr> map;
+  for (int i = 0; i + 1 < kNumKeyframes; ++i) {
+    ASSERT_TRUE(search.AddKeyframe(*(*keyframes_)[i]).ok());
+    map.push_back((*keyframes_)[i]);
+  }
+  const Keyframe& last = *keyframes_->back();
+  const KeyframeId first = (*keyframes_)[0]->id, previous = (*keyframes_)[kNumKeyframes - 2]->id;
+  auto edges_to = [&](const std::vector<KeyframeId>& skip) {
+    const auto r = search.FindConstraints(last, map, skip);
+    EXPECT_TRUE(r.ok()) << r.message();
+    std::vector<KeyframeId> to;
+    if (r.ok())
+      for (const FoundConstraint& c : *r) to.push_back(c.edge.to);
+    return to;
+  };
+  auto has = [](const std::vector<KeyframeId>& v, KeyframeId id) {
+    return std::find(v.begin(), v.end(), id) != v.end();
+  };
+  const std::vector<KeyframeId> all = edges_to({});
+  EXPECT_TRUE(has(all, previous));
+  EXPECT_TRUE(has(all, first));
+  const std::vector<KeyframeId> without_previous = edges_to({previous});
+  EXPECT_FALSE(has(without_previous, previous));
+  EXPECT_TRUE(has(without_previous, first));
+  const std::vector<KeyframeId> without_both = edges_to({previous, first});
+  EXPECT_FALSE(has(without_both, previous));
+  EXPECT_FALSE(has(without_both, first));
 }
 
 TEST_F(ConstraintSearchTest, UnrelatedKeyframeGetsNoConstraints) {
