@@ -64,7 +64,10 @@ struct AppOptions {
   // each costs on the wire and in time, and what it finds); the mnode indexes each node's
   // keyframes by the type they carry.
   int max_features = 600;
-  int feature_max_width = 0;  // detect on the image halved to at most this width (0: full)
+  // Detect on the image halved until it is at most this wide (0: the full image): SIFT
+  // doubles its input first, and a wide camera's full-size pyramid cost more than all of
+  // mapping (docs/enode.md, "Constraint search").
+  int feature_max_width = 1000;
   common::DescriptorType descriptor = common::DescriptorType::kSift;
   // Keyframes on the wire (to the mnode and peers): the strongest `max_features` features,
   // SIFT components on `descriptor_bits` (common/wire/keyframe_codec.h for the rest).
