@@ -16,9 +16,9 @@ void ConstraintSearchStage::Run() {
     DSLAM_VLOG(1, "constraint_search") << "keyframe " << fk->keyframe->id.ToString() << ": "
                                        << fk->keyframe->features.size() << " features";
     if (index_) {
+      if (window_edges_) fk->window_related.clear();
       common::Result<std::vector<FoundConstraint>> found =
-          index_->AddAndConstrain(fk->keyframe, search_,
-                                  window_edges_ ? std::vector<common::KeyframeId>{} : fk->window_related);
+          index_->AddAndConstrain(fk->keyframe, search_, fk->window_related);
       if (!found.ok()) {
         if (failures_logged_++ < 5)
           DSLAM_LOG(WARNING, "constraint_search")

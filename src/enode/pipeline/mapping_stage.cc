@@ -315,14 +315,14 @@ void MappingStage::FinishCurrent() {
 }
 
 void MappingStage::EmitWindow(size_t keep, bool chain_ends) {
-  const int max_anchors = std::max(0, options_.window_keyframes - 2 - options_.window_pending);
+  const int max_anchors = options_.WindowAnchors();
   while (window_.size() > keep) {
     WindowEntry& e = window_.front();
     FinishedKeyframe fk;
     fk.window_related.assign(window_related_.begin(), window_related_.end());
     if (max_anchors > 0 && !chain_ends) {
       window_related_.push_back(e.keyframe->id);
-      while (static_cast<int>(window_related_.size()) > 2 * max_anchors) window_related_.pop_front();
+      while (static_cast<int>(window_related_.size()) > options_.WindowRelated()) window_related_.pop_front();
       WindowKeyframe a = MakeWindowKeyframe(e.pyramid, e.keyframe->map_from_kf, e.log_a, e.b);
       a.points = SelectWindowPoints(*e.pyramid, MatToVector(e.keyframe->inv_depth),
                                     MatToVector(e.keyframe->variance), options_.window);

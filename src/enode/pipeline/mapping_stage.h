@@ -7,6 +7,7 @@
 // keyframe there. After every request it publishes the keyframe snapshot tracking should use.
 #pragma once
 
+#include <algorithm>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -49,6 +50,10 @@ struct MappingStageOptions {
   // search after `window_pending` more keyframes. window_keyframes 0 or 1: no window.
   int window_keyframes = 6;
   int window_pending = 1;
+  // Handed-on keyframes the window keeps as anchors, and the keyframes a handed-on one is
+  // related with through the window (its anchors and theirs: FinishedKeyframe::window_related).
+  int WindowAnchors() const { return std::max(0, window_keyframes - 2 - window_pending); }
+  int WindowRelated() const { return 2 * WindowAnchors(); }
   WindowOptions window;
   // A window solve is kept only when it lowers the cost and changes no keyframe's depth
   // scale (median refined / prior inverse depth) by more than this factor.

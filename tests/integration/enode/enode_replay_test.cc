@@ -187,8 +187,7 @@ TEST(EnodeReplayTest, FastPansAreTrackedWithoutLoss) {
 // the revisits only. With --window-constraints the near ones come back.
 TEST(EnodeReplayTest, ConstraintEdgesSkipWhatTheWindowRelated) {
   const std::string seq = testing::RenderedSequence("S01-A-PAN", 10.0, 30.0);
-  const MappingStageOptions mapping;
-  const int related = 2 * (mapping.window_keyframes - 2 - mapping.window_pending);
+  const int related = MappingStageOptions().WindowRelated();
   ASSERT_GT(related, 0);
   // Keyframe pairs of the saved pose graph that are not consecutive: their least and
   // greatest distance in keyframes.

@@ -44,6 +44,15 @@ class ConstraintSearchTest : public ::testing::Test {
       keyframes_->push_back(std::make_shared<const Keyframe>(std::move(kf)));
     }
   }
+  // Every keyframe but the last, added to `search`'s database; the map snapshot they make.
+  static std::vector<KeyframePtr> AddAllButLast(ConstraintSearch* search) {
+    std::vector<KeyframePtr> map;
+    for (int i = 0; i + 1 < kNumKeyframes; ++i) {
+      EXPECT_TRUE(search->AddKeyframe(*(*keyframes_)[i]).ok());
+      map.push_back((*keyframes_)[i]);
+    }
+    return map;
+  }
   static void TearDownTestSuite() {
     delete plane_;
     delete keyframes_;
@@ -65,11 +74,7 @@ TEST_F(ConstraintSearchTest, FindsNeighbourAndLoopClosureEdges) {
   ConstraintSearchOptions options;
   options.max_neighbours = 2;
   ConstraintSearch search(options);
-  std::vector<KeyframePtr> map;
-  for (int i = 0; i + 1 < kNumKeyframes; ++i) {
-    ASSERT_TRUE(search.AddKeyframe(*(*keyframes_)[i]).ok());
-    map.push_back((*keyframes_)[i]);
-  }
+  const std::vector<KeyframePtr> map = AddAllButLast(&search);
   const Keyframe& last = *keyframes_->back();
   // In the drifted map the first keyframe is far away: only the database can find it.
   ASSERT_GT((last.map_from_kf.translation - (*keyframes_)[0]->map_from_kf.translation).norm(), 2.5);
@@ -107,11 +112,7 @@ TEST_F(ConstraintSearchTest, SkippedKeyframesGetNoEdge) {
   ConstraintSearchOptions options;
   options.max_neighbours = 2;
   ConstraintSearch search(options);
-  std::vector<KeyframePtr> map;
-  for (int i = 0; i + 1 < kNumKeyframes; ++i) {
-    ASSERT_TRUE(search.AddKeyframe(*(*keyframes_)[i]).ok());
-    map.push_back((*keyframes_)[i]);
-  }
+  const std::vector<KeyframePtr> map = AddAllButLast(&search);
   const Keyframe& last = *keyframes_->back();
   const KeyframeId first = (*keyframes_)[0]->id, previous = (*keyframes_)[kNumKeyframes - 2]->id;
   auto edges_to = [&](const std::vector<KeyframeId>& skip) {
