@@ -163,15 +163,19 @@ void LensSelfCalibration::Detect(const cv::Mat& image, int frame, std::vector<Tr
 std::vector<LensSelfCalibration::Track> LensSelfCalibration::TrackCorners() const {
   std::vector<Track> tracks;
   std::vector<int> active;  // tracks seen in the frame before
+  // Each frame's pyramid (with derivatives) once, for both directions of both its pairs.
+  std::vector<cv::Mat> previous, pyramid;
   for (int f = 0; f < frames_; ++f) {
     const cv::Mat& image = images_[f];
+    pyramid.clear();
+    cv::buildOpticalFlowPyramid(image, pyramid, kFlowWindow, kFlowLevels, true);
     if (f > 0 && !active.empty()) {
       std::vector<cv::Point2f> from, to, back;
       for (int t : active) from.push_back(tracks[t].pixels.back());
       std::vector<uchar> ok_f, ok_b;
       std::vector<float> err;
-      cv::calcOpticalFlowPyrLK(images_[f - 1], image, from, to, ok_f, err, kFlowWindow, kFlowLevels);
-      cv::calcOpticalFlowPyrLK(image, images_[f - 1], to, back, ok_b, err, kFlowWindow, kFlowLevels);
+      cv::calcOpticalFlowPyrLK(previous, pyramid, from, to, ok_f, err, kFlowWindow, kFlowLevels);
+      cv::calcOpticalFlowPyrLK(pyramid, previous, to, back, ok_b, err, kFlowWindow, kFlowLevels);
       std::vector<int> still;
       const float border = 8.f;
       for (size_t i = 0; i < active.size(); ++i) {
@@ -187,6 +191,7 @@ std::vector<LensSelfCalibration::Track> LensSelfCalibration::TrackCorners() cons
       active = std::move(still);
     }
     if (static_cast<int>(active.size()) < options_.corners * 7 / 10) Detect(image, f, &tracks, &active);
+    previous.swap(pyramid);
   }
   return tracks;
 }
