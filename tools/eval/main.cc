@@ -5,15 +5,21 @@
 //   dslam-eval scale ... [--segment M]   (estimated / true distance over M-metre segments)
 //   dslam-eval perturb --gt FILE [--gt-format ..] [--times FILE] --out FILE [--sigma M]
 //                      [--seed N]   (writes ground truth plus Gaussian position noise, TUM)
+//   dslam-eval edges --map FILE --gt FILE [--gt-format ..] [--times FILE] [--list] [--json]
+//                    (whether a saved pose graph's edge information matches the edges' errors)
 #include <iostream>
+#include <map>
+#include <utility>
 #include <random>
 #include <string>
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
+#include "common/eval/edge_consistency.h"
 #include "common/eval/trajectory_eval.h"
 #include "common/eval/trajectory_plot.h"
 #include "common/io/trajectory_io.h"
+#include "common/wire/map_file.h"
 
 namespace dslam::tools {
 namespace {
@@ -26,9 +32,14 @@ constexpr char kUsage[] =
     "  rpe      relative pose error over --delta frames\n"
     "  scale    where the scale drifts: estimated / true distance over --segment metres\n"
     "  perturb  write ground truth with Gaussian position noise (for testing the evaluator)\n"
+    "  edges    a saved map's (enode --save-map) pose-graph edges against ground truth: the\n"
+    "           rotation error of each measurement and its NEES under the edge's information,\n"
+    "           per kind (odometry, other); a kind whose information is right has mean 3\n"
     "Run 'dslam-eval COMMAND --help' for the flags.\n";
 
 struct Options {
+  std::string map;
+  bool list = false;
   std::string gt, est, gt_format = "tum", est_format = "tum", times, align = "sim3", plot, out;
   double max_dt = 0.01;
   double sigma = 0.1;
@@ -56,6 +67,50 @@ int RunPerturb(const Options& o) {
   if (!s.ok()) return Fail(s.message());
   std::cout << "wrote " << out.size() << " poses with sigma " << o.sigma << " m per axis to "
             << o.out << "\n";
+  return 0;
+}
+
+int RunEdges(const Options& o) {
+  if (o.map.empty() || o.gt.empty()) return Fail("edges needs --map and --gt");
+  auto gt = common::ReadTrajectory(o.gt, o.gt_format, o.times);
+  if (!gt.ok()) return Fail(gt.message());
+  auto map = common::ReadMapFile(o.map);
+  if (!map.ok()) return Fail(map.message());
+  std::map<common::KeyframeId, double> times;
+  for (const common::Keyframe& kf : map->keyframes) times[kf.id] = kf.timestamp_s;
+  auto errors = common::EdgeRotationErrors(map->pose_graph, times, *gt, o.max_dt);
+  if (!errors.ok()) return Fail(errors.message() + " (KITTI ground truth needs --times)");
+  const std::pair<common::EdgeKind, const char*> kinds[] = {{common::EdgeKind::kOdometry, "odometry"},
+                                                            {common::EdgeKind::kOther, "other"}};
+  if (o.json) {
+    std::cout << "{";
+    bool first = true;
+    for (const auto& [kind, name] : kinds) {
+      const common::EdgeKindConsistency s = common::Summarise(*errors, kind);
+      std::cout << (first ? "" : ", ") << "\"" << name << "\": {\"edges\": " << s.edges
+                << ", \"mean_nees\": " << s.mean_nees << ", \"median_nees\": " << s.median_nees
+                << ", \"mean_error_deg\": " << s.mean_error_deg << ", \"mean_sigma_deg\": "
+                << s.mean_sigma_deg << "}";
+      first = false;
+    }
+    std::cout << "}\n";
+    return 0;
+  }
+  if (o.list)
+    for (const common::EdgeRotationError& e : *errors)
+      std::cout << "  " << e.from.ToString() << " - " << e.to.ToString() << "  "
+                << (e.kind == common::EdgeKind::kOdometry ? "odometry" : "other   ") << "  error "
+                << e.error_deg << " deg, sigma " << e.sigma_deg << " deg, NEES " << e.nees << "\n";
+  std::cout << "rotation NEES per kind of edge (3 degrees of freedom: mean 3, median 2.37 when "
+               "the information is right; larger: over-confident)\n";
+  for (const auto& [kind, name] : kinds) {
+    const common::EdgeKindConsistency s = common::Summarise(*errors, kind);
+    std::cout << "  " << name << ": " << s.edges << " edges";
+    if (s.edges > 0)
+      std::cout << ", NEES mean " << s.mean_nees << ", median " << s.median_nees << "; error mean "
+                << s.mean_error_deg << " deg, claimed sigma mean " << s.mean_sigma_deg << " deg";
+    std::cout << "\n";
+  }
   return 0;
 }
 
@@ -143,7 +198,8 @@ int main(int argc, char** argv) {
     std::cout << "Usage: dslam-eval COMMAND [flags]\n" << tools::kUsage;
     return command.empty() ? 1 : 0;
   }
-  if (command != "ate" && command != "rpe" && command != "scale" && command != "perturb")
+  if (command != "ate" && command != "rpe" && command != "scale" && command != "perturb" &&
+      command != "edges")
     return tools::Fail("unknown command '" + command + "'\n" + tools::kUsage);
   tools::Options o;
   common::FlagParser flags("dslam-eval " + command,
@@ -151,7 +207,12 @@ int main(int argc, char** argv) {
   flags.Add("gt", &o.gt, "ground-truth trajectory");
   flags.Add("gt-format", &o.gt_format, "tum | kitti | euroc");
   flags.Add("times", &o.times, "times.txt stamping KITTI ground truth");
-  if (command == "perturb") {
+  if (command == "edges") {
+    flags.Add("map", &o.map, "map file saved by enode --save-map");
+    flags.Add("max-dt", &o.max_dt, "largest time difference between a keyframe and its ground truth, s");
+    flags.AddSwitch("list", &o.list, "print every edge");
+    flags.AddSwitch("json", &o.json, "print one JSON object");
+  } else if (command == "perturb") {
     flags.Add("out", &o.out, "output TUM file");
     flags.Add("sigma", &o.sigma, "noise per axis, metres");
     flags.Add("seed", &o.seed, "random seed");
@@ -170,5 +231,6 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!status.ok()) return tools::Fail(status.message());
+  if (command == "edges") return tools::RunEdges(o);
   return command == "perturb" ? tools::RunPerturb(o) : tools::Run(command, o);
 }
