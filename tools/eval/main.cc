@@ -9,9 +9,9 @@
 //                    (whether a saved pose graph's edge information matches the edges' errors)
 #include <iostream>
 #include <map>
-#include <utility>
 #include <random>
 #include <string>
+#include <utility>
 
 #include "common/core/flags.h"
 #include "common/core/logging.h"
@@ -80,8 +80,8 @@ int RunEdges(const Options& o) {
   for (const common::Keyframe& kf : map->keyframes) times[kf.id] = kf.timestamp_s;
   auto errors = common::EdgeRotationErrors(map->pose_graph, times, *gt, o.max_dt);
   if (!errors.ok()) return Fail(errors.message() + " (KITTI ground truth needs --times)");
-  const std::pair<common::EdgeKind, const char*> kinds[] = {{common::EdgeKind::kOdometry, "odometry"},
-                                                            {common::EdgeKind::kOther, "other"}};
+  const std::pair<common::EdgeKind, const char*> kinds[] = {
+      {common::EdgeKind::kOdometry, "odometry"}, {common::EdgeKind::kOther, "other"}};
   if (o.json) {
     std::cout << "{";
     bool first = true;
@@ -89,8 +89,8 @@ int RunEdges(const Options& o) {
       const common::EdgeKindConsistency s = common::Summarise(*errors, kind);
       std::cout << (first ? "" : ", ") << "\"" << name << "\": {\"edges\": " << s.edges
                 << ", \"mean_nees\": " << s.mean_nees << ", \"median_nees\": " << s.median_nees
-                << ", \"mean_error_deg\": " << s.mean_error_deg << ", \"mean_sigma_deg\": "
-                << s.mean_sigma_deg << "}";
+                << ", \"mean_error_deg\": " << s.mean_error_deg
+                << ", \"mean_sigma_deg\": " << s.mean_sigma_deg << "}";
       first = false;
     }
     std::cout << "}\n";
@@ -175,14 +175,13 @@ int Run(const std::string& command, const Options& o) {
   if (o.json) {
     std::string j = common::ToJson(s);
     j.pop_back();
-    std::cout << j << ", \"scale\": " << ate->gt_from_est.scale << ", \"estimated\": "
-              << est->size() << "}\n";
+    std::cout << j << ", \"scale\": " << ate->gt_from_est.scale
+              << ", \"estimated\": " << est->size() << "}\n";
   } else {
     std::cout << "ATE (" << o.align << " alignment), " << s.matched << " of " << est->size()
               << " poses matched\n  rmse   " << s.rmse << " m\n  mean   " << s.mean
-              << " m\n  median " << s.median << " m\n  std    " << s.std << " m\n  min    "
-              << s.min << " m\n  max    " << s.max << " m\n  scale  " << ate->gt_from_est.scale
-              << "\n";
+              << " m\n  median " << s.median << " m\n  std    " << s.std << " m\n  min    " << s.min
+              << " m\n  max    " << s.max << " m\n  scale  " << ate->gt_from_est.scale << "\n";
   }
   return 0;
 }
@@ -209,7 +208,8 @@ int main(int argc, char** argv) {
   flags.Add("times", &o.times, "times.txt stamping KITTI ground truth");
   if (command == "edges") {
     flags.Add("map", &o.map, "map file saved by enode --save-map");
-    flags.Add("max-dt", &o.max_dt, "largest time difference between a keyframe and its ground truth, s");
+    flags.Add("max-dt", &o.max_dt,
+              "largest time difference between a keyframe and its ground truth, s");
     flags.AddSwitch("list", &o.list, "print every edge");
     flags.AddSwitch("json", &o.json, "print one JSON object");
   } else if (command == "perturb") {
@@ -223,7 +223,8 @@ int main(int argc, char** argv) {
     flags.AddSwitch("json", &o.json, "print one JSON object");
     if (command == "ate") flags.Add("plot", &o.plot, "write a top-down plot (PNG)");
     if (command == "rpe") flags.Add("delta", &o.delta, "frame distance");
-    if (command == "scale") flags.Add("segment", &o.segment_m, "ground-truth path per segment, metres");
+    if (command == "scale")
+      flags.Add("segment", &o.segment_m, "ground-truth path per segment, metres");
   }
   const auto status = flags.Parse(argc, argv, 2);
   if (flags.help_requested()) {

@@ -1,12 +1,12 @@
 #include "common/eval/edge_consistency.h"
 
-#include <algorithm>
-#include <cmath>
-#include <set>
-#include <utility>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <set>
+#include <utility>
 
 #include "common/core/percentile.h"
 
@@ -31,8 +31,9 @@ Result<std::vector<EdgeRotationError>> EdgeRotationErrors(
     const PoseGraph& graph, const std::map<KeyframeId, double>& keyframe_times,
     const Trajectory& gt, double max_dt_s) {
   Trajectory sorted = gt;
-  std::sort(sorted.begin(), sorted.end(),
-            [](const StampedPose& a, const StampedPose& b) { return a.timestamp_s < b.timestamp_s; });
+  std::sort(sorted.begin(), sorted.end(), [](const StampedPose& a, const StampedPose& b) {
+    return a.timestamp_s < b.timestamp_s;
+  });
   auto truth = [&](KeyframeId id) -> const Rigid3d* {
     auto it = keyframe_times.find(id);
     return it == keyframe_times.end() ? nullptr : Nearest(sorted, it->second, max_dt_s);

@@ -1,10 +1,10 @@
 #include "common/eval/edge_consistency.h"
 
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 namespace dslam::common {
 namespace {
@@ -25,7 +25,8 @@ Scene MakeScene(int n, double true_sigma, double claimed_sigma, unsigned seed) {
   std::normal_distribution<double> noise(0.0, true_sigma);
   std::vector<Rigid3d> poses;
   for (int i = 0; i < n; ++i) {
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()));
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()));
     poses.emplace_back(q, Eigen::Vector3d(0.1 * i, 0.02 * i, 0.0));
     s.gt.push_back({static_cast<double>(i), poses.back()});
     s.times[KeyframeId{1, static_cast<uint32_t>(i)}] = i;
@@ -37,7 +38,8 @@ Scene MakeScene(int n, double true_sigma, double claimed_sigma, unsigned seed) {
     const Rigid3d rel = poses[a].Inverse() * poses[b];
     const Eigen::Vector3d w(noise(rng), noise(rng), noise(rng));
     // error = measured^-1 * true = Exp(w)
-    const Eigen::Quaterniond measured = rel.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(w.norm(), w.normalized())).conjugate();
+    const Eigen::Quaterniond measured =
+        rel.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(w.norm(), w.normalized())).conjugate();
     e.from_from_to = Sim3d(measured, rel.translation, 1.0);
     e.information = Matrix7d::Identity() * 1e4;
     e.information.block<3, 3>(3, 3) = Eigen::Matrix3d::Identity() / (claimed_sigma * claimed_sigma);
