@@ -1,5 +1,8 @@
 #include "enode/tracking/tracking_reference.h"
 
+#include <algorithm>
+#include <vector>
+
 #include <glog/logging.h>
 #include <opencv2/core.hpp>
 
@@ -33,12 +36,25 @@ void SelectLevelPoints(const float* d, const float* v, int w, int h, int l,
   for (std::vector<float>* a : {&out->ray_x, &out->ray_y, &out->inv_depth, &out->depth, &out->variance,
                                 &out->intensity})
     a->reserve(kept);
-  int seen = 0;
-  for (int y = 1; y < h - 1; ++y)
+  // Row by row: the valid pixels' columns first, without a branch (they are scattered), then
+  // every stride-th of them in scan order.
+  std::vector<int> columns(static_cast<size_t>(std::max(w - 2, 0)));
+  int skip = 0;  // valid pixels still to pass over before the next one kept
+  for (int y = 1; y < h - 1; ++y) {
+    const float* row = d + static_cast<size_t>(y) * w;
+    int n = 0;
     for (int x = 1; x < w - 1; ++x) {
+      columns[n] = x;
+      n += row[x] > 0.f ? 1 : 0;
+    }
+    for (int k = 0; k < n; ++k) {
+      if (skip > 0) {
+        --skip;
+        continue;
+      }
+      skip = stride - 1;
+      const int x = columns[k];
       const size_t j = static_cast<size_t>(y) * w + x;
-      if (d[j] <= 0.f) continue;
-      if (seen++ % stride != 0) continue;
       out->ray_x.push_back((x - out->cx) / out->fx);
       out->ray_y.push_back((y - out->cy) / out->fy);
       out->inv_depth.push_back(d[j]);
@@ -46,6 +62,7 @@ void SelectLevelPoints(const float* d, const float* v, int w, int h, int l,
       out->variance.push_back(v[j]);
       out->intensity.push_back(img.intensity[j]);
     }
+  }
 }
 
 }  // namespace

@@ -1,8 +1,13 @@
 // Direct alignment recovers a known SE(3) motion between two rendered views of a textured
 // plane, with exact keyframe depth, coarse to fine, including a brightness change.
+#include "enode/tracking/direct_tracker.h"
+
 #include <gtest/gtest.h>
 
-#include "enode/tracking/direct_tracker.h"
+#include <utility>
+#include <vector>
+
+#include "enode/tracking/tracking_reference.h"
 #include "textured_plane.h"
 
 namespace dslam::enode {
@@ -55,8 +60,9 @@ TEST(DirectTrackerTest, RecoversKnownMotion) {
   ASSERT_FALSE(r.lost);
   EXPECT_GT(r.good_fraction, 0.8f);
   EXPECT_LT((r.frame_from_kf.translation - truth.translation).norm(), 0.003);
-  EXPECT_LT(common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
-            0.05);
+  EXPECT_LT(
+      common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+      0.05);
 }
 
 TEST(DirectTrackerTest, EstimatesAffineBrightness) {
@@ -97,15 +103,17 @@ TEST(DirectTrackerTest, HeldRotationIsKeptAndTheTranslationEstimated) {
   EXPECT_LT((held.frame_from_kf.translation - truth.translation).norm(), 0.003);
 
   const Eigen::Quaterniond off =
-      truth.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d::UnitX()));
+      truth.rotation *
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d::UnitX()));
   tracker.HoldRotation(off);
   const TrackResult wrong = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
   EXPECT_EQ(wrong.frame_from_kf.rotation.coeffs(), off.coeffs());
 
   tracker.HoldRotation(std::nullopt);
   const TrackResult free = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
-  EXPECT_LT(common::RotationAngle(free.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
-            0.05);
+  EXPECT_LT(
+      common::RotationAngle(free.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+      0.05);
 }
 
 TEST(DirectTrackerTest, DetectsLossOnUnrelatedImage) {
@@ -139,15 +147,61 @@ TEST(DirectTrackerTest, FastTurnIsFoundByTheRotationHypotheses) {
   const TrackResult r = tracker.Track(*s.ref, frame, Rigid3d(), 1.f, 0.f, {}, 0.9f);
   ASSERT_FALSE(r.lost);
   EXPECT_GT(r.attempts, 1);
-  EXPECT_LT(common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
-            0.1);
+  EXPECT_LT(
+      common::RotationAngle(r.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI,
+      0.1);
   EXPECT_LT((r.frame_from_kf.translation - truth.translation).norm(), 0.005);
   // Without the hypotheses the same start does not reach it.
   opt.ring_rotations_rad.clear();
   opt.retry_ratio = 0.f;
   const TrackResult plain = DirectTracker(opt).Track(*s.ref, frame, Rigid3d(), 1.f, 0.f);
   EXPECT_TRUE(plain.lost ||
-              common::RotationAngle(plain.frame_from_kf.rotation * truth.rotation.conjugate()) * 180 / M_PI > 1.0);
+              common::RotationAngle(plain.frame_from_kf.rotation * truth.rotation.conjugate()) *
+                      180 / M_PI >
+                  1.0);
+}
+
+// The level-0 snapshot keeps every stride-th valid interior pixel in scan order, the first
+// included, so that at most max_points_per_level remain.
+TEST(TrackingReferenceTest, KeepsEveryStrideThValidPixelInScanOrder) {
+  const int w = 64, h = 48;
+  common::PinholeCamera cam;
+  cam.width = w;
+  cam.height = h;
+  cam.fx = cam.fy = 50.0;
+  cam.cx = 31.5;
+  cam.cy = 23.5;
+  cv::Mat image(h, w, CV_8UC1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      image.at<uint8_t>(y, x) = static_cast<uint8_t>((x * 7 + y * 13) % 251);
+  const common::ImagePyramid pyramid(image, 1);
+  std::vector<float> inv_depth(static_cast<size_t>(w) * h, 0.f), variance(inv_depth.size(), 0.f);
+  std::vector<std::pair<int, int>> valid;  // interior pixels with depth, scan order
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if ((x * 7 + y * 3) % 5 == 0 || (x > 40 && y < 6)) {  // scattered, and one dense patch
+        inv_depth[y * w + x] = 0.5f + 0.01f * x;
+        variance[y * w + x] = 0.001f * (1 + y);
+        if (x >= 1 && y >= 1 && x < w - 1 && y < h - 1) valid.push_back({x, y});
+      }
+  for (const int max_points : {0, 1, 7, 100, 10000}) {
+    const TrackingReferencePtr ref = BuildTrackingReference(
+        common::KeyframeId{1, 0}, common::Sim3d(), cam, pyramid, inv_depth, variance, max_points);
+    const int n = static_cast<int>(valid.size());
+    const int stride = max_points > 0 && n > max_points ? (n + max_points - 1) / max_points : 1;
+    const ReferenceLevel& level = ref->levels[0];
+    ASSERT_EQ(static_cast<int>(level.size()), (n + stride - 1) / stride) << max_points;
+    if (max_points > 0) EXPECT_LE(static_cast<int>(level.size()), max_points);
+    for (size_t k = 0; k < level.size(); ++k) {
+      const auto [x, y] = valid[k * stride];
+      ASSERT_FLOAT_EQ(level.ray_x[k], (x - level.cx) / level.fx) << max_points << " " << k;
+      ASSERT_FLOAT_EQ(level.ray_y[k], (y - level.cy) / level.fy) << max_points << " " << k;
+      ASSERT_EQ(level.inv_depth[k], inv_depth[y * w + x]);
+      ASSERT_EQ(level.variance[k], variance[y * w + x]);
+      ASSERT_EQ(level.intensity[k], static_cast<float>(image.at<uint8_t>(y, x)));
+    }
+  }
 }
 
 }  // namespace
