@@ -36,7 +36,7 @@ struct EdgeKindConsistency {
 };
 
 // `keyframe_times`: each keyframe's timestamp; `gt`: world_from_cam, associated to the
-// nearest time within max_dt_s. Edges without ground truth at both ends, or with an
+// nearest time within max_dt_s (`Associate`, as the trajectory scores). Edges without ground truth at both ends, or with an
 // information that is not positive definite, are left out. An error when none is left.
 Result<std::vector<EdgeRotationError>> EdgeRotationErrors(
     const PoseGraph& graph, const std::map<KeyframeId, double>& keyframe_times,
